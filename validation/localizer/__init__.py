@@ -1,0 +1,1 @@
+"""Laser localizer (robot software): triangulation methods and the dynamic localizer."""
