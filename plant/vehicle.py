@@ -1,0 +1,352 @@
+"""The simulated vehicle: tricycle kinematics (SPEC §2) with steering and traction actuators.
+
+Owns the vehicle state (:class:`VehicleState`), the exact arc motion for constant speed and
+steering angle (:func:`arc_step`), and the time step of N vehicles at once (:func:`step`),
+optionally returning the sub-step arcs (:class:`Trajectory`) so that the goniometer can find
+beam crossings inside the step.
+
+Actuators
+---------
+* Steering: the rate demand ``u_cmd`` is clipped to ±``steer_rate_max``; it drives the servo
+  reference ``gamma_cmd``, clipped to ±``steer_max``. With ``steer_lag`` τ = 0 the wheel angle
+  is the reference. With τ > 0 the wheel follows the reference as a first-order lag,
+  integrated exactly over each sub-step for the (linear) reference ramp, and its own rate is
+  clipped to ±``steer_rate_max`` (the motor saturates).
+* Traction: the speed of C moves towards ``v_cmd`` at ≤ ``accel_max`` (instantly when
+  ``None``).
+
+Integration scheme
+------------------
+Each control step of length ``dt`` is cut into ``S`` sub-steps of length ``h`` (default
+h ≤ 1 ms, a 1 kHz plant). On a sub-step the vehicle moves on the exact arc of
+:func:`arc_step` with the *exact mean* speed over the sub-step and the steering angle at the
+sub-step's midpoint. Because the path geometry for a constant γ depends only on the distance
+travelled, the motion is exact whenever γ is constant (any speed profile); where γ varies
+the scheme is the midpoint rule, of second order in h (``tests/test_vehicle.py`` measures
+the convergence against ``scipy.integrate.solve_ivp`` at tight tolerance). The sub-step
+poses are computed with cumulative sums over all sub-steps at once, so the only Python loop
+is the one over sub-steps of the lagged servo (a handful of array operations each).
+"""
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from plant import kinematics
+from plant.angles import wrap_angle
+from plant.errors import input_error
+
+__all__ = [
+    "DEFAULT_PLANT_STEP",
+    "Trajectory",
+    "VehicleState",
+    "arc_step",
+    "initial_state",
+    "step",
+]
+
+DEFAULT_PLANT_STEP = 1e-3
+"""Longest sub-step used by :func:`step` when ``substeps`` is not given [s] (1 kHz plant)."""
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """State of N vehicles (arrays of shape (N,)).
+
+    Parameters
+    ----------
+    x, y : ndarray
+        Position of O in the world frame [m].
+    psi : ndarray
+        Heading ψ of the chassis axis [rad], wrapped to [−π, π).
+    gamma : ndarray
+        Steering angle γ of the drive wheel [rad].
+    gamma_cmd : ndarray
+        Servo reference of the steering angle [rad] (equal to ``gamma`` without lag).
+    v : ndarray
+        Speed of C along the wheel's rolling direction [m/s].
+    t : float
+        Time [s] (common to all vehicles).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    gamma: np.ndarray
+    gamma_cmd: np.ndarray
+    v: np.ndarray
+    t: float = 0.0
+
+    @property
+    def n(self):
+        """Number of vehicles N."""
+        return self.x.shape[0]
+
+    def point(self, offset):
+        """World position of the chassis-axis point at ``offset`` ahead of O [m].
+
+        Parameters
+        ----------
+        offset : float
+            Distance from O along the chassis axis [m] (L for C, ``laser_offset`` for P).
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(x, y)`` [m].
+        """
+        return kinematics.point_on_axis(self.x, self.y, self.psi, offset)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The motion of N vehicles over one :func:`step`, as S consecutive exact arcs.
+
+    On sub-step k (``t[k] <= t < t[k+1]``) vehicle j moves on the arc of :func:`arc_step`
+    from the pose ``(x[k, j], y[k, j], psi[k, j])`` with constant ``gamma[k, j]`` and
+    ``v[k, j]``; this is exactly the motion the simulator integrates.
+
+    Parameters
+    ----------
+    t : ndarray, shape (S+1,)
+        Sub-step boundary times [s].
+    x, y, psi : ndarray, shape (S+1, N)
+        Poses of O at the boundaries [m, m, rad] (ψ continuous, not wrapped).
+    gamma, v : ndarray, shape (S, N)
+        Steering angle [rad] and speed of C [m/s] of each sub-step's arc.
+    wheelbase : float
+        L [m].
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    gamma: np.ndarray
+    v: np.ndarray
+    wheelbase: float
+
+    def pose_at(self, k, run, tau):
+        """Pose of O at time ``t[k] + tau`` for vehicles ``run`` (vectorised).
+
+        Parameters
+        ----------
+        k, run : array_like of int
+            Sub-step and vehicle indices (same shape).
+        tau : array_like
+            Time into the sub-step [s], ``0 <= tau <= t[k+1] - t[k]``.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(x [m], y [m], psi [rad])`` (ψ not wrapped).
+        """
+        return arc_step(
+            self.x[k, run],
+            self.y[k, run],
+            self.psi[k, run],
+            self.gamma[k, run],
+            self.v[k, run],
+            tau,
+            self.wheelbase,
+            wrap=False,
+        )
+
+
+def arc_step(x, y, psi, gamma, v, dt, wheelbase, wrap=True):
+    """Exact motion of O for constant speed v and steering angle γ over ``dt`` (SPEC §2).
+
+    O moves at ground speed v cos γ with yaw rate ω = (v/L) sin γ, i.e. on a circle of
+    radius L / tan γ (a straight line for γ = 0). With Δψ = ω dt the displacement is the
+    chord ``v cos γ dt · sin(Δψ/2)/(Δψ/2)`` in the direction ψ + Δψ/2; the ``sinc`` form
+    is numerically stable for any small Δψ, including 0. Any sign of v (reverse) and of dt.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Start position of O [m].
+    psi : array_like
+        Start heading [rad].
+    gamma : array_like
+        Steering angle [rad].
+    v : array_like
+        Speed of C [m/s].
+    dt : array_like
+        Duration [s].
+    wheelbase : float
+        L [m].
+    wrap : bool
+        Wrap the returned heading to [−π, π) (default) or leave it continuous.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(x [m], y [m], psi [rad])`` at the end.
+    """
+    ground, _, omega = kinematics.pose_rates(0.0, gamma, v, wheelbase)
+    dpsi = omega * dt
+    chord = ground * dt * np.sinc(dpsi / (2.0 * np.pi))
+    mid = psi + 0.5 * dpsi
+    psi1 = psi + dpsi
+    return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angle(psi1) if wrap else psi1
+
+
+def initial_state(x, y, psi, gamma, v=0.0, n=None, t=0.0):
+    """Build a :class:`VehicleState` (servo at rest: ``gamma_cmd = gamma``).
+
+    Parameters
+    ----------
+    x, y, psi, gamma, v : float or array_like
+        Pose of O [m, m, rad], steering angle [rad], speed of C [m/s]; broadcast together.
+    n : int, optional
+        Number of vehicles; default: the broadcast size (at least 1).
+    t : float
+        Start time [s].
+
+    Returns
+    -------
+    VehicleState
+    """
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x, y, psi, gamma, v)))
+    shape = arrays[0].shape
+    if n is None:
+        n = int(np.prod(shape)) if shape else 1
+    out = []
+    for name, a in zip(("x", "y", "psi", "gamma", "v"), arrays, strict=True):
+        a = np.broadcast_to(a.reshape(-1) if a.ndim else a, (n,)).astype(float)
+        if not np.all(np.isfinite(a)):
+            raise input_error("initial_state", name, a, "finite numbers")
+        out.append(a.copy())
+    xs, ys, ps, gs, vs = out
+    return VehicleState(xs, ys, wrap_angle(ps), gs, gs.copy(), vs, float(t))
+
+
+def _speed_profile(v0, v_cmd, accel_max, tk):
+    """Speed at times ``tk`` (S+1, 1) and its integral, for a ramp limited to ``accel_max``."""
+    if accel_max is None:
+        vb = np.broadcast_to(v_cmd, (tk.shape[0], v0.shape[0]))
+        return vb, v_cmd * tk
+    dv = v_cmd - v0
+    t_reach = np.abs(dv) / accel_max
+    slope = np.sign(dv) * accel_max
+    tc = np.minimum(tk, t_reach)
+    vb = v0 + slope * tc
+    dist = v0 * tc + 0.5 * slope * tc * tc + v_cmd * (tk - tc)
+    return vb, dist
+
+
+def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=False):
+    """Advance N vehicles by ``dt`` holding the commands (zero-order hold).
+
+    Parameters
+    ----------
+    robot : Robot
+        Geometry and actuator limits.
+    state : VehicleState
+        State at the start of the step.
+    v_cmd : float or array_like (N,)
+        Speed command for C [m/s], reached through the acceleration limit.
+    u_cmd : float or array_like (N,)
+        Steering-rate command [rad/s], through the rate limit, the angle limit and the servo.
+    dt : float, optional
+        Step [s]; default ``robot.control_period``.
+    substeps : int, optional
+        Number of sub-steps S; default ``ceil(dt / DEFAULT_PLANT_STEP)`` (1 kHz plant).
+    return_trajectory : bool
+        Also return the sub-step arcs as a :class:`Trajectory`.
+
+    Returns
+    -------
+    VehicleState or (VehicleState, Trajectory)
+        The state at ``t + dt`` (and the motion over the step).
+    """
+    if dt is None:
+        dt = robot.control_period
+    dt = float(dt)
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise input_error("step", "dt", dt, "a finite number > 0")
+    if substeps is None:
+        substeps = max(1, math.ceil(dt / DEFAULT_PLANT_STEP - 1e-9))
+    s_count = int(substeps)
+    if s_count < 1:
+        raise input_error("step", "substeps", substeps, "an integer >= 1")
+    n = state.n
+    h = dt / s_count
+    v_cmd = np.broadcast_to(np.asarray(v_cmd, dtype=float), (n,))
+    u = np.clip(
+        np.broadcast_to(np.asarray(u_cmd, dtype=float), (n,)),
+        -robot.steer_rate_max,
+        robot.steer_rate_max,
+    )
+    gmax = robot.steer_max
+    tk = (np.arange(s_count + 1) * h)[:, None]  # (S+1, 1) time into the step
+    tmid = tk[:-1] + 0.5 * h
+
+    # Steering: reference ramp clipped to the angle limit (closed form on the grid).
+    ref0 = state.gamma_cmd
+    ref_b = np.clip(ref0 + u * tk, -gmax, gmax)  # (S+1, N)
+    if robot.steer_lag <= 0.0:
+        gamma_b = ref_b
+        gamma_mid = np.clip(ref0 + u * tmid, -gmax, gmax)
+    else:
+        tau = robot.steer_lag
+        e1, eh = math.exp(-h / tau), math.exp(-0.5 * h / tau)
+        lim1, limh = robot.steer_rate_max * h, robot.steer_rate_max * 0.5 * h
+        gamma_b = np.empty_like(ref_b)
+        gamma_mid = np.empty((s_count, n))
+        g = state.gamma
+        gamma_b[0] = g
+        for k in range(s_count):
+            rk = (ref_b[k + 1] - ref_b[k]) / h
+            off = g - ref_b[k] + rk * tau  # transient of the lag to a ramp
+            base = ref_b[k] - rk * tau
+            gm = base + rk * (0.5 * h) + off * eh
+            g1 = base + rk * h + off * e1
+            gamma_mid[k] = g + np.clip(gm - g, -limh, limh)
+            g = g + np.clip(g1 - g, -lim1, lim1)
+            gamma_b[k + 1] = g
+
+    # Traction: exact mean speed of each sub-step.
+    v_b, dist_b = _speed_profile(state.v, v_cmd, robot.accel_max, tk)
+    v_mean = np.diff(dist_b, axis=0) / h  # (S, N)
+
+    # Pose: exact arcs chained with cumulative sums.
+    ground, _, omega = kinematics.pose_rates(0.0, gamma_mid, v_mean, robot.wheelbase)
+    dpsi = omega * h
+    psi_b = np.empty((s_count + 1, n))
+    psi_b[0] = state.psi
+    np.cumsum(dpsi, axis=0, out=psi_b[1:])
+    psi_b[1:] += state.psi
+    chord = ground * h * np.sinc(dpsi / (2.0 * np.pi))
+    mid = psi_b[:-1] + 0.5 * dpsi
+    x_b = np.empty_like(psi_b)
+    y_b = np.empty_like(psi_b)
+    x_b[0], y_b[0] = state.x, state.y
+    np.cumsum(chord * np.cos(mid), axis=0, out=x_b[1:])
+    np.cumsum(chord * np.sin(mid), axis=0, out=y_b[1:])
+    x_b[1:] += state.x
+    y_b[1:] += state.y
+
+    new = replace(
+        state,
+        x=x_b[-1].copy(),
+        y=y_b[-1].copy(),
+        psi=wrap_angle(psi_b[-1]),
+        gamma=np.array(gamma_b[-1], dtype=float),
+        gamma_cmd=np.array(ref_b[-1], dtype=float),
+        v=np.array(v_b[-1], dtype=float),
+        t=state.t + dt,
+    )
+    if not return_trajectory:
+        return new
+    traj = Trajectory(
+        t=state.t + tk[:, 0],
+        x=x_b,
+        y=y_b,
+        psi=psi_b,
+        gamma=gamma_mid,
+        v=v_mean,
+        wheelbase=robot.wheelbase,
+    )
+    return new, traj
