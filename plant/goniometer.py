@@ -1,0 +1,343 @@
+"""The rotating laser goniometer: beam/reflector crossings of N moving vehicles (SPEC §5).
+
+Owns the sensor's error model (:class:`LaserErrors`), the detections container
+(:class:`Detections`) and the sensor itself (:class:`Goniometer`), which turns the motion of
+one :func:`plant.vehicle.step` (a :class:`plant.vehicle.Trajectory` of exact arcs) into
+the reflections seen during it.
+
+Model
+-----
+The head turns counter-clockwise relative to the chassis, the beam's chassis-frame angle
+being β(t) = β₀ + 2π f_h t. Reflector i (true world position R_i) has the true bearing
+θ_i(t) = atan2(R_i − P(t)) − ψ(t), P the head centre at ``laser_offset`` ahead of O. A
+reflection starts when β(t) − θ_i(t) crosses a multiple of 2π (increasing). The crossing
+instant is found by root finding on the vehicle's exact motion, not by sampling: the phase
+g = β − θ is evaluated at coarse nodes (at most a quarter revolution apart, so that it can be
+unwrapped and each interval holds at most one crossing per reflector), bracketing intervals
+are located, and the root is polished by the Illinois variant of regula falsi to 1e-12 s.
+The encoder reading is the count at the start of the reflection, ``floor(angle / Δ)`` (not
+rounded), Δ = 2π / counts; the reported bearing is ``count · Δ`` in [0, 2π). Only reflectors
+within [``laser_min_range``, ``laser_range``] of P at that instant are detected. Occlusion is
+not modelled.
+
+Options (:class:`LaserErrors`): reflector survey error (the true positions differ from the
+map by a Gaussian drawn once per run), bearing jitter (Gaussian added to the encoder angle),
+timestamp jitter, laser mounting yaw (the encoder zero is rotated by δ: readings are the true
+chassis angle − δ), finite reflector width w with leading-edge detection (the CCW beam meets
+the clockwise edge first: the reflection starts at θ − asin(w / 2d)) or centroid detection
+(the mean of the start and end readings, from the edge crossings linearised about the centre
+crossing — second-order terms are below 1 µrad for w ≤ 0.1 m), missed detections (Bernoulli)
+and spurious reflections (Poisson in time; their reading is the beam angle at that instant).
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from plant.angles import wrap_angle
+from plant.errors import input_error
+from plant.fileio import require_number
+
+__all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors"]
+
+DETECTION_MODES = ("leading", "centroid")
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class LaserErrors:
+    """Error model of the goniometer; the default is ideal apart from encoder quantisation.
+
+    Parameters
+    ----------
+    survey_sigma : float
+        Reflector survey error, standard deviation per axis [m] (SPEC §9: 0.001).
+    bearing_jitter : float
+        Detection jitter, standard deviation of the encoder angle [rad] (SPEC §9: 5e-5).
+    time_jitter : float
+        Standard deviation of the detection timestamp [s].
+    mounting_yaw : float
+        Laser mounting yaw offset δ [rad] (reading = true chassis angle − δ).
+    reflector_width : float
+        Reflector width w [m]; 0 = point reflectors.
+    detection : str
+        ``"leading"`` (start of the reflection) or ``"centroid"`` (mid of start and end).
+    miss_probability : float
+        Probability that a reflection is missed [-].
+    spurious_rate : float
+        Mean rate of spurious reflections per vehicle [1/s].
+    """
+
+    survey_sigma: float = 0.0
+    bearing_jitter: float = 0.0
+    time_jitter: float = 0.0
+    mounting_yaw: float = 0.0
+    reflector_width: float = 0.0
+    detection: str = "leading"
+    miss_probability: float = 0.0
+    spurious_rate: float = 0.0
+
+    def __post_init__(self):
+        src = "LaserErrors"
+        for name in (
+            "survey_sigma",
+            "bearing_jitter",
+            "time_jitter",
+            "reflector_width",
+            "spurious_rate",
+        ):
+            require_number(getattr(self, name), src, name, lo=0.0)
+        require_number(self.mounting_yaw, src, "mounting_yaw")
+        require_number(self.miss_probability, src, "miss_probability", lo=0.0, hi=1.0)
+        if self.detection not in DETECTION_MODES:
+            raise input_error(src, "detection", self.detection, " or ".join(DETECTION_MODES))
+
+
+@dataclass(frozen=True)
+class Detections:
+    """Reflections seen by N goniometers, sorted by (run, time).
+
+    Parameters
+    ----------
+    run : ndarray of int, shape (K,)
+        Vehicle index.
+    t : ndarray, shape (K,)
+        Time of the detection [s].
+    count : ndarray of int, shape (K,)
+        Encoder count at the start of the reflection, in [0, counts).
+    bearing : ndarray, shape (K,)
+        ``count · Δ`` [rad] in [0, 2π).
+    reflector : ndarray of int, shape (K,)
+        Index of the reflector in the map (ground truth); −1 for a spurious reflection.
+    """
+
+    run: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    count: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    bearing: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reflector: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def __len__(self):
+        return int(self.t.shape[0])
+
+    def select(self, mask):
+        """The detections where ``mask`` (boolean or index array) holds."""
+        return Detections(
+            self.run[mask], self.t[mask], self.count[mask], self.bearing[mask],
+            self.reflector[mask],
+        )  # fmt: skip
+
+    @staticmethod
+    def concat(parts):
+        """Concatenate detections of consecutive intervals, re-sorted by (run, time)."""
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return Detections()
+        run = np.concatenate([p.run for p in parts])
+        t = np.concatenate([p.t for p in parts])
+        order = np.lexsort((t, run))
+        return Detections(
+            run[order],
+            t[order],
+            np.concatenate([p.count for p in parts])[order],
+            np.concatenate([p.bearing for p in parts])[order],
+            np.concatenate([p.reflector for p in parts])[order],
+        )
+
+
+class Goniometer:
+    """The laser goniometers of N vehicles in one world.
+
+    Parameters
+    ----------
+    robot : Robot
+        Laser rate, offset, encoder counts and range limits.
+    reflector_map : ReflectorMap
+        The surveyed map; the true positions add ``errors.survey_sigma`` noise per run.
+    n : int
+        Number of vehicles N.
+    errors : LaserErrors, optional
+        Error model (default ideal except quantisation).
+    rng : numpy.random.Generator, optional
+        Random source (needed when an error source is random).
+    head_phase : float or array_like (N,)
+        β₀, the beam's chassis-frame angle at t = 0 [rad].
+
+    Attributes
+    ----------
+    true_xy : ndarray, shape (N, M, 2)
+        True reflector positions of each run [m].
+    """
+
+    def __init__(self, robot, reflector_map, n, errors=None, rng=None, head_phase=0.0):
+        self.robot = robot
+        self.map = reflector_map
+        self.n = int(n)
+        self.errors = LaserErrors() if errors is None else errors
+        self.rng = np.random.default_rng() if rng is None else rng
+        self.head_phase = np.broadcast_to(np.asarray(head_phase, dtype=float), (self.n,)).copy()
+        xy = np.broadcast_to(reflector_map.xy, (self.n, len(reflector_map), 2)).copy()
+        if self.errors.survey_sigma > 0.0:
+            xy += self.errors.survey_sigma * self.rng.standard_normal(xy.shape)
+        self.true_xy = xy
+        self._omega_h = _TWO_PI * robot.laser_rate
+
+    # -- geometry -------------------------------------------------------------------------
+    def beam_angle(self, t, run=None):
+        """True chassis-frame beam angle β(t) [rad] (not wrapped).
+
+        Parameters
+        ----------
+        t : array_like
+            Time [s].
+        run : array_like of int, optional
+            Vehicle indices (default all, broadcasting ``t`` against (N,)).
+        """
+        phase = self.head_phase if run is None else self.head_phase[run]
+        return phase + _TWO_PI * np.mod(self.robot.laser_rate * np.asarray(t, dtype=float), 1.0)
+
+    def _target(self, x, y, psi, run, refl):
+        """Bearing the beam must reach to start the reflection, and the range [rad, m]."""
+        p = self.robot.laser_offset
+        px, py = x + p * np.cos(psi), y + p * np.sin(psi)
+        rx = self.true_xy[run, refl, 0] - px
+        ry = self.true_xy[run, refl, 1] - py
+        d = np.hypot(rx, ry)
+        theta = np.arctan2(ry, rx) - psi
+        w = self.errors.reflector_width
+        if w > 0.0 and self.errors.detection == "leading":
+            theta = theta - np.arcsin(np.minimum(0.5 * w / np.maximum(d, 1e-12), 1.0))
+        return theta, d
+
+    # -- detection ------------------------------------------------------------------------
+    def detect(self, traj):
+        """Every reflection during one step of the vehicles.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            Motion over the step (from ``plant.vehicle.step(..., return_trajectory=True)``);
+            crossings in the half-open interval (t[0], t[-1]] are returned, so consecutive
+            steps neither miss nor repeat one.
+
+        Returns
+        -------
+        Detections
+            Sorted by (run, time).
+        """
+        n, m = self.n, len(self.map)
+        if traj.x.shape[1] != n:
+            raise input_error("Goniometer.detect", "traj", traj.x.shape, f"{n} vehicles")
+        s_count = traj.gamma.shape[0]
+        h = (traj.t[-1] - traj.t[0]) / s_count
+        # coarse nodes at most a quarter revolution apart
+        q = max(1, int((0.25 / self.robot.laser_rate) / h))
+        nodes = np.unique(np.r_[np.arange(0, s_count, q), s_count])
+        tn = traj.t[nodes]
+        run_b = np.arange(n)[None, :, None]
+        refl_b = np.arange(m)[None, None, :]
+        th, _ = self._target(
+            traj.x[nodes][:, :, None], traj.y[nodes][:, :, None], traj.psi[nodes][:, :, None],
+            run_b, refl_b,
+        )  # fmt: skip
+        # unwrapped phase g = β − θ at the nodes (C, N, M)
+        beta0 = self.beam_angle(tn[0])[None, :, None]
+        dtheta = np.cumsum(wrap_angle(np.diff(th, axis=0)), axis=0)
+        g0 = np.mod(beta0[0] - th[0], _TWO_PI)
+        g = np.concatenate(
+            [g0[None], g0[None] + self._omega_h * (tn[1:] - tn[0])[:, None, None] - dtheta]
+        )
+        k_hi = np.floor(g / _TWO_PI)
+        c_idx, run, refl = np.nonzero(k_hi[1:] > k_hi[:-1])
+        if c_idx.size:
+            dets = self._polish(traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h)
+        else:
+            dets = Detections()
+        if self.errors.spurious_rate > 0.0:
+            dets = Detections.concat([dets, self._spurious(traj.t[0], traj.t[-1])])
+        return dets
+
+    def _phase(self, traj, t, tc, gc, thc, run, refl, h):
+        """Unwrapped phase at times ``t`` inside the coarse interval starting at ``tc``."""
+        s_count = traj.gamma.shape[0]
+        k = np.clip(np.floor((t - traj.t[0]) / h).astype(np.int64), 0, s_count - 1)
+        x, y, psi = traj.pose_at(k, run, t - traj.t[k])
+        th, d = self._target(x, y, psi, run, refl)
+        return gc + self._omega_h * (t - tc) - wrap_angle(th - thc), th, d
+
+    def _polish(self, traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h):
+        target = k_hi[c_idx + 1, run, refl] * _TWO_PI
+        ta, tb = tn[c_idx], tn[c_idx + 1]
+        gc, thc = g[c_idx, run, refl], th[c_idx, run, refl]
+        fa = gc - target  # < 0
+        fb = g[c_idx + 1, run, refl] - target  # >= 0
+        side = np.zeros(ta.shape, dtype=np.int8)
+        tcoarse = ta.copy()
+        for _ in range(60):
+            tm = tb - fb * (tb - ta) / (fb - fa)
+            tm = np.clip(tm, ta, tb)
+            fm = self._phase(traj, tm, tcoarse, gc, thc, run, refl, h)[0] - target
+            right = fm >= 0.0
+            # Illinois: halve the retained end's value when the same side is kept twice
+            fa = np.where(right, np.where(side == 1, 0.5 * fa, fa), fm)
+            ta = np.where(right, ta, tm)
+            fb = np.where(right, fm, np.where(side == -1, 0.5 * fb, fb))
+            tb = np.where(right, tm, tb)
+            side = np.where(right, 1, -1).astype(np.int8)
+            if np.all(((tb - ta) < 1e-12) | (fb < 1e-13)):
+                break
+        t_star = tb
+        d = self._phase(traj, t_star, tcoarse, gc, thc, run, refl, h)[2]
+        rob, err = self.robot, self.errors
+        keep = (d >= rob.laser_min_range) & (d <= rob.laser_range)
+        if err.miss_probability > 0.0:
+            keep &= self.rng.random(keep.shape) >= err.miss_probability
+        run, refl, t_star, d = run[keep], refl[keep], t_star[keep], d[keep]
+        reading = self.beam_angle(t_star, run) - err.mounting_yaw
+        if err.bearing_jitter > 0.0:
+            reading = reading + err.bearing_jitter * self.rng.standard_normal(reading.shape)
+        res = rob.encoder_resolution
+        if err.reflector_width > 0.0 and err.detection == "centroid":
+            # edge readings linearised about the centre crossing: β_c ∓ β̇·α / (β̇ − θ̇)
+            eps = 1e-4
+            th_p = self._target(*_advance(traj, t_star + eps, run, h), run, refl)[0]
+            th_m = self._target(*_advance(traj, t_star - eps, run, h), run, refl)[0]
+            th_dot = wrap_angle(th_p - th_m) / (2 * eps)
+            alpha = np.arcsin(np.minimum(0.5 * err.reflector_width / d, 1.0))
+            half = self._omega_h * alpha / (self._omega_h - th_dot)
+            c_s = np.floor(np.mod(reading - half, _TWO_PI) / res)
+            c_e = np.floor(np.mod(reading + half, _TWO_PI) / res)
+            c_e = np.where(c_e < c_s, c_e + rob.encoder_counts, c_e)
+            count = np.floor(0.5 * (c_s + c_e)).astype(np.int64) % rob.encoder_counts
+        else:
+            count = np.floor(np.mod(reading, _TWO_PI) / res).astype(np.int64)
+            count %= rob.encoder_counts
+        t_rep = t_star
+        if err.time_jitter > 0.0:
+            t_rep = t_star + err.time_jitter * self.rng.standard_normal(t_star.shape)
+        order = np.lexsort((t_rep, run))
+        return Detections(
+            run[order].astype(np.int64),
+            t_rep[order],
+            count[order],
+            count[order] * res,
+            refl[order].astype(np.int64),
+        )
+
+    def _spurious(self, t0, t1):
+        k = self.rng.poisson(self.errors.spurious_rate * (t1 - t0), self.n)
+        run = np.repeat(np.arange(self.n), k)
+        t = self.rng.uniform(t0, t1, run.shape[0])
+        reading = self.beam_angle(t, run) - self.errors.mounting_yaw
+        res = self.robot.encoder_resolution
+        count = np.floor(np.mod(reading, _TWO_PI) / res).astype(np.int64) % (
+            self.robot.encoder_counts
+        )
+        return Detections(run, t, count, count * res, np.full(run.shape, -1, dtype=np.int64))
+
+
+def _advance(traj, t, run, h):
+    s_count = traj.gamma.shape[0]
+    k = np.clip(np.floor((t - traj.t[0]) / h).astype(np.int64), 0, s_count - 1)
+    return traj.pose_at(k, run, t - traj.t[k])
