@@ -450,8 +450,10 @@ def stable_subintervals(p_polys, steer_lag=0.0, lo=-np.inf, hi=np.inf):
         if q.size > 1:
             r = np.roots(q)
             r = r[np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r.real))].real
-            cuts.extend(float(x) for x in r if lo < x < hi)
-    cuts = sorted(set(cuts))
+            cuts.extend(float(x) for x in r)
+    scale = max([1.0, *(abs(x) for x in (lo, hi) if np.isfinite(x))])
+    eps = 1e-9 * scale  # roots at the ends (e.g. v = 0 to rounding) are not cuts
+    cuts = sorted({x for x in cuts if lo + eps < x < hi - eps})
     span = max([1.0, *(abs(x) for x in cuts)] + [abs(x) for x in (lo, hi) if np.isfinite(x)])
     edges = [lo, *cuts, hi]
     out = []

@@ -1,0 +1,395 @@
+"""The guidance loop of a gain table under uncertainty: mismatch, servo lag, schedule envelope.
+
+Owns the numeric loop model used by ``tricycle check`` (SPEC §4.4):
+
+- :func:`coefficient_function`: the closed-loop characteristic coefficients with the plant's
+  wheelbase L′ distinct from the controller's L, lambdified from the symbolic derivation
+  :func:`design.derivation.derive` ``(variant, mismatch=True)`` (nothing typed in by hand);
+- :class:`LoopModel`: that loop plus the steering-servo lag τ and the control period T, with
+  every criterion of :mod:`design.margins` evaluated at once over arrays of gains and speeds;
+- :func:`fixed_gain_interval`: the exact stable speed interval of FIXED gains (the Hurwitz
+  conditions are polynomials in v; their real roots are the Routh boundaries);
+- :func:`envelope_pieces` and :func:`schedule_unstable_ranges`: the speed envelope of a table
+  (its range per direction widened by the speed tolerance, plus the held region toward zero)
+  split where the schedule changes form, and the exact unstable speed ranges of the scheduled
+  gains on it (on each piece the gains are linear in v, so the Hurwitz conditions are
+  polynomials in v again);
+- :func:`minimise_on_pieces` and :func:`minimise_on_interval`: a fine sweep plus
+  golden-section refinement, for the criteria without a closed form (damping, decay, discrete
+  eigenvalues, delay margin) along the schedule and over the wheelbase-tolerance interval.
+"""
+
+import itertools
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from design import margins as mg
+
+__all__ = [
+    "LoopModel",
+    "coefficient_function",
+    "envelope_pieces",
+    "fixed_gain_interval",
+    "minimise_on_interval",
+    "minimise_on_pieces",
+    "piece_polynomials",
+    "schedule_unstable_ranges",
+]
+
+_GOLD = (np.sqrt(5.0) - 1.0) / 2.0
+_NODES = np.array([0.1, 0.3, 0.5, 0.7, 0.9])  # interior fit nodes: exact for degree <= 4
+_VANDER_INV = np.linalg.inv(np.vander(_NODES, 5))
+
+
+@cache
+def coefficient_function(variant):
+    """Closed-loop coefficients (1, p2, p1, p0) with wheelbase mismatch, from the derivation.
+
+    Parameters
+    ----------
+    variant : str
+        Law variant ``"11"`` … ``"22"``.
+
+    Returns
+    -------
+    callable
+        ``f(a, b, c, v, wheelbase, wheelbase_plant) -> ndarray (..., 4)``, vectorised; ``c``
+        is ignored by the simple law (pass 0 or NaN). ``wheelbase`` is the controller's L
+        (its gains, ε_C, ξ_r and (v/L) γ), ``wheelbase_plant`` the vehicle's L′.
+    """
+    import sympy as sp
+
+    from design.derivation import derive
+
+    model = derive(variant, mismatch=True)
+    S = model.symbols
+    args = (S["a"], S["b"], S["c"], S["v"], S["L"], S["Lp"])
+    funcs = [sp.lambdify(args, cf, "numpy") for cf in model.coefficients]
+    simple = model.law == "simple"
+
+    def evaluate(a, b, c, v, wheelbase, wheelbase_plant):
+        if c is None or simple:
+            c = 0.0
+        vals = [np.asarray(x, dtype=float) for x in (a, b, c, v, wheelbase, wheelbase_plant)]
+        shape = np.broadcast_shapes(*(x.shape for x in vals))
+        out = np.empty((*shape, 4))
+        for i, f in enumerate(funcs):
+            out[..., i] = np.broadcast_to(f(*vals), shape)
+        return out
+
+    return evaluate
+
+
+@dataclass(frozen=True)
+class LoopModel:
+    """Linearised guidance loop of one law variant on a robot.
+
+    Parameters
+    ----------
+    variant : str
+        Law variant ``"11"`` … ``"22"``.
+    wheelbase : float
+        The controller's wheelbase L [m].
+    steer_lag : float
+        Steering-servo time constant τ [s] (0 = none).
+    period : float or None
+        Control period T [s] of the zero-order-hold law; ``None`` skips the discrete check.
+    domain : str
+        ``"time"`` (decay in 1/s) or ``"distance"`` (decay in 1/m, s = |v| μ).
+    """
+
+    variant: str
+    wheelbase: float
+    steer_lag: float = 0.0
+    period: float | None = None
+    domain: str = "time"
+
+    def coefficients(self, a, b, c, v, wheelbase_plant=None):
+        """Closed-loop cubic (1, p2, p1, p0) at gains (a, b, c), speed v [m/s], plant L′ [m]."""
+        lp = self.wheelbase if wheelbase_plant is None else wheelbase_plant
+        return coefficient_function(self.variant)(a, b, c, v, self.wheelbase, lp)
+
+    def metrics(self, a, b, c, v, wheelbase_plant=None, which=None):
+        """Every criterion at once, broadcasting over gains, speeds and L′.
+
+        Parameters
+        ----------
+        a, b, c, v, wheelbase_plant : array_like
+            Gains, speed [m/s] and plant wheelbase [m] (``None`` = the controller's).
+        which : set of str, optional
+            Subset of the groups ``"poles"``, ``"discrete"``, ``"margins"`` to compute
+            (Hurwitz is always computed); default all.
+
+        Returns
+        -------
+        dict of ndarray
+            ``stable``, ``gm_low``, ``zeta``, ``decay`` (1/s or 1/m), ``poles``;
+            ``radius``, ``zeta_d``, ``decay_d`` (discrete, when a period is set);
+            ``pm_deg``, ``wc``, ``delay_margin``, ``pm_pose_deg``, ``wc_pose``,
+            ``delay_margin_pose`` (see :func:`design.margins.loop_margins`).
+        """
+        which = {"poles", "discrete", "margins"} if which is None else set(which)
+        p = self.coefficients(a, b, c, v, wheelbase_plant)
+        tau = self.steer_lag
+        out = {
+            "stable": mg.is_stable(p, tau),
+            "gm_low": mg.gain_reduction_margin(p, tau),
+        }
+        speed = np.abs(np.asarray(v, dtype=float)) if self.domain == "distance" else None
+        if "poles" in which:
+            poles = mg.closed_loop_poles(p, tau)
+            out["poles"] = poles
+            out["zeta"], out["decay"] = mg.damping_and_decay(poles, speed)
+        if "discrete" in which and self.period:
+            z = mg.discrete_poles(p, tau, self.period)
+            out["zeta_d"], out["decay_d"], out["radius"] = mg.discrete_damping_and_decay(
+                z, self.period, speed
+            )
+        if "margins" in which:
+            out.update(mg.loop_margins(p, tau))
+        return out
+
+
+def _p_polys_in(model, gains_at, x_of_t, lp=None):
+    """Fit p2, p1, p0 as exact degree-4 polynomials in t from values at interior nodes."""
+    v = x_of_t(_NODES)  # (..., 5)
+    a, b, c = gains_at(v)
+    p = model.coefficients(a, b, 0.0 if c is None else c, v, lp)  # (..., 5, 4)
+    coef = np.einsum("ij,...jk->...ik", _VANDER_INV, p)  # (..., 5 powers, 4)
+    return coef[..., 1], coef[..., 2], coef[..., 3]
+
+
+def fixed_gain_interval(model, a, b, c, v, wheelbase_plant=None):
+    """Open speed interval on which the FIXED gains of one entry are stable (exact).
+
+    Parameters
+    ----------
+    model : LoopModel
+    a, b, c : float
+        The entry's gains (``c`` None/ignored for the simple law).
+    v : float
+        The entry's speed [m/s] (sets the scale of the fit; the interval need not contain it).
+    wheelbase_plant : float, optional
+        Plant wheelbase L′ [m].
+
+    Returns
+    -------
+    (float, float)
+        (v_lo, v_hi) [m/s] of the stable interval containing v (may be ±inf), or
+        (nan, nan) when the gains are unstable at v.
+    """
+    scale = max(abs(float(v)), 1e-3)
+
+    def x_of_t(t):
+        return scale * (4.0 * t - 2.0)  # nodes at −1.6 … +1.6 |v|
+
+    def gains_at(vv):
+        shape = np.shape(vv)
+        cc = np.full(shape, 0.0 if c is None else float(c))
+        return np.full(shape, float(a)), np.full(shape, float(b)), cc
+
+    p2, p1, p0 = _p_polys_in(model, gains_at, x_of_t, wheelbase_plant)
+    ivs = mg.stable_subintervals((p2, p1, p0), model.steer_lag)
+    for t0, t1 in ivs:
+        v0, v1 = (x_of_t(t) if np.isfinite(t) else t * np.sign(scale) for t in (t0, t1))
+        v0, v1 = (0.0 if abs(x) < 1e-9 * scale else float(x) for x in (v0, v1))
+        if v0 < v < v1:
+            return v0, v1
+    return np.nan, np.nan
+
+
+def envelope_pieces(speeds, speed_tolerance):
+    """Split a table's speed envelope where the schedule changes form.
+
+    Parameters
+    ----------
+    speeds : array_like
+        Entry speeds [m/s], sorted ascending.
+    speed_tolerance : float
+        Relative widening of each direction's range beyond its last entry.
+
+    Returns
+    -------
+    list of (float, float, str)
+        Pieces (v_lo, v_hi, kind) ordered by speed; ``kind`` is ``"toward zero"`` (held
+        between zero and the entry nearest zero, open at 0), ``"between entries"`` or
+        ``"beyond"`` (held past the last entry, up to tolerance). Zero speed itself is never
+        inside the envelope (the loop is not asymptotically stable at standstill).
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    pieces = []
+    neg, pos = speeds[speeds < 0], speeds[speeds > 0]
+    has_zero = bool(np.any(speeds == 0))
+    if neg.size:
+        lo = neg[0] * (1.0 + speed_tolerance)
+        if lo < neg[0]:
+            pieces.append((float(lo), float(neg[0]), "beyond"))
+        for v0, v1 in itertools.pairwise(neg):
+            pieces.append((float(v0), float(v1), "between entries"))
+        pieces.append((float(neg[-1]), 0.0, "between entries" if has_zero else "toward zero"))
+    if pos.size:
+        pieces.append((0.0, float(pos[0]), "between entries" if has_zero else "toward zero"))
+        for v0, v1 in itertools.pairwise(pos):
+            pieces.append((float(v0), float(v1), "between entries"))
+        hi = pos[-1] * (1.0 + speed_tolerance)
+        if hi > pos[-1]:
+            pieces.append((float(pos[-1]), float(hi), "beyond"))
+    return pieces
+
+
+def piece_polynomials(model, schedule, pieces):
+    """p2, p1, p0 of the scheduled gains as polynomials in t ∈ [0, 1] on each piece.
+
+    Parameters
+    ----------
+    model : LoopModel
+    schedule : callable
+        ``schedule(v) -> (a, b, c)`` vectorised (the table's schedule rule).
+    pieces : list of (v_lo, v_hi, kind)
+
+    Returns
+    -------
+    tuple of ndarray (m, 5)
+        Coefficients (highest power first) of p2(t), p1(t), p0(t) with v = v_lo + t (v_hi − v_lo).
+    """
+    v0 = np.array([p[0] for p in pieces])[:, None]
+    v1 = np.array([p[1] for p in pieces])[:, None]
+    return _p_polys_in(model, schedule, lambda t: v0 + t * (v1 - v0))
+
+
+def schedule_unstable_ranges(model, schedule, pieces):
+    """Exact speed ranges of the envelope where the scheduled gains are unstable.
+
+    Returns
+    -------
+    list of (float, float)
+        Maximal unstable speed ranges [m/s] (merged across pieces), from the real roots of
+        the Hurwitz polynomials on each piece.
+    """
+    if not pieces:
+        return []
+    p2, p1, p0 = piece_polynomials(model, schedule, pieces)
+    bad = []
+    for i, (v0, v1, _kind) in enumerate(pieces):
+        stable = mg.stable_subintervals((p2[i], p1[i], p0[i]), model.steer_lag, 0.0, 1.0)
+        prev, bad_t = 0.0, []
+        for t0, t1 in stable:
+            if t0 > prev:
+                bad_t.append((prev, t0))
+            prev = t1
+        if prev < 1.0:
+            bad_t.append((prev, 1.0))
+        bad.extend((v0 + t0 * (v1 - v0), v0 + t1 * (v1 - v0)) for t0, t1 in bad_t)
+    return _merge(bad)
+
+
+def _merge(ranges, tol=1e-12):
+    out = []
+    for lo, hi in sorted((min(r), max(r)) for r in ranges):
+        if out and lo <= out[-1][1] + tol * max(1.0, abs(lo)):
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
+    return out
+
+
+def _golden(f, a, b, iters):
+    """Vectorised golden-section minimisation of ``f`` on brackets [a, b] (arrays)."""
+    c = b - _GOLD * (b - a)
+    d = a + _GOLD * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(iters):
+        left = fc < fd
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        c_new = np.where(left, b - _GOLD * (b - a), d)
+        d_new = np.where(left, c, a + _GOLD * (b - a))
+        x = np.where(left, c_new, d_new)
+        fx = f(x)
+        fc, fd = np.where(left, fx, fd), np.where(left, fc, fx)
+        c, d = c_new, d_new
+    take_c = fc <= fd
+    return np.where(take_c, fc, fd), np.where(take_c, c, d)
+
+
+def _finite(values):
+    return np.nan_to_num(np.asarray(values, dtype=float), nan=np.inf)
+
+
+def minimise_on_pieces(fn, pieces, samples=16, iters=24, refine=8, t_min=1e-3):
+    """Minimum of a vectorised scalar function of speed over the envelope pieces.
+
+    A sweep of ``samples`` points per piece, then golden-section refinement on the bracket
+    around the sampled minimum of the ``refine`` worst pieces.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(v) -> ndarray`` of the same shape (NaN counts as +inf).
+    pieces : list of (v_lo, v_hi, kind)
+    samples, iters, refine : int
+        Sweep size per piece, golden-section iterations, pieces refined.
+    t_min : float
+        Pieces that end at v = 0 are sampled from t_min of their length away from zero (the
+        envelope is open at 0).
+
+    Returns
+    -------
+    (float, float, int)
+        (worst value, speed where it occurs [m/s], index of the piece).
+    """
+    if not pieces:
+        return np.inf, np.nan, -1
+    v0 = np.array([p[0] for p in pieces], dtype=float)
+    v1 = np.array([p[1] for p in pieces], dtype=float)
+    at_zero = v1 == 0.0  # orient so that t = 0 is the end at zero speed, if any
+    start = np.where(at_zero, v1, v0)
+    end = np.where(at_zero, v0, v1)
+    lo_t = np.where(start == 0.0, t_min, 0.0)
+    t = np.linspace(0.0, 1.0, samples)
+    tt = lo_t[:, None] + t[None, :] * (1.0 - lo_t[:, None])
+    val = _finite(fn(start[:, None] + tt * (end - start)[:, None]))
+    rows = np.arange(len(pieces))
+    k = np.argmin(val, axis=1)
+    best, t_best = val[rows, k], tt[rows, k]
+    order = np.argsort(best, kind="stable")[: max(1, refine)]
+    a = tt[order, np.clip(k[order] - 1, 0, samples - 1)]
+    b = tt[order, np.clip(k[order] + 1, 0, samples - 1)]
+    s0, s1 = start[order], end[order]
+    f_ref, t_ref = _golden(lambda tv: _finite(fn(s0 + tv * (s1 - s0))), a, b, iters)
+    better = f_ref < best[order]
+    best[order] = np.where(better, f_ref, best[order])
+    t_best[order] = np.where(better, t_ref, t_best[order])
+    i = int(np.argmin(best))
+    return float(best[i]), float(start[i] + t_best[i] * (end[i] - start[i])), i
+
+
+def minimise_on_interval(fn, lo, hi, samples=9, iters=24):
+    """Minimum of ``fn`` over [lo, hi] for a batch of problems (sweep + golden section).
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(x) -> ndarray`` with x of shape (m, k): one row per problem.
+    lo, hi : array_like, shape (m,)
+        Bounds per problem.
+
+    Returns
+    -------
+    (ndarray (m,), ndarray (m,))
+        Minimum value and its argument per problem.
+    """
+    lo = np.atleast_1d(np.asarray(lo, dtype=float))
+    hi = np.atleast_1d(np.asarray(hi, dtype=float))
+    t = np.linspace(0.0, 1.0, samples)
+    x = lo[:, None] + t[None, :] * (hi - lo)[:, None]
+    val = _finite(fn(x))
+    rows = np.arange(lo.size)
+    k = np.argmin(val, axis=1)
+    best, xbest = val[rows, k], x[rows, k]
+    a = x[rows, np.clip(k - 1, 0, samples - 1)]
+    b = x[rows, np.clip(k + 1, 0, samples - 1)]
+    f_ref, x_ref = _golden(lambda xv: _finite(fn(xv[:, None]))[:, 0], a, b, iters)
+    better = f_ref < best
+    return np.where(better, f_ref, best), np.where(better, x_ref, xbest)
