@@ -1,0 +1,561 @@
+"""Reference paths: lines, arcs and clothoids chained with tangent continuity (SPEC §4.1, §4.3).
+
+Owns the :class:`Path` (arc-length parametrised, vectorised evaluation and projection), the
+segment builders (:func:`line`, :func:`arc`, :func:`clothoid`, :func:`chain`), the paper's
+validation track (:func:`paper_track`), the feasibility check against a robot
+(:func:`check_feasible`) and the ``tricycle-path/1`` file format (:func:`load_path`,
+:func:`path_to_file_dict`).
+
+Conventions (SPEC §4.1). A path is stored in its direction of *travel*: ``heading(s)`` is the
+direction of travel and ``curvature(s)`` = dθ/ds along it (> 0 turning left). ``reverse`` says
+that the vehicle travels it backwards, so the chassis-forward direction along the path is
+θ_p = heading + π, and "left" (lateral > 0) and the curvature κ of the guidance laws are
+taken relative to θ_p: :class:`Projection` gives both (``heading``/``curvature`` of travel,
+``theta_p``/``kappa`` and ``lateral`` in the chassis convention). Every segment has a
+curvature linear in arc length (0 for a line, ±1/R for an arc, from k0 to k1 for a
+clothoid); lines and arcs are evaluated in closed form, clothoids by composite
+Gauss–Legendre quadrature of the heading (pieces of ≤ 0.25 rad, error < 1e-13 m). Outside
+[0, length] the first and last segments are extended.
+
+File format::
+
+    {"schema": "tricycle-path/1", "guide_point": "C" | "O" (optional),
+     "start": {"x_m": 8.0, "y_m": 4.0, "heading_rad": 0.0}, "reverse": false,
+     "segments": [{"type": "arc", "radius_m": 1.24, "angle_rad": 1.5707963},
+                  {"type": "line", "length_m": 3.0},
+                  {"type": "clothoid", "length_m": 1.0, "k0_per_m": 0.0, "k1_per_m": 0.5}]}
+
+``angle_rad`` > 0 turns left (CCW) in the direction of travel.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant.angles import wrap_angle
+from plant.errors import TricycleInputError, input_error
+from plant.fileio import check_fields, load_json, require_number
+
+__all__ = [
+    "PATH_SCHEMA",
+    "CurvatureJump",
+    "Feasibility",
+    "Path",
+    "Projection",
+    "Segment",
+    "arc",
+    "chain",
+    "check_feasible",
+    "clothoid",
+    "line",
+    "load_path",
+    "paper_track",
+    "path_from_file_dict",
+    "path_to_file_dict",
+]
+
+PATH_SCHEMA = "tricycle-path/1"
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One piece of a path with curvature linear in arc length.
+
+    Parameters
+    ----------
+    kind : str
+        ``"line"``, ``"arc"`` or ``"clothoid"``.
+    length : float
+        Arc length [m], > 0.
+    k0, k1 : float
+        Curvature at the start and at the end [1/m] (> 0 turning left).
+    """
+
+    kind: str
+    length: float
+    k0: float
+    k1: float
+
+    def __post_init__(self):
+        require_number(self.length, self.kind, "length", lo=0.0, lo_open=True)
+        require_number(self.k0, self.kind, "k0")
+        require_number(self.k1, self.kind, "k1")
+
+
+def line(length):
+    """Straight segment of ``length`` [m]."""
+    return Segment("line", require_number(length, "line", "length", lo=0.0, lo_open=True), 0.0, 0.0)
+
+
+def arc(radius, angle):
+    """Circular arc of ``radius`` [m] turning by ``angle`` [rad] (> 0 left, CCW)."""
+    require_number(radius, "arc", "radius", lo=0.0, lo_open=True)
+    require_number(angle, "arc", "angle")
+    if angle == 0.0:
+        raise input_error("arc", "angle", angle, "a non-zero turning angle")
+    k = math.copysign(1.0 / radius, angle)
+    return Segment("arc", radius * abs(angle), k, k)
+
+
+def clothoid(length, k0, k1):
+    """Clothoid of ``length`` [m] whose curvature goes linearly from ``k0`` to ``k1`` [1/m]."""
+    src = "clothoid"
+    return Segment(
+        src,
+        require_number(length, src, "length", lo=0.0, lo_open=True),
+        require_number(k0, src, "k0"),
+        require_number(k1, src, "k1"),
+    )
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Projection of points on a path (arrays (K,)).
+
+    Parameters
+    ----------
+    s : ndarray
+        Arc length of the projection, clamped to [0, length] [m].
+    x, y : ndarray
+        Projected point [m].
+    heading, curvature : ndarray
+        Direction of travel [rad] and dθ/ds along it [1/m] at the projection.
+    theta_p, kappa : ndarray
+        Chassis-forward direction along the path and the curvature relative to it (SPEC
+        §4.1); equal to ``heading``/``curvature`` unless the path is reversed.
+    lateral : ndarray
+        Signed distance of the point from the path, > 0 to the left of θ_p [m] (beyond the
+        ends: from the tangent line at the end).
+    xi : ndarray or None
+        Heading error ξ = ψ − θ_p wrapped [rad], when ``psi`` was given.
+    """
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    curvature: np.ndarray
+    theta_p: np.ndarray
+    kappa: np.ndarray
+    lateral: np.ndarray
+    xi: np.ndarray | None = None
+
+
+class Path:
+    """A chain of segments from a start pose, with tangent continuity.
+
+    Parameters
+    ----------
+    start_xy : tuple of float
+        Start point [m].
+    start_heading : float
+        Direction of travel at the start [rad].
+    segments : sequence of Segment
+        The pieces, in the order travelled.
+    reverse : bool
+        The vehicle travels the path backwards (SPEC §4.1).
+    guide_point : str or None
+        ``"C"`` or ``"O"``: the point the path is meant for (documentation and checks).
+    """
+
+    def __init__(self, start_xy, start_heading, segments, reverse=False, guide_point=None):
+        segments = tuple(segments)
+        if not segments:
+            raise input_error("Path", "segments", [], "at least one segment")
+        if guide_point not in (None, "C", "O"):
+            raise input_error("Path", "guide_point", guide_point, "'C' or 'O'")
+        x0 = require_number(float(start_xy[0]), "Path", "start x")
+        y0 = require_number(float(start_xy[1]), "Path", "start y")
+        th0 = require_number(float(start_heading), "Path", "start heading")
+        self.segments = segments
+        self.reverse = bool(reverse)
+        self.guide_point = guide_point
+        self.start_xy = (x0, y0)
+        self.start_heading = th0
+        n = len(segments)
+        self._len = np.array([s.length for s in segments])
+        self._s0 = np.concatenate([[0.0], np.cumsum(self._len)])
+        self._k0 = np.array([s.k0 for s in segments])
+        self._dk = np.array([(s.k1 - s.k0) / s.length for s in segments])
+        self._x0, self._y0, self._th0 = np.empty(n), np.empty(n), np.empty(n)
+        x, y, th = x0, y0, th0
+        for i in range(n):
+            self._x0[i], self._y0[i], self._th0[i] = x, y, th
+            xe, ye, the = self._local(
+                np.array([i]), np.array([self._len[i]]), np.array([x]), np.array([y]),
+                np.array([th]),
+            )  # fmt: skip
+            x, y, th = float(xe[0]), float(ye[0]), float(the[0])
+        self._end = (x, y, th)
+        self.length = float(self._s0[-1])
+        step = min(0.02, self.length / 50.0)
+        self._grid_s = np.linspace(0.0, self.length, max(51, math.ceil(self.length / step) + 1))
+        self._grid_x, self._grid_y = self.point(self._grid_s)
+
+    def __repr__(self):
+        kinds = ", ".join(f"{s.kind} {s.length:.3g} m" for s in self.segments)
+        return f"Path(length={self.length:.4g} m, reverse={self.reverse}, [{kinds}])"
+
+    # -- evaluation -----------------------------------------------------------------------
+    def _local(self, idx, u, x0, y0, th0):
+        k0, dk = self._k0[idx], self._dk[idx]
+        th = th0 + k0 * u + 0.5 * dk * u * u
+        x = np.empty_like(u)
+        y = np.empty_like(u)
+        flat = dk == 0.0
+        if np.any(flat):
+            uf, kf, tf = u[flat], k0[flat], th0[flat]
+            chord = uf * np.sinc(kf * uf / (2.0 * np.pi))
+            x[flat] = x0[flat] + chord * np.cos(tf + 0.5 * kf * uf)
+            y[flat] = y0[flat] + chord * np.sin(tf + 0.5 * kf * uf)
+        cl = ~flat
+        if np.any(cl):
+            uc, kc, dc, tc = u[cl], k0[cl], dk[cl], th0[cl]
+            turn = np.abs(kc * uc) + 0.5 * np.abs(dc) * uc * uc
+            pieces = max(1, math.ceil(float(np.max(turn)) / 0.25))
+            # nodes: (K, pieces, 10) over [0, u]
+            a = np.arange(pieces)[None, :, None] / pieces
+            b = 0.5 * (_GL_X[None, None, :] + 1.0) / pieces
+            w = (0.5 * _GL_W / pieces)[None, None, :]
+            sn = (a + b) * uc[:, None, None]
+            thn = tc[:, None, None] + kc[:, None, None] * sn + 0.5 * dc[:, None, None] * sn**2
+            x[cl] = x0[cl] + uc * np.sum(w * np.cos(thn), axis=(1, 2))
+            y[cl] = y0[cl] + uc * np.sum(w * np.sin(thn), axis=(1, 2))
+        return x, y, th
+
+    def _locate(self, s):
+        s = np.asarray(s, dtype=float)
+        idx = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self.segments) - 1)
+        return s, idx, s - self._s0[idx]
+
+    def point(self, s):
+        """Point at arc length ``s`` [m] -> ``(x, y)`` [m] (vectorised)."""
+        s, idx, u = self._locate(s)
+        shape = s.shape
+        idx, u = idx.reshape(-1), u.reshape(-1)
+        x, y, _ = self._local(idx, u, self._x0[idx], self._y0[idx], self._th0[idx])
+        return x.reshape(shape), y.reshape(shape)
+
+    def heading(self, s):
+        """Direction of travel at ``s`` [rad], wrapped to [−π, π)."""
+        _, idx, u = self._locate(s)
+        return wrap_angle(self._th0[idx] + self._k0[idx] * u + 0.5 * self._dk[idx] * u * u)
+
+    def curvature(self, s):
+        """Curvature dθ/ds in the direction of travel at ``s`` [1/m] (> 0 turning left)."""
+        _, idx, u = self._locate(s)
+        return self._k0[idx] + self._dk[idx] * u
+
+    @property
+    def end_pose(self):
+        """End point and direction of travel ``(x [m], y [m], heading [rad])``."""
+        return self._end[0], self._end[1], float(wrap_angle(self._end[2]))
+
+    def curvature_jumps(self):
+        """Curvature discontinuities at the junctions: list of ``(s, k_before, k_after)``."""
+        out = []
+        for i in range(1, len(self.segments)):
+            kb, ka = self.segments[i - 1].k1, self.segments[i].k0
+            if not math.isclose(kb, ka, rel_tol=1e-9, abs_tol=1e-12):
+                out.append((float(self._s0[i]), kb, ka))
+        return out
+
+    # -- projection -----------------------------------------------------------------------
+    def project(self, x, y, s_hint=None, psi=None, window=0.5):
+        """Project points on the path (vectorised).
+
+        Parameters
+        ----------
+        x, y : array_like (K,)
+            Points, normally the guide point [m].
+        s_hint : array_like (K,), optional
+            Previous projection: search only within ±``window`` of it (a tracking
+            controller passes its last ``s``; avoids jumping between nearby branches).
+        psi : array_like (K,), optional
+            Chassis headings [rad], to get the heading error ``xi``.
+        window : float
+            Half-width of the search around ``s_hint`` [m].
+
+        Returns
+        -------
+        Projection
+        """
+        px = np.atleast_1d(np.asarray(x, dtype=float))
+        py = np.atleast_1d(np.asarray(y, dtype=float))
+        px, py = np.broadcast_arrays(px, py)
+        if s_hint is None:
+            d2 = (self._grid_x[None, :] - px[:, None]) ** 2 + (
+                self._grid_y[None, :] - py[:, None]
+            ) ** 2
+            s = self._grid_s[np.argmin(d2, axis=1)]
+        else:
+            hint = np.broadcast_to(np.asarray(s_hint, dtype=float), px.shape)
+            offs = np.linspace(-window, window, 51)
+            cand = np.clip(hint[:, None] + offs[None, :], 0.0, self.length)
+            cx, cy = self.point(cand)
+            s = cand[
+                np.arange(px.shape[0]),
+                np.argmin((cx - px[:, None]) ** 2 + (cy - py[:, None]) ** 2, axis=1),
+            ]
+        for _ in range(6):  # Newton on (P(s) - X)·T(s) = 0
+            qx, qy = self.point(s)
+            th = self.heading(s)
+            k = self.curvature(s)
+            c, sn = np.cos(th), np.sin(th)
+            dx, dy = qx - px, qy - py
+            f = dx * c + dy * sn
+            fp = 1.0 + k * (-dx * sn + dy * c)
+            fp = np.where(fp > 0.2, fp, 0.2)
+            s = np.clip(s - f / fp, 0.0, self.length)
+        qx, qy = self.point(s)
+        th = self.heading(s)
+        k = self.curvature(s)
+        lat = np.cos(th) * (py - qy) - np.sin(th) * (px - qx)
+        if self.reverse:
+            theta_p, kappa, lat = wrap_angle(th + math.pi), -k, -lat
+        else:
+            theta_p, kappa = th, k
+        xi = None if psi is None else wrap_angle(np.asarray(psi, dtype=float) - theta_p)
+        return Projection(s, qx, qy, th, k, theta_p, kappa, lat, xi)
+
+
+def chain(start_xy, start_heading, segments, reverse=False, guide_point=None):
+    """Chain ``segments`` from a start point and direction of travel (see :class:`Path`)."""
+    return Path(start_xy, start_heading, segments, reverse=reverse, guide_point=guide_point)
+
+
+def paper_track(start_xy=(8.0, 4.0), start_heading=0.0, radius=1.24, straight=3.0, reverse=False):
+    """The paper's validation track for guide point C (SPEC §8).
+
+    An arc of ``radius`` [m] turning a quarter turn to the left, then ``straight`` [m]. The
+    default start puts it inside the default lab (``plant/data/lab_map.json``).
+
+    Returns
+    -------
+    Path
+    """
+    return Path(
+        start_xy,
+        start_heading,
+        (arc(radius, math.pi / 2), line(straight)),
+        reverse=reverse,
+        guide_point="C",
+    )
+
+
+@dataclass(frozen=True)
+class CurvatureJump:
+    """A curvature discontinuity at a junction, as a steering demand.
+
+    Parameters
+    ----------
+    s : float
+        Arc length of the junction [m].
+    kappa_before, kappa_after : float
+        Curvature of travel on each side [1/m].
+    gamma_jump : float
+        Jump of the steering reference γ_ref for the path's guide point [rad].
+    min_time : float
+        Shortest time the steering needs for it at ``steer_rate_max`` [s].
+    """
+
+    s: float
+    kappa_before: float
+    kappa_after: float
+    gamma_jump: float
+    min_time: float
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """Result of :func:`check_feasible`.
+
+    Parameters
+    ----------
+    guide_point : str
+        ``"C"`` or ``"O"``.
+    max_curvature : float
+        Largest |κ| on the path [1/m].
+    min_radius : float
+        Smallest radius the robot can follow with that guide point [m].
+    jumps : tuple of CurvatureJump
+        Curvature discontinuities (for O guidance each is a γ_ref jump that needs a clothoid).
+    """
+
+    guide_point: str
+    max_curvature: float
+    min_radius: float
+    jumps: tuple
+
+    @property
+    def ok(self):
+        """True when there is no unreported steering jump for O guidance."""
+        return not (self.guide_point == "O" and self.jumps)
+
+
+def _gamma_ref(kappa, wheelbase, guide_point):
+    if guide_point == "C":
+        return math.asin(max(-1.0, min(1.0, wheelbase * kappa)))
+    return math.atan(wheelbase * kappa)
+
+
+def check_feasible(path, robot, guide_point=None, strict=False):
+    """Check a path against the robot's steering limit (SPEC §4.3).
+
+    A C-guided arc needs R > L / sin γ_max, an O-guided one R > L / tan γ_max. Curvature
+    jumps between segments are reported as steering-reference jumps; for O guidance they
+    are an error when ``strict``.
+
+    Parameters
+    ----------
+    path : Path
+    robot : Robot
+    guide_point : str, optional
+        ``"C"`` or ``"O"``; default the path's own, else ``"C"``.
+    strict : bool
+        Raise on an O-guided curvature jump (a line–arc junction without a clothoid).
+
+    Returns
+    -------
+    Feasibility
+
+    Raises
+    ------
+    TricycleInputError
+        A segment too tight for γ_max (the message gives the minimum radius), or a jump
+        when ``strict``.
+    """
+    gp = guide_point or path.guide_point or "C"
+    if gp not in ("C", "O"):
+        raise input_error("check_feasible", "guide_point", gp, "'C' or 'O'")
+    lw = robot.wheelbase
+    if gp == "C":
+        r_min = lw / math.sin(robot.steer_max)
+    else:
+        r_min = lw / math.tan(robot.steer_max)
+    kmax, worst = 0.0, None
+    for i, seg in enumerate(path.segments):
+        k = max(abs(seg.k0), abs(seg.k1))
+        if k > kmax:
+            kmax, worst = k, i
+    if kmax * r_min >= 1.0:
+        seg = path.segments[worst]
+        raise TricycleInputError(
+            f"path segment {worst} ({seg.kind}): radius {1.0 / kmax:.4g} m is too tight for "
+            f"guide point {gp}: the minimum radius is {r_min:.4g} m (L = {lw} m, "
+            f"steer_max = {math.degrees(robot.steer_max):.4g} deg)",
+            source="path",
+            field=f"segments[{worst}]",
+            value=1.0 / kmax,
+        )
+    jumps = []
+    for s, kb, ka in path.curvature_jumps():
+        dg = _gamma_ref(ka, lw, gp) - _gamma_ref(kb, lw, gp)
+        jumps.append(CurvatureJump(s, kb, ka, dg, abs(dg) / robot.steer_rate_max))
+    if strict and gp == "O" and jumps:
+        j = jumps[0]
+        raise TricycleInputError(
+            f"path: O-guided curvature jump at s = {j.s:.4g} m ({j.kappa_before:.4g} -> "
+            f"{j.kappa_after:.4g} 1/m): the steering reference jumps by "
+            f"{math.degrees(j.gamma_jump):.3g} deg; insert a clothoid transition",
+            source="path",
+            field="segments",
+            value=j.s,
+        )
+    return Feasibility(gp, kmax, r_min, tuple(jumps))
+
+
+# -- files -----------------------------------------------------------------------------------
+def _segment_from(obj, source, where):
+    if not isinstance(obj, dict) or "type" not in obj:
+        raise input_error(source, where, obj, "a segment object with a 'type'")
+    kind = obj["type"]
+    if kind == "line":
+        check_fields(obj, source, required=("type", "length_m"), where=where)
+        return line(
+            require_number(obj["length_m"], source, f"{where}.length_m", lo=0, lo_open=True)
+        )
+    if kind == "arc":
+        check_fields(obj, source, required=("type", "radius_m", "angle_rad"), where=where)
+        r = require_number(obj["radius_m"], source, f"{where}.radius_m", lo=0, lo_open=True)
+        a = require_number(obj["angle_rad"], source, f"{where}.angle_rad")
+        if a == 0.0:
+            raise input_error(source, f"{where}.angle_rad", a, "a non-zero turning angle")
+        return arc(r, a)
+    if kind == "clothoid":
+        check_fields(
+            obj, source, required=("type", "length_m", "k0_per_m", "k1_per_m"), where=where
+        )
+        return clothoid(
+            require_number(obj["length_m"], source, f"{where}.length_m", lo=0, lo_open=True),
+            require_number(obj["k0_per_m"], source, f"{where}.k0_per_m"),
+            require_number(obj["k1_per_m"], source, f"{where}.k1_per_m"),
+        )
+    raise input_error(source, f"{where}.type", kind, "'line', 'arc' or 'clothoid'")
+
+
+def path_from_file_dict(obj, source="path"):
+    """Build a :class:`Path` from a ``tricycle-path/1`` object (already parsed JSON)."""
+    check_fields(
+        obj,
+        source,
+        required=("schema", "start", "segments"),
+        optional=("reverse", "guide_point", "_comment"),
+    )
+    st = obj["start"]
+    check_fields(st, source, required=("x_m", "y_m", "heading_rad"), where="start")
+    segs = obj["segments"]
+    if not isinstance(segs, list) or not segs:
+        raise input_error(source, "segments", segs, "a non-empty list of segments")
+    reverse = obj.get("reverse", False)
+    if not isinstance(reverse, bool):
+        raise input_error(source, "reverse", reverse, "true or false")
+    gp = obj.get("guide_point")
+    if gp not in (None, "C", "O"):
+        raise input_error(source, "guide_point", gp, "'C' or 'O'")
+    return Path(
+        (
+            require_number(st["x_m"], source, "start.x_m"),
+            require_number(st["y_m"], source, "start.y_m"),
+        ),
+        require_number(st["heading_rad"], source, "start.heading_rad"),
+        [_segment_from(s, source, f"segments[{i}]") for i, s in enumerate(segs)],
+        reverse=reverse,
+        guide_point=gp,
+    )
+
+
+def load_path(path):
+    """Load a ``tricycle-path/1`` file.
+
+    Raises
+    ------
+    TricycleInputError
+        Unreadable file, bad JSON or schema, missing/unknown fields, bad values.
+    """
+    return path_from_file_dict(load_json(path, PATH_SCHEMA), str(path))
+
+
+def path_to_file_dict(p):
+    """A :class:`Path` as a ``tricycle-path/1`` JSON object."""
+    segs = []
+    for s in p.segments:
+        if s.kind == "line":
+            segs.append({"type": "line", "length_m": s.length})
+        elif s.kind == "arc":
+            segs.append({"type": "arc", "radius_m": 1.0 / abs(s.k0), "angle_rad": s.length * s.k0})
+        else:
+            segs.append(
+                {"type": "clothoid", "length_m": s.length, "k0_per_m": s.k0, "k1_per_m": s.k1}
+            )
+    out = {
+        "schema": PATH_SCHEMA,
+        "start": {"x_m": p.start_xy[0], "y_m": p.start_xy[1], "heading_rad": p.start_heading},
+        "reverse": p.reverse,
+        "segments": segs,
+    }
+    if p.guide_point is not None:
+        out["guide_point"] = p.guide_point
+    return out

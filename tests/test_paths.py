@@ -1,0 +1,176 @@
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
+
+from plant.errors import TricycleInputError
+from plant.fileio import dumps_json
+from plant.paths import (
+    arc,
+    chain,
+    check_feasible,
+    clothoid,
+    line,
+    load_path,
+    paper_track,
+    path_to_file_dict,
+)
+from plant.robot import default_robot
+
+S_ARC = 1.24 * math.pi / 2
+
+
+def _paper_closed_form(s):
+    s = np.asarray(s, dtype=float)
+    a = np.minimum(s, S_ARC) / 1.24
+    x = np.where(s < S_ARC, 8.0 + 1.24 * np.sin(a), 9.24)
+    y = np.where(s < S_ARC, 5.24 - 1.24 * np.cos(a), 5.24 + (s - S_ARC))
+    return x, y
+
+
+def test_paper_track_closed_form():
+    p = paper_track()
+    assert math.isclose(p.length, S_ARC + 3.0)
+    s = np.linspace(0, p.length, 777)
+    x, y = p.point(s)
+    xe, ye = _paper_closed_form(s)
+    np.testing.assert_allclose(x, xe, atol=1e-12)
+    np.testing.assert_allclose(y, ye, atol=1e-12)
+    np.testing.assert_allclose(p.curvature(s), np.where(s < S_ARC, 1 / 1.24, 0.0))
+    assert np.allclose(p.end_pose, (9.24, 8.24, math.pi / 2))
+
+
+def test_clothoid_against_quadrature_and_derivatives():
+    th0, k0, k1, length = 0.3, -0.2, 1.7, 4.0
+    p = chain((1.0, 2.0), th0, [clothoid(length, k0, k1)])
+    dk = (k1 - k0) / length
+    for s in (0.5, 1.7, 4.0):
+        xe = 1.0 + quad(lambda u: math.cos(th0 + k0 * u + 0.5 * dk * u * u), 0, s, epsabs=1e-14)[0]
+        ye = 2.0 + quad(lambda u: math.sin(th0 + k0 * u + 0.5 * dk * u * u), 0, s, epsabs=1e-14)[0]
+        x, y = p.point(s)
+        assert abs(x - xe) < 1e-12 and abs(y - ye) < 1e-12
+    # tangent = direction of travel, dθ/ds = curvature (finite differences)
+    s = np.linspace(0.01, 3.99, 50)
+    e = 1e-6
+    (xa, ya), (xb, yb) = p.point(s - e), p.point(s + e)
+    np.testing.assert_allclose(np.arctan2(yb - ya, xb - xa), p.heading(s), atol=1e-8)
+    np.testing.assert_allclose(
+        (np.unwrap(p.heading(s + e)) - np.unwrap(p.heading(s - e))) / (2 * e),
+        p.curvature(s),
+        atol=1e-6,
+    )
+
+
+def test_constant_clothoid_equals_arc_and_chain_is_tangent_continuous():
+    a = chain((0, 0), 1.0, [clothoid(2.0, 0.5, 0.5)])
+    b = chain((0, 0), 1.0, [arc(2.0, 1.0)])
+    np.testing.assert_allclose(
+        a.point(np.linspace(0, 2, 9)), b.point(np.linspace(0, 2, 9)), atol=1e-12
+    )
+    p = chain((0, 0), 0.0, [line(1.0), clothoid(1.0, 0.0, 0.8), arc(1.25, -1.0), line(2.0)])
+    for s0 in p._s0[1:-1]:
+        xa, ya = p.point(s0 - 1e-7)
+        xb, yb = p.point(s0 + 1e-7)
+        assert math.hypot(xb - xa, yb - ya) < 3e-7  # continuous position
+        assert abs(math.remainder(p.heading(s0 - 1e-9) - p.heading(s0 + 1e-9), 2 * math.pi)) < 1e-8
+    assert p.curvature_jumps()[0][0] == pytest.approx(2.0)  # clothoid end 0.8 -> arc -0.8
+
+
+@settings(max_examples=100, deadline=None)
+@given(s=st.floats(0.0, S_ARC + 3.0), off=st.floats(-0.5, 0.5))
+def test_projection_against_brute_force(s, off):
+    p = paper_track()
+    x, y = p.point(s)
+    h = p.heading(s)
+    qx, qy = x - off * math.sin(h), y + off * math.cos(h)  # `off` to the left of travel
+    pr = p.project(qx, qy)
+    dense = np.linspace(0, p.length, 200001)
+    dx, dy = _paper_closed_form(dense)
+    dmin = np.min(np.hypot(dx - qx, dy - qy))
+    # as close as the dense search (whose samples are 2.5e-5 m apart), never worse
+    assert abs(pr.lateral[0]) <= dmin + 1e-9
+    assert dmin - abs(pr.lateral[0]) < 1.3e-5
+    if 0 < s < p.length and abs(off) > 1e-9:
+        assert pr.lateral[0] == pytest.approx(off, abs=1e-9)
+        assert pr.s[0] == pytest.approx(s, abs=1e-8)
+    # the hint-based projection agrees
+    ph = p.project(qx, qy, s_hint=min(p.length, s + 0.3))
+    assert ph.s[0] == pytest.approx(pr.s[0], abs=1e-8)
+
+
+def test_reverse_conventions():
+    fwd = paper_track()
+    rev = paper_track(reverse=True)
+    s = np.array([0.5, 1.0, 3.0])
+    x, y = fwd.point(s)
+    h = fwd.heading(s)
+    qx, qy = x - 0.1 * np.sin(h), y + 0.1 * np.cos(h)  # 0.1 m left of travel
+    a = fwd.project(qx, qy, psi=h)
+    b = rev.project(qx, qy, psi=h + math.pi)  # chassis pointing against travel
+    np.testing.assert_allclose(a.lateral, 0.1, atol=1e-9)
+    np.testing.assert_allclose(b.lateral, -0.1, atol=1e-9)  # left of θ_p is right of travel
+    np.testing.assert_allclose(np.sin(b.theta_p - h - math.pi), 0, atol=1e-12)
+    np.testing.assert_allclose(b.kappa, -a.kappa)
+    np.testing.assert_allclose(b.xi, 0, atol=1e-12)
+    np.testing.assert_allclose(a.xi, 0, atol=1e-12)
+
+
+def test_feasibility():
+    robot = default_robot()  # L = 1, γ_max = 85°
+    rep = check_feasible(paper_track(), robot)
+    assert rep.guide_point == "C" and rep.min_radius == pytest.approx(
+        1 / math.sin(math.radians(85))
+    )
+    with pytest.raises(TricycleInputError, match=r"minimum radius is 1\.004 m"):
+        check_feasible(chain((0, 0), 0, [arc(1.0, 1.0)]), robot, "C")
+    assert check_feasible(chain((0, 0), 0, [arc(0.1, 1.0)]), robot, "O").ok
+    with pytest.raises(TricycleInputError, match=r"0\.08749"):
+        check_feasible(chain((0, 0), 0, [arc(0.08, 1.0)]), robot, "O")
+    # O-guided line–arc junction: reported, and an error when strict
+    p = chain((0, 0), 0, [line(1.0), arc(2.0, 1.0), line(1.0)], guide_point="O")
+    rep = check_feasible(p, robot)
+    assert not rep.ok and len(rep.jumps) == 2
+    assert rep.jumps[0].gamma_jump == pytest.approx(math.atan(1.0 / 2.0))
+    assert rep.jumps[0].min_time == pytest.approx(math.atan(0.5) / math.radians(60))
+    with pytest.raises(TricycleInputError, match="clothoid"):
+        check_feasible(p, robot, strict=True)
+    smooth = chain(
+        (0, 0),
+        0,
+        [line(1.0), clothoid(1.0, 0, 0.5), arc(2.0, 0.5), clothoid(1, 0.5, 0)],
+        guide_point="O",
+    )
+    assert check_feasible(smooth, robot, strict=True).ok
+    tight = replace(robot, steer_max=math.radians(30))
+    with pytest.raises(TricycleInputError, match="too tight"):
+        check_feasible(paper_track(), tight)
+
+
+def test_file_round_trip_and_errors(tmp_path):
+    p = chain((1, 2), 0.5, [line(1.0), clothoid(1.0, 0, 0.5), arc(2.0, -0.7)], reverse=True)
+    f = tmp_path / "p.json"
+    f.write_text(dumps_json(path_to_file_dict(p)))
+    q = load_path(f)
+    s = np.linspace(0, p.length, 20)
+    np.testing.assert_allclose(q.point(s), p.point(s), atol=1e-12)
+    assert q.reverse
+    bad = path_to_file_dict(p)
+    bad["segments"][2]["type"] = "spiral"
+    f.write_text(json.dumps(bad))
+    with pytest.raises(TricycleInputError, match=r"segments\[2\].type"):
+        load_path(f)
+    bad = path_to_file_dict(p)
+    bad["segments"][0]["length_m"] = -1
+    f.write_text(json.dumps(bad))
+    with pytest.raises(TricycleInputError, match=r"segments\[0\].length_m"):
+        load_path(f)
+    bad = path_to_file_dict(p)
+    bad["start"]["heading_deg"] = 3
+    f.write_text(json.dumps(bad))
+    with pytest.raises(TricycleInputError, match="unknown field"):
+        load_path(f)
