@@ -553,31 +553,17 @@ def resolve_scenario(name_or_path):
 
 
 def steer_reference(kappa, guide_point, wheelbase):
-    """Steady-arc steering reference γ_ref for curvature κ (chassis-forward convention).
+    """Steady-arc steering reference γ_ref [rad] for curvature κ [1/m] (chassis-forward sign).
 
-    C guided: sin γ_ref = L κ; O guided: tan γ_ref = L κ (SPEC §4.3).
-
-    Parameters
-    ----------
-    kappa : float or ndarray
-        Signed curvature relative to the chassis-forward direction [1/m].
-    guide_point : str
-    wheelbase : float
-        [m].
-
-    Returns
-    -------
-    ndarray
-        γ_ref [rad] (NaN where infeasible for C).
+    Thin wrapper of :func:`design.curvature.arc_reference` (C: sin γ_ref = L κ; O: tan γ_ref =
+    L κ).
     """
-    k = np.asarray(kappa, float) * wheelbase
-    if guide_point == "C":
-        with np.errstate(invalid="ignore"):
-            return np.where(np.abs(k) <= 1.0, np.arcsin(np.clip(k, -1.0, 1.0)), np.nan)
-    return np.arctan(k)
+    from design.curvature import arc_reference
+
+    return arc_reference(kappa, wheelbase, guide_point)[0]
 
 
-def _chain(paths_mod, spec, start, heading):
+def _chain(paths_mod, spec, start, heading, guide_point):
     segs = []
     for seg in spec.segments:
         if seg[0] == "line":
@@ -586,7 +572,7 @@ def _chain(paths_mod, spec, start, heading):
             segs.append(paths_mod.arc(seg[1], seg[2]))
         else:
             segs.append(paths_mod.clothoid(seg[1], seg[2], seg[3]))
-    return paths_mod.chain(start, heading, segs, reverse=spec.reverse)
+    return paths_mod.chain(start, heading, segs, reverse=spec.reverse, guide_point=guide_point)
 
 
 def _chassis_heading(path, s):
@@ -626,7 +612,7 @@ def build_paths(scenario, robot):
         if spec.start is None:
             prev, prev_leg = built[-1], scenario.legs[i - 1]
             s_end = prev.length
-            xe, ye = (float(np.asarray(c).reshape(-1)[0]) for c in prev.point(np.asarray([s_end])))
+            xe, ye, _ = prev.end_pose
             th = _chassis_heading(prev, s_end)
             g = float(steer_reference(_kappa_fwd(prev, s_end), prev_leg.guide_point, L))
             if prev_leg.guide_point == "C":
@@ -643,8 +629,8 @@ def build_paths(scenario, robot):
         else:
             start, heading = spec.start, spec.heading
         try:
-            path = _chain(paths_mod, spec, start, heading)
-            paths_mod.check_feasible(path, robot, leg.guide_point)
+            path = _chain(paths_mod, spec, start, heading, leg.guide_point)
+            paths_mod.check_feasible(path, robot, leg.guide_point, strict=True)
         except TricycleInputError as exc:
             raise TricycleInputError(f"{scenario.source}: legs[{i}].path: {exc}") from None
         built.append(path)
