@@ -1,0 +1,554 @@
+"""Gain tables over speed: tuning, the schedule rule, and the strict ``tricycle-gains/1`` format.
+
+Owns :class:`GainTable` (one law variant, one mode, gains and closed-loop poles per speed),
+:func:`tune` (pole placement over a speed list, mode rules), :meth:`GainTable.schedule` (the
+SPEC §10 schedule rule, the same as the C header of :mod:`design.export` and ``check``), the
+JSON form (:meth:`GainTable.to_dict`, :func:`gain_table_from_dict`, :func:`load_gain_table`)
+and :func:`require_matching_wheelbase`.
+
+Modes (SPEC §1, §4): **cruise** = guide point C, v > 0 (v ≥ 0 in the distance domain), general
+law (default variant (12), whose error signals ε_C and ξ both come from the pose, so the
+steering encoder enters only through c γ) or simple law (default (20), the paper's); (22) is the
+simple law written in ε_O and is accepted in cruise too. **manoeuvre** = guide point O, general
+law (11), forward and reverse (b takes the sign of v).
+
+Schedule rule: gains are linear in v between neighbouring entries of the same direction, never
+across v = 0; beyond the last entry of a direction, and between zero and the entry nearest
+zero, the nearest entry's gains are held. Entries with v = 0 belong to both directions; a
+measured v = 0 uses the forward side. When a direction has no entries at all, the entry nearest
+zero (of the other direction) is held. A NaN speed gives NaN gains.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from design.derivation import LAWS, guide_point_of, law_of
+from design.placement import DOMAINS, closed_loop_poles, place, validate_poles
+from plant.errors import input_error
+from plant.fileio import check_fields, load_json, require_number
+
+__all__ = [
+    "DEFAULT_VARIANT",
+    "GAINS_SCHEMA",
+    "MODES",
+    "MODE_VARIANTS",
+    "GainTable",
+    "gain_table_from_dict",
+    "load_gain_table",
+    "require_matching_wheelbase",
+    "schedule_arrays",
+    "tune",
+]
+
+GAINS_SCHEMA = "tricycle-gains/1"
+MODES = ("cruise", "manoeuvre")
+MODE_VARIANTS = {"cruise": ("12", "13", "20", "21", "22"), "manoeuvre": ("11",)}
+DEFAULT_VARIANT = {("cruise", "general"): "12", ("cruise", "simple"): "20"}
+DEFAULT_VARIANT[("manoeuvre", "general")] = "11"
+POLE_UNITS = {"time": "1/s", "distance": "1/m"}
+_DESIGN_KEYS = ("unit", "poles", "zeta", "wn", "real_ratio", "settling")
+_ZERO_DYNAMICS = (
+    "v > 0 for the simple law (in reverse its zero-dynamics pole −v/L is unstable whatever "
+    "a, b; use the general law in manoeuvre mode)"
+)
+
+
+def schedule_arrays(speeds, values, query):
+    """The SPEC §10 schedule rule on one gain array (vectorised; the C header's twin).
+
+    Parameters
+    ----------
+    speeds : ndarray, shape (n,)
+        Table speeds, sorted ascending, unique [m/s].
+    values : ndarray, shape (n,)
+        Gain at each speed.
+    query : float or array_like
+        Measured speeds [m/s].
+
+    Returns
+    -------
+    ndarray
+        Scheduled gain, shape of ``query``.
+    """
+    xs = np.asarray(speeds, dtype=float)
+    ys = np.asarray(values, dtype=float)
+    q = np.asarray(query, dtype=float)
+    out = np.full(q.shape, np.nan)
+    n = xs.size
+    first_fwd = int(np.searchsorted(xs, 0.0, side="left"))  # first index with speed >= 0
+    last_rev = int(np.searchsorted(xs, 0.0, side="right")) - 1  # last index with speed <= 0
+    sides = (
+        (q >= 0, (first_fwd, n - 1) if first_fwd < n else (0, n - 1)),
+        (q < 0, (0, last_rev) if last_rev >= 0 else (0, n - 1)),
+    )
+    for mask, (lo, hi) in sides:
+        if not np.any(mask):
+            continue
+        x, y, qq = xs[lo : hi + 1], ys[lo : hi + 1], q[mask]
+        if x.size == 1:
+            out[mask] = y[0]
+            continue
+        j = np.clip(np.searchsorted(x, qq, side="right") - 1, 0, x.size - 2)
+        t = (qq - x[j]) / (x[j + 1] - x[j])
+        val = y[j] + t * (y[j + 1] - y[j])
+        val = np.where(qq <= x[0], y[0], np.where(qq >= x[-1], y[-1], val))
+        out[mask] = val
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class GainTable:
+    """Gains of one law variant over speed, with the closed-loop poles at every entry.
+
+    Parameters
+    ----------
+    mode : str
+        ``"cruise"`` or ``"manoeuvre"``.
+    law : str
+        ``"general"`` or ``"simple"``.
+    variant : str
+        The paper's equation the gains are written for (``"11"`` … ``"22"``).
+    guide_point : str
+        ``"C"`` or ``"O"``.
+    guide_offset : float
+        Distance ℓ of the guide point from O [m] (0 for O, L for C).
+    wheelbase : float
+        Controller wheelbase L [m].
+    pole_domain : str
+        ``"time"`` (poles in 1/s) or ``"distance"`` (poles in 1/m) of the design.
+    design : dict
+        The pole specification as given (JSON-ready), with ``unit`` and resolved ``poles``.
+    speeds : ndarray, shape (n,)
+        Sorted ascending, unique [m/s].
+    a, b : ndarray, shape (n,)
+        Gains.
+    c : ndarray, shape (n,) or None
+        Third gain; ``None`` for the simple law.
+    poles : ndarray of complex, shape (n, 3)
+        Closed-loop poles at each speed [1/s], whatever the design domain (the simple law's
+        zero-dynamics pole −v/L included).
+    """
+
+    mode: str
+    law: str
+    variant: str
+    guide_point: str
+    guide_offset: float
+    wheelbase: float
+    pole_domain: str
+    design: dict = field(repr=False)
+    speeds: np.ndarray = field(repr=False)
+    a: np.ndarray = field(repr=False)
+    b: np.ndarray = field(repr=False)
+    c: np.ndarray | None = field(repr=False)
+    poles: np.ndarray = field(repr=False)
+
+    def __len__(self):
+        return int(np.asarray(self.speeds).size)
+
+    def schedule(self, speed):
+        """Gains at measured speeds by the SPEC §10 schedule rule (vectorised).
+
+        Parameters
+        ----------
+        speed : float or array_like
+            Measured speed [m/s].
+
+        Returns
+        -------
+        a, b : ndarray
+            Shape of ``speed``.
+        c : ndarray or None
+            ``None`` for the simple law.
+        """
+        a = schedule_arrays(self.speeds, self.a, speed)
+        b = schedule_arrays(self.speeds, self.b, speed)
+        c = None if self.c is None else schedule_arrays(self.speeds, self.c, speed)
+        return a, b, c
+
+    def to_dict(self):
+        """The table as a ``tricycle-gains/1`` JSON object."""
+        entries = []
+        for i, v in enumerate(np.asarray(self.speeds, dtype=float)):
+            entries.append(
+                {
+                    "speed_mps": float(v),
+                    "a": float(self.a[i]),
+                    "b": float(self.b[i]),
+                    "c": None if self.c is None else float(self.c[i]),
+                    "poles": [{"re": float(p.real), "im": float(p.imag)} for p in self.poles[i]],
+                }
+            )
+        return {
+            "schema": GAINS_SCHEMA,
+            "mode": self.mode,
+            "law": self.law,
+            "variant": self.variant,
+            "guide_point": self.guide_point,
+            "guide_offset_m": float(self.guide_offset),
+            "wheelbase_m": float(self.wheelbase),
+            "pole_domain": self.pole_domain,
+            "design": self.design,
+            "entries": entries,
+        }
+
+
+def _resolve_variant(mode, law, variant, source):
+    if mode not in MODES:
+        raise input_error(source, "mode", mode, "'cruise' or 'manoeuvre'")
+    if law is None:
+        law = "general" if variant is None else law_of(variant)
+    if law not in ("general", "simple"):
+        raise input_error(source, "law", law, "'general' or 'simple'")
+    if mode == "manoeuvre" and law == "simple":
+        raise input_error(
+            source,
+            "law",
+            law,
+            "the general law in manoeuvre mode (reverse "
+            "travel: the simple law's zero-dynamics pole −v/L is unstable for "
+            "v < 0 whatever a, b)",
+        )
+    if variant is None:
+        variant = DEFAULT_VARIANT[(mode, law)]
+    variant = str(variant)
+    if variant not in LAWS:
+        raise input_error(source, "variant", variant, f"one of {', '.join(LAWS)}")
+    if law_of(variant) != law:
+        raise input_error(source, "variant", variant, f"a variant of the {law} law")
+    if variant not in MODE_VARIANTS[mode]:
+        raise input_error(
+            source, "variant", variant, f"one of {', '.join(MODE_VARIANTS[mode])} in {mode} mode"
+        )
+    return law, variant
+
+
+def _check_speeds(mode, law, domain, speeds, source, field_name="speeds"):
+    v = np.asarray(speeds, dtype=float).reshape(-1)
+    if v.size == 0:
+        raise input_error(source, field_name, [], "at least one speed")
+    if not np.all(np.isfinite(v)):
+        raise input_error(source, field_name, float(v[~np.isfinite(v)][0]), "finite speeds [m/s]")
+    if domain == "time" and np.any(v == 0):
+        raise input_error(
+            source,
+            field_name,
+            0.0,
+            "no v = 0 in the time domain (a ∝ 1/v², b ∝ "
+            "1/v are undefined there): use --domain distance, or leave v = 0 out",
+        )
+    if law == "simple" and np.any(v < 0):
+        raise input_error(source, field_name, float(np.min(v)), _ZERO_DYNAMICS)
+    if mode == "cruise" and np.any(v < 0):
+        raise input_error(
+            source,
+            field_name,
+            float(np.min(v)),
+            "speeds v > 0 in cruise mode (drive wheel ahead; reverse travel is manoeuvre mode)",
+        )
+    return v
+
+
+def tune(
+    mode,
+    law,
+    variant,
+    poles,
+    speeds,
+    robot_or_wheelbase,
+    domain="time",
+    *,
+    design=None,
+    source=None,
+):
+    """Tune a gain table by pole placement at every speed.
+
+    Parameters
+    ----------
+    mode : str
+        ``"cruise"`` or ``"manoeuvre"``.
+    law : str or None
+        ``"general"`` or ``"simple"``; ``None`` = the variant's law, or general.
+    variant : str or None
+        ``None`` = the mode's default ((12) / (20) in cruise, (11) in manoeuvre).
+    poles : sequence of complex
+        Requested poles in the domain's unit (see :func:`design.placement.place`).
+    speeds : array_like
+        Speeds [m/s]; sorted into ascending order, duplicates refused.
+    robot_or_wheelbase : plant.robot.Robot or float
+        The robot (its ``wheelbase`` is used) or the wheelbase L [m].
+    domain : {"time", "distance"}
+        Unit of the poles: 1/s or 1/m (s = |v| μ).
+    design : dict, optional
+        The specification as given, recorded in the table (``unit`` and the resolved
+        ``poles`` are added).
+    source : str, optional
+        For error messages.
+
+    Returns
+    -------
+    GainTable
+    """
+    law, variant = _resolve_variant(mode, law, variant, source)
+    if domain not in DOMAINS:
+        raise input_error(source, "domain", domain, "'time' or 'distance'")
+    wheelbase = getattr(robot_or_wheelbase, "wheelbase", robot_or_wheelbase)
+    wheelbase = require_number(wheelbase, source or "robot", "wheelbase", lo=0.0, lo_open=True)
+    p = validate_poles(law, poles, source=source)
+    v = _check_speeds(mode, law, domain, speeds, source)
+    order = np.argsort(v, kind="stable")
+    v = v[order]
+    dup = np.nonzero(np.diff(v) == 0)[0]
+    if dup.size:
+        raise input_error(source, "speeds", float(v[dup[0]]), "distinct speeds (duplicate)")
+    a, b, c = place(variant, p, v, wheelbase, domain, source=source)
+    cl = closed_loop_poles(variant, a, b, c, v, wheelbase)
+    spec = dict(design or {})
+    spec["unit"] = POLE_UNITS[domain]
+    spec["poles"] = [{"re": float(x.real), "im": float(x.imag)} for x in p]
+    guide = guide_point_of(variant)
+    return GainTable(
+        mode=mode,
+        law=law,
+        variant=variant,
+        guide_point=guide,
+        guide_offset=wheelbase if guide == "C" else 0.0,
+        wheelbase=wheelbase,
+        pole_domain=domain,
+        design=spec,
+        speeds=v,
+        a=a,
+        b=b,
+        c=c,
+        poles=cl,
+    )
+
+
+def _choice(obj, source, name, choices):
+    value = obj[name]
+    if value not in choices:
+        raise input_error(source, name, value, " or ".join(repr(c) for c in choices))
+    return value
+
+
+def _check_design(design, source, domain, law):
+    check_fields(design, source, optional=_DESIGN_KEYS, where="design")
+    unit = design.get("unit")
+    if unit is not None and unit != POLE_UNITS[domain]:
+        raise input_error(
+            source, "design.unit", unit, f"{POLE_UNITS[domain]!r} (pole_domain is {domain!r})"
+        )
+    for key in ("zeta", "wn", "real_ratio", "settling"):
+        if key in design and design[key] is not None:
+            require_number(design[key], source, f"design.{key}", lo=0.0, lo_open=True)
+    if "poles" in design:
+        p = _pole_list(design["poles"], source, "design.poles")
+        validate_poles(law, p, source=source, field="design.poles")
+    return design
+
+
+def _pole_list(items, source, where):
+    if not isinstance(items, list) or not items:
+        raise input_error(source, where, items, 'a non-empty list of {"re": .., "im": ..}')
+    out = []
+    for k, item in enumerate(items):
+        check_fields(item, source, required=("re", "im"), where=f"{where}[{k}]")
+        re = require_number(item["re"], source, f"{where}[{k}].re")
+        im = require_number(item["im"], source, f"{where}[{k}].im")
+        out.append(complex(re, im))
+    return out
+
+
+def gain_table_from_dict(obj, source):
+    """Build a :class:`GainTable` from a ``tricycle-gains/1`` object, validating everything.
+
+    Checks: schema and fields (no missing or unknown key, also inside ``design`` and every
+    entry); mode / law / variant / guide point / guide offset consistency; wheelbase > 0;
+    entries non-empty, sorted by speed, no duplicate speed; every number finite; v = 0 only in
+    the distance domain (where all gains must be 0); sign rules: general law a > 0, c > 0, b of
+    the sign of v; simple law v ≥ 0, a > 0, b > 0, c null; cruise v ≥ 0; three poles per entry.
+
+    Parameters
+    ----------
+    obj : dict
+        Parsed JSON.
+    source : str
+        File name for messages.
+
+    Returns
+    -------
+    GainTable
+
+    Raises
+    ------
+    TricycleInputError
+        Naming the file, the field and the value.
+    """
+    required = (
+        "schema",
+        "mode",
+        "law",
+        "variant",
+        "guide_point",
+        "guide_offset_m",
+        "wheelbase_m",
+        "pole_domain",
+        "design",
+        "entries",
+    )
+    check_fields(obj, source, required=required, optional=("_comment",))
+    if obj["schema"] != GAINS_SCHEMA:
+        raise input_error(source, "schema", obj["schema"], repr(GAINS_SCHEMA))
+    mode = _choice(obj, source, "mode", MODES)
+    law = _choice(obj, source, "law", ("general", "simple"))
+    variant = _choice(obj, source, "variant", tuple(LAWS))
+    if law_of(variant) != law:
+        raise input_error(source, "variant", variant, f"a variant of the {law} law")
+    if variant not in MODE_VARIANTS[mode]:
+        raise input_error(
+            source, "variant", variant, f"one of {', '.join(MODE_VARIANTS[mode])} in {mode} mode"
+        )
+    guide = _choice(obj, source, "guide_point", ("C", "O"))
+    if guide != guide_point_of(variant):
+        raise input_error(
+            source, "guide_point", guide, f"{guide_point_of(variant)!r} for variant ({variant})"
+        )
+    wheelbase = require_number(obj["wheelbase_m"], source, "wheelbase_m", lo=0.0, lo_open=True)
+    offset = require_number(obj["guide_offset_m"], source, "guide_offset_m")
+    want = wheelbase if guide == "C" else 0.0
+    if abs(offset - want) > 1e-9 * wheelbase:
+        raise input_error(
+            source,
+            "guide_offset_m",
+            offset,
+            f"{want:g} (guide point {guide}, wheelbase_m = {wheelbase:g})",
+        )
+    domain = _choice(obj, source, "pole_domain", DOMAINS)
+    design = obj["design"]
+    _check_design(design, source, domain, law)
+    entries = obj["entries"]
+    if not isinstance(entries, list) or not entries:
+        raise input_error(source, "entries", entries, "a non-empty list of entries")
+    n = len(entries)
+    speeds, a, b = np.empty(n), np.empty(n), np.empty(n)
+    c = np.empty(n) if law == "general" else None
+    poles = np.empty((n, 3), dtype=complex)
+    for i, e in enumerate(entries):
+        where = f"entries[{i}]"
+        check_fields(e, source, required=("speed_mps", "a", "b", "c", "poles"), where=where)
+        v = require_number(e["speed_mps"], source, f"{where}.speed_mps")
+        if i and v <= speeds[i - 1]:
+            what = (
+                "a distinct speed (duplicate)"
+                if v == speeds[i - 1]
+                else (f"entries sorted by speed (previous speed_mps = {speeds[i - 1]:g})")
+            )
+            raise input_error(source, f"{where}.speed_mps", v, what)
+        speeds[i] = v
+        a[i] = require_number(e["a"], source, f"{where}.a")
+        b[i] = require_number(e["b"], source, f"{where}.b")
+        if law == "simple":
+            if e["c"] is not None:
+                raise input_error(source, f"{where}.c", e["c"], "null for the simple law")
+        else:
+            c[i] = require_number(e["c"], source, f"{where}.c")
+        p = _pole_list(e["poles"], source, f"{where}.poles")
+        if len(p) != 3:
+            raise input_error(source, f"{where}.poles", len(p), "3 closed-loop poles")
+        poles[i] = p
+        _sign_rules(source, where, mode, law, domain, v, a[i], b[i], None if c is None else c[i])
+    return GainTable(
+        mode=mode,
+        law=law,
+        variant=variant,
+        guide_point=guide,
+        guide_offset=offset,
+        wheelbase=wheelbase,
+        pole_domain=domain,
+        design=design,
+        speeds=speeds,
+        a=a,
+        b=b,
+        c=c,
+        poles=poles,
+    )
+
+
+def _sign_rules(source, where, mode, law, domain, v, a, b, c):
+    if v == 0:
+        if domain == "time":
+            raise input_error(
+                source,
+                f"{where}.speed_mps",
+                v,
+                "v ≠ 0 in the time domain (gains "
+                "are undefined at v = 0; only distance-domain tables have v = 0)",
+            )
+        for name, g in (("a", a), ("b", b), ("c", c)):
+            if g is not None and g != 0:
+                raise input_error(
+                    source,
+                    f"{where}.{name}",
+                    g,
+                    "0 at v = 0 (distance-domain gains vanish at standstill)",
+                )
+        return
+    if law == "simple" and v < 0:
+        raise input_error(source, f"{where}.speed_mps", v, _ZERO_DYNAMICS)
+    if mode == "cruise" and v < 0:
+        raise input_error(source, f"{where}.speed_mps", v, "v > 0 in cruise mode")
+    if a <= 0:
+        raise input_error(source, f"{where}.a", a, "a > 0 (Routh–Hurwitz (18)/(19))")
+    if law == "simple":
+        if b <= 0:
+            raise input_error(source, f"{where}.b", b, "b > 0 for the simple law")
+        return
+    if c <= 0:
+        raise input_error(source, f"{where}.c", c, "c > 0 (Routh–Hurwitz (18)/(19))")
+    if v > 0 and b <= 0:
+        raise input_error(source, f"{where}.b", b, f"b > 0 at v = {v:g} > 0 ((18))")
+    if v < 0 and b >= 0:
+        raise input_error(source, f"{where}.b", b, f"b < 0 at v = {v:g} < 0 ((19))")
+
+
+def load_gain_table(path):
+    """Load and validate a ``tricycle-gains/1`` file (see :func:`gain_table_from_dict`).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    GainTable
+    """
+    src = str(path)
+    if Path(path).suffix.lower() != ".json":
+        raise input_error(src, None, Path(path).suffix, "a .json gain table (tricycle-gains/1)")
+    return gain_table_from_dict(load_json(path, GAINS_SCHEMA), src)
+
+
+def require_matching_wheelbase(table, robot, source, *, rel_tol=1e-9):
+    """Refuse a table tuned for another wheelbase than the robot's (SPEC §10).
+
+    Parameters
+    ----------
+    table : GainTable
+    robot : plant.robot.Robot or float
+        The robot or its wheelbase [m].
+    source : str
+        The table's file name, for the message.
+    rel_tol : float
+        Relative tolerance.
+    """
+    wb = float(getattr(robot, "wheelbase", robot))
+    if abs(table.wheelbase - wb) > rel_tol * max(abs(wb), abs(table.wheelbase)):
+        raise input_error(
+            source,
+            "wheelbase_m",
+            table.wheelbase,
+            f"the robot's wheelbase {wb:g} m (the gains a, b and ε_C depend on L; "
+            "re-tune for this robot)",
+        )
