@@ -1,0 +1,176 @@
+"""The error model of a simulation: odometry and goniometer errors bundled (SPEC §9).
+
+Owns :class:`ErrorModel` (an :class:`~plant.odometry.OdometryErrors` and a
+:class:`~plant.goniometer.LaserErrors`), the ideal model (exact odometry, point reflectors,
+no jitter, no missed or spurious detections: only the head encoder's quantisation, which is
+always on), the embedded default of SPEC §9 (``plant/data/errors_default.json``) and the
+``tricycle-errors/1`` file format::
+
+    {"schema": "tricycle-errors/1", "base": "ideal" | "default" (optional, default "ideal"),
+     "odometry": {"traction_scale", "traction_scale_sigma", "traction_noise_sigma",
+                  "traction_bias_mps", "traction_quantum_mps", "steer_bias_deg",
+                  "steer_bias_sigma_deg", "steer_noise_sigma_deg", "steer_quantum_deg"},
+     "laser": {"survey_sigma_m", "bearing_jitter_rad", "time_jitter_s", "mounting_yaw_deg",
+               "reflector_width_m", "detection": "leading" | "centroid",
+               "miss_probability", "spurious_rate_hz"}}
+
+Every field is optional; a field left out takes the value of ``base`` (so ``"base":
+"default"`` plus ``"laser": {"miss_probability": 0.05}`` is the default model with missed
+detections). Unknown fields are errors (usually typos).
+"""
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+
+from plant.errors import input_error
+from plant.fileio import check_fields, load_json, require_number
+from plant.goniometer import DETECTION_MODES, LaserErrors
+from plant.odometry import OdometryErrors
+
+__all__ = [
+    "ERRORS_SCHEMA",
+    "ErrorModel",
+    "default_error_model",
+    "ideal_error_model",
+    "load_error_model",
+]
+
+ERRORS_SCHEMA = "tricycle-errors/1"
+
+# file field -> (dataclass field, factory from file units to SI)
+_DEG = math.radians
+_ODO = {
+    "traction_scale": ("traction_scale", float),
+    "traction_scale_sigma": ("traction_scale_sigma", float),
+    "traction_noise_sigma": ("traction_noise_sigma", float),
+    "traction_bias_mps": ("traction_bias", float),
+    "traction_quantum_mps": ("traction_quantum", float),
+    "steer_bias_deg": ("steer_bias", _DEG),
+    "steer_bias_sigma_deg": ("steer_bias_sigma", _DEG),
+    "steer_noise_sigma_deg": ("steer_noise_sigma", _DEG),
+    "steer_quantum_deg": ("steer_quantum", _DEG),
+}
+_LASER = {
+    "survey_sigma_m": ("survey_sigma", float),
+    "bearing_jitter_rad": ("bearing_jitter", float),
+    "time_jitter_s": ("time_jitter", float),
+    "mounting_yaw_deg": ("mounting_yaw", _DEG),
+    "reflector_width_m": ("reflector_width", float),
+    "miss_probability": ("miss_probability", float),
+    "spurious_rate_hz": ("spurious_rate", float),
+}
+_SIGNED = {"traction_scale", "traction_bias_mps", "steer_bias_deg", "mounting_yaw_deg"}
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    """Odometry and goniometer errors of a simulation.
+
+    Parameters
+    ----------
+    odometry : OdometryErrors
+    laser : LaserErrors
+    name : str
+        Where the model came from (``"ideal"``, ``"default"`` or a file name).
+    """
+
+    odometry: OdometryErrors = field(default_factory=OdometryErrors)
+    laser: LaserErrors = field(default_factory=LaserErrors)
+    name: str = "ideal"
+
+    def to_file_dict(self):
+        """The model as a ``tricycle-errors/1`` object (file units)."""
+        odo = {}
+        for key, (attr, conv) in _ODO.items():
+            val = getattr(self.odometry, attr)
+            odo[key] = math.degrees(val) if conv is _DEG else val
+        las = {}
+        for key, (attr, conv) in _LASER.items():
+            val = getattr(self.laser, attr)
+            las[key] = math.degrees(val) if conv is _DEG else val
+        las["detection"] = self.laser.detection
+        return {"schema": ERRORS_SCHEMA, "odometry": odo, "laser": las}
+
+
+def ideal_error_model():
+    """Exact odometry and an ideal goniometer apart from its encoder quantisation."""
+    return ErrorModel()
+
+
+def _section(obj, source, name, table, base, extra=()):
+    if obj is None:
+        return base
+    check_fields(obj, source, optional=(*table, *extra), where=name)
+    changes = {}
+    for key, (attr, conv) in table.items():
+        if key in obj:
+            lo = None if key in _SIGNED else 0.0
+            hi = 1.0 if key == "miss_probability" else None
+            val = require_number(obj[key], source, f"{name}.{key}", lo=lo, hi=hi)
+            changes[attr] = conv(val)
+    if "detection" in extra and "detection" in obj:
+        if obj["detection"] not in DETECTION_MODES:
+            raise input_error(
+                source, f"{name}.detection", obj["detection"], " or ".join(DETECTION_MODES)
+            )
+        changes["detection"] = obj["detection"]
+    return replace(base, **changes)
+
+
+def _from_file_dict(obj, source):
+    check_fields(
+        obj,
+        source,
+        required=("schema",),
+        optional=("base", "odometry", "laser", "_comment"),
+    )
+    base_name = obj.get("base", "ideal")
+    if base_name == "ideal":
+        base = ideal_error_model()
+    elif base_name == "default":
+        base = default_error_model()
+    else:
+        raise input_error(source, "base", base_name, "'ideal' or 'default'")
+    odo = _section(obj.get("odometry"), source, "odometry", _ODO, base.odometry)
+    las = _section(obj.get("laser"), source, "laser", _LASER, base.laser, extra=("detection",))
+    return ErrorModel(odo, las, name=source)
+
+
+def default_error_model():
+    """The embedded default error model of SPEC §9.
+
+    Returns
+    -------
+    ErrorModel
+    """
+    name = "plant/data/errors_default.json"
+    text = resources.files("plant").joinpath("data/errors_default.json").read_text("utf-8")
+    obj = load_json(name, ERRORS_SCHEMA, text=text)
+    model = _from_file_dict(obj, name)
+    return replace(model, name="default")
+
+
+def load_error_model(path=None):
+    """Load an error model.
+
+    Parameters
+    ----------
+    path : str or Path or None
+        ``None`` or ``"ideal"``: the ideal model; ``"default"``: SPEC §9; otherwise a
+        ``tricycle-errors/1`` file.
+
+    Returns
+    -------
+    ErrorModel
+
+    Raises
+    ------
+    TricycleInputError
+        Unreadable file, bad JSON or schema, unknown field, value out of range.
+    """
+    if path is None or str(path) == "ideal":
+        return ideal_error_model()
+    if str(path) == "default":
+        return default_error_model()
+    return _from_file_dict(load_json(path, ERRORS_SCHEMA), str(path))

@@ -1,0 +1,166 @@
+import csv
+import json
+import math
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from plant.error_model import (
+    _LASER,
+    _ODO,
+    default_error_model,
+    ideal_error_model,
+    load_error_model,
+)
+from plant.errors import TricycleInputError
+from plant.goniometer import LaserErrors
+from plant.maps import default_lab_map
+from plant.odometry import OdometryErrors
+from plant.robot import default_robot
+from plant.simulate import read_inputs_csv, simulate
+from validation.cli import main
+
+HEADER = "t_s,v_mps,gamma_rate_radps\n"
+
+
+def _inputs(tmp_path, body, name="in.csv"):
+    p = tmp_path / name
+    p.write_text(HEADER + body)
+    return p
+
+
+def _read(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], rows[1:]
+
+
+def test_default_error_model_is_spec_section_9():
+    m = default_error_model()
+    assert m.laser.survey_sigma == 0.001 and m.laser.bearing_jitter == 0.05e-3
+    assert m.odometry.traction_scale_sigma == 0.003 and m.odometry.traction_noise_sigma == 0.005
+    assert math.isclose(m.odometry.steer_bias_sigma, math.radians(0.1))
+    assert math.isclose(m.odometry.steer_noise_sigma, math.radians(0.02))
+    assert m.laser.mounting_yaw == 0 and m.laser.reflector_width == 0
+    assert m.laser.miss_probability == 0 and m.laser.spurious_rate == 0
+    assert ideal_error_model().odometry.exact and load_error_model(None) == ideal_error_model()
+
+
+def test_error_file_tables_cover_every_field():
+    assert {a for a, _ in _ODO.values()} == {f.name for f in fields(OdometryErrors)}
+    assert {a for a, _ in _LASER.values()} | {"detection"} == {f.name for f in fields(LaserErrors)}
+
+
+def test_error_file_base_and_errors(tmp_path):
+    p = tmp_path / "e.json"
+    laser = {"miss_probability": 0.1, "detection": "centroid"}
+    p.write_text(json.dumps({"schema": "tricycle-errors/1", "base": "default", "laser": laser}))
+    m = load_error_model(p)
+    assert m.laser.miss_probability == 0.1 and m.laser.detection == "centroid"
+    assert m.laser.survey_sigma == 0.001  # from the base
+    p.write_text(json.dumps({"schema": "tricycle-errors/1", "laser": {"miss_prob": 0.1}}))
+    with pytest.raises(TricycleInputError, match=r"unknown field 'laser\.miss_prob'"):
+        load_error_model(p)
+    p.write_text(
+        json.dumps({"schema": "tricycle-errors/1", "odometry": {"steer_noise_sigma_deg": -1}})
+    )
+    with pytest.raises(TricycleInputError, match="steer_noise_sigma_deg"):
+        load_error_model(p)
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("t,v,u\n0,0,0\n1,0,0\n", "line 1"),
+        (HEADER + "0,0.2,0\n1,abc,0\n", "line 3: field 'v_mps': got 'abc'"),
+        (HEADER + "0,0.2,0\n1,0.2,nan\n", "line 3: field 'gamma_rate_radps'"),
+        (HEADER + "0,0.2,0\n2,0.2,0\n1,0.2,0\n", "line 4: field 't_s'"),
+        (HEADER + "0.5,0.2,0\n2,0.2,0\n", "line 2: field 't_s'"),
+        (HEADER + "0,0.2,0\n1,0.2\n", "line 3"),
+        (HEADER + "0,0.2,0\n", "at least 2"),
+    ],
+)
+def test_bad_inputs_are_refused_with_line_and_column(tmp_path, text, needle):
+    p = tmp_path / "bad.csv"
+    p.write_text(text)
+    with pytest.raises(TricycleInputError, match=needle) as exc:
+        read_inputs_csv(p)
+    assert "bad.csv" in str(exc.value)
+
+
+def test_open_loop_matches_closed_form_and_odometry_is_exact(tmp_path):
+    robot = default_robot()  # accel 0.5 m/s², servo lag 0.05 s
+    cmds = read_inputs_csv(_inputs(tmp_path, "0,0.5,0\n3,0.5,0\n"))
+    g0 = 0.4
+    log = simulate(robot, default_lab_map(), cmds, (8.0, 4.0, 0.2, g0))
+    assert log.t[-1] == pytest.approx(3.0) and log.x.shape == (151, 1)
+    # distance of C: 1 s ramp at 0.5 m/s², then 2 s at 0.5 m/s; constant γ: closed-form circle
+    dist = 0.5 * 0.5 * 1.0**2 + 0.5 * 2.0
+    r = 1.0 / math.tan(g0)
+    phi = dist * math.sin(g0) / 1.0
+    cx, cy = 8.0 - r * math.sin(0.2), 4.0 + r * math.cos(0.2)
+    assert log.x[-1, 0] == pytest.approx(cx + r * math.sin(0.2 + phi), abs=1e-10)
+    assert log.y[-1, 0] == pytest.approx(cy - r * math.cos(0.2 + phi), abs=1e-10)
+    np.testing.assert_array_equal(log.v_meas, log.v)
+    np.testing.assert_array_equal(log.gamma_meas, log.gamma)
+
+
+def test_cli_writes_logs_that_agree_with_an_independent_bearing(tmp_path):
+    p = _inputs(tmp_path, "0,0,0\n1,0,0\n")
+    out = tmp_path / "out"
+    assert main(["simulate", "--inputs", str(p), "--initial", "9,6,0.3,0", "--out", str(out)]) == 0
+    head, truth = _read(out / "truth.csv")
+    assert head == ["t_s", "x_m", "y_m", "psi_rad", "gamma_rad", "v_mps"] and len(truth) == 51
+    head, odo = _read(out / "odometry.csv")
+    assert head == ["t_s", "v_mps", "gamma_rad"] and len(odo) == 51
+    head, det = _read(out / "detections.csv")
+    assert head == ["t_s", "bearing_rad", "reflector_id"]
+    assert len(det) == 64  # 8 reflectors, 8 revolutions, standing still
+    assert not (out / "errors_drawn.json").exists()
+    m, robot = default_lab_map(), default_robot()
+    px, py = 9 + 0.8 * math.cos(0.3), 6 + 0.8 * math.sin(0.3)
+    res = robot.encoder_resolution
+    for t_s, bearing, rid in det:
+        x, y = m.xy[m.index(rid)]
+        true = math.atan2(y - py, x - px) - 0.3
+        expected = math.floor((true % (2 * math.pi)) / res) * res
+        assert abs(float(bearing) - expected) < 1e-12, (t_s, rid)
+
+
+def test_cli_errors_default_writes_drawn_values(tmp_path):
+    p = _inputs(tmp_path, "0,0.3,0\n0.5,0.3,0.2\n1,0.3,0\n")
+    out = tmp_path / "out"
+    args = ["simulate", "--inputs", str(p), "--initial", "8,4,0,0", "--out", str(out)]
+    assert main([*args, "--errors", "default", "--seed", "5"]) == 0
+    drawn = json.loads((out / "errors_drawn.json").read_text())
+    run = drawn["runs"][0]
+    assert drawn["seed"] == 5 and drawn["errors"]["laser"]["survey_sigma_m"] == 0.001
+    assert len(run["reflectors_true"]) == 8 and abs(run["traction_scale"]) < 0.02
+    _, truth = _read(out / "truth.csv")
+    _, odo = _read(out / "odometry.csv")
+    v_true = np.array([float(r[5]) for r in truth])
+    v_meas = np.array([float(r[1]) for r in odo])
+    assert np.any(v_meas != v_true) and np.allclose(v_meas, v_true, atol=0.02)
+    # the same seed gives the same logs; a rerun without errors removes the stale draws
+    first = (out / "detections.csv").read_text()
+    assert main([*args, "--errors", "default", "--seed", "5"]) == 0
+    assert (out / "detections.csv").read_text() == first
+    assert main(args) == 0 and not (out / "errors_drawn.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "body", "needle"),
+    [
+        (["--initial", "1,2,3"], "0,0,0\n1,0,0\n", "--initial"),
+        (["--initial", "1,2,0,1.6"], "0,0,0\n1,0,0\n", "GAMMA"),
+        (["--initial", "1,2,0,0"], "0,0,0\n1,x,0\n", "line 3"),
+        (["--initial", "1,2,0,0", "--errors", "nofile.json"], "0,0,0\n1,0,0\n", "nofile"),
+    ],
+)
+def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, capsys, extra, body, needle):
+    p = _inputs(tmp_path, body)
+    out = tmp_path / "out"
+    assert main(["simulate", "--inputs", str(p), "--out", str(out), *extra]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists()
