@@ -52,6 +52,7 @@ __all__ = [
     "arc_reference",
     "arc_reference_symbolic",
     "frenet_rates",
+    "gains_for_arc",
     "pole_shift",
     "replace_poles",
     "simple_feedforward",
@@ -64,7 +65,7 @@ __all__ = [
 
 _GENERAL = ("11", "12", "13")
 _SIMPLE = ("20", "21", "22")
-_GUIDE = {"11": "O", "12": "C", "13": "C", "20": "C", "21": "C", "22": "C"}
+_GUIDE = {"11": "O", "12": "C", "13": "C", "20": "C", "21": "C", "22": "O"}
 
 
 @functools.lru_cache(maxsize=1)
@@ -232,7 +233,8 @@ def arc_law(variant, *, exact=False):
     point ((12), (13) with the ``b − a L`` and ``c − b + a L`` coefficients; (13) uses
     ``ξ_r − ξ_r,ref``). Simple law (20)–(22) (guide C): the straight-line law plus
     :func:`simple_feedforward_symbolic`; ``exact`` uses ``(v/L) sin γ`` for the ``(v/L) γ``
-    term, and for (22) ``ε_O = ε_C − L sin ξ`` (exact) or ``ε_C − L ξ`` (linear).
+    term. (22) guides O (as in :mod:`design.derivation`): ``−a ε_O − (b + aL)(ξ − ξ_ref)
+    − b (γ − γ_ref) − (v/L)(g(γ) − g(γ_ref))`` with the O references and g = sin or identity.
 
     Parameters
     ----------
@@ -263,8 +265,16 @@ def arc_law(variant, *, exact=False):
         elif variant == "21":
             law = -a * eps - b * xi - b * gamma - v / L * g
         else:
-            eps_o = eps - L * (sp.sin(xi) if exact else xi)
-            law = -a * eps_o - (b + a * L) * xi - b * gamma - v / L * g
+            # (22) guides O (design.derivation.guide_point_of): on an arc it tracks the O
+            # references of SPEC §4.3 (ξ_ref = 0, tan γ_ref = κ L) instead of a feedforward.
+            g_ref, x_ref = arc_reference_symbolic("O")
+            g_of = (lambda x: sp.sin(x)) if exact else (lambda x: x)
+            return (
+                -a * eps
+                - (b + a * L) * (xi - x_ref)
+                - b * (gamma - g_ref)
+                - v / L * (g_of(gamma) - g_of(g_ref))
+            )
         return law + ff
     raise input_error("design.curvature", "variant", variant, "one of 11, 12, 13, 20, 21, 22")
 
@@ -309,8 +319,8 @@ class ArcModel:
 def arc_closed_loop(variant, *, exact=False):
     """Derive the closed loop about a steady arc and its κ-dependent polynomial.
 
-    For the simple law the equilibrium ``ε_C = 0`` exists only with ``exact=True``; with the
-    linear variant use :func:`simple_law_arc_equilibrium` (numeric) instead.
+    For the simple law (20), (21) the equilibrium ``ε_C = 0`` exists only with ``exact=True``;
+    with the linear variant use :func:`simple_law_arc_equilibrium` (numeric) instead.
 
     Parameters
     ----------
@@ -326,7 +336,7 @@ def arc_closed_loop(variant, *, exact=False):
     TricycleInputError
         Simple law with ``exact=False`` (no closed-form equilibrium on an arc).
     """
-    if variant in _SIMPLE and not exact:
+    if variant in ("20", "21") and not exact:
         raise input_error(
             "arc_closed_loop",
             "exact",
@@ -386,6 +396,7 @@ def arc_coefficients(variant, a, b, c, v, wheelbase, kappa, *, exact=True):
         ``[1, c2, c1, c0]``.
     """
     fn = _coefficient_function(variant, bool(exact) if variant in _SIMPLE else False)
+    # (the general law has no exact variant: its law has no trigonometric term)
     c = 0.0 if variant in _SIMPLE else _c_or_nan(c)
     arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (a, b, c, v, kappa)))
     out = [
@@ -522,17 +533,52 @@ def replace_poles(variant, poles, v, wheelbase, kappa, domain="time"):
             ]
         )
     )
+    return _solve_gains(variant, np.moveaxis(coeffs, 0, -1), v, wheelbase, kappa)
+
+
+def _solve_gains(variant, coeffs, v, wheelbase, kappa):
+    """Solve the κ-dependent coefficients (..., 3) = [c2, c1, c0] for (a, b, c)."""
     fn = _replacement_function(variant)
+    v = np.asarray(v, dtype=float)
     kappa = np.asarray(kappa, dtype=float)
-    shape = np.broadcast_shapes(v.shape, kappa.shape)
+    shape = np.broadcast_shapes(v.shape, kappa.shape, coeffs.shape[:-1])
     m_flat, r = fn(np.broadcast_to(v, shape), float(wheelbase), np.broadcast_to(kappa, shape))
     m = np.stack([np.broadcast_to(np.asarray(x, dtype=float), shape) for x in m_flat], axis=-1)
     m = m.reshape((*shape, 3, 3))
-    rhs = np.stack(
-        [np.broadcast_to(np.asarray(x, dtype=float), shape) for x in r], axis=-1
-    ) + np.moveaxis(np.broadcast_to(coeffs, (3, *shape)), 0, -1)
+    rhs = np.stack([np.broadcast_to(np.asarray(x, dtype=float), shape) for x in r], axis=-1)
+    rhs = rhs + np.broadcast_to(coeffs, (*shape, 3))
     x = np.linalg.solve(m, rhs[..., None])[..., 0]
     return x[..., 0], x[..., 1], x[..., 2]
+
+
+def gains_for_arc(variant, a, b, c, v, wheelbase, kappa):
+    """General-law gains that keep, about an arc κ, the straight-line poles of (a, b, c).
+
+    The curvature compensation of the gain schedule: the straight-line design's polynomial
+    ``s³ + c s² + (b v/L) s + a v²/L`` is re-placed on the κ-dependent polynomial of
+    :func:`arc_closed_loop` (a linear solve, vectorised).
+
+    Parameters
+    ----------
+    variant : {"11", "12", "13"}
+    a, b, c : array_like
+        Straight-line gains at speed v.
+    v : array_like
+        Speed [m/s] (non-zero).
+    wheelbase : float
+        L [m].
+    kappa : array_like
+        Curvature (chassis-forward convention) [1/m].
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(a', b', c')``.
+    """
+    if variant not in _GENERAL:
+        raise input_error("gains_for_arc", "variant", variant, "a general-law variant")
+    d = straight_coefficients(variant, a, b, c, v, wheelbase)[..., 1:]
+    return _solve_gains(variant, d, v, wheelbase, kappa)
 
 
 def simple_law_arc_equilibrium(kappa, a, v, wheelbase):

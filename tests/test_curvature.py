@@ -177,6 +177,11 @@ def _law(variant, a, b, c, v, kappa):
     if variant in ("12", "13"):
         g0 = math.asin(kappa * L)
         return lambda e, x, g: -a * e - (b - a * L) * (x + g0) - c * (g - g0)
+    if variant == "22":  # guide O, O references, exact compensation
+        g0 = math.atan(kappa * L)
+        return lambda e, x, g: (
+            -a * e - (b + a * L) * x - b * (g - g0) - v / L * (math.sin(g) - math.sin(g0))
+        )
     return lambda e, x, g: (
         -a * e - b * (x + g) - v / L * math.sin(g) + kappa * v * math.cos(x + g) / (1 - kappa * e)
     )
@@ -191,11 +196,15 @@ def _law(variant, a, b, c, v, kappa):
         ("12", 0.6, 1 / 1.24),
         ("13", 1.0, -0.5),
         ("20", 0.2, 1 / 1.24),
+        ("22", 0.5, 0.7),
         ("20", 0.8, -0.4),
     ],
 )
 def test_arc_poles_match_geometric_closed_loop(variant, v, kappa):
-    if variant.startswith("2"):
+    if variant == "22":
+        a, b, c = 10.0, 2.0, None
+        err0, l = np.array([0.0, 0.0, math.atan(kappa * L)]), 0.0
+    elif variant.startswith("2"):
         a, b, c = 10.0, 2.0, None
         g0 = math.asin(kappa * L)
         err0, l = np.array([0.0, -g0, g0]), L
@@ -274,3 +283,19 @@ def test_simple_linear_variant_has_offset_equilibrium():
     assert abs(eps) > 1e-3  # millimetres off the path: not κ-independent
     with pytest.raises(TricycleInputError, match="exact"):
         cv.arc_closed_loop("20", exact=False)
+
+
+def test_gains_for_arc_restore_straight_line_polynomial():
+    v = np.array([0.3, 0.7])
+    lam, sig, om = 1.5, 0.6, 0.9
+    c = np.full(2, lam + 2 * sig)
+    b = L * (2 * sig * lam + sig**2 + om**2) / v
+    a = L * lam * (sig**2 + om**2) / v**2
+    a2, b2, c2 = cv.gains_for_arc("13", a, b, c, v, L, -0.6)
+    g0 = math.asin(-0.6 * L)
+    for i in range(2):
+        law = lambda e, x, g, i=i: (  # noqa: E731  (13) with references, re-typed
+            -a2[i] * e - (b2[i] - a2[i] * L) * (x + g) - (c2[i] - b2[i] + a2[i] * L) * (g - g0)
+        )
+        jac = _fd_jacobian(np.array([0.0, -g0, g0]), L, -0.6, v[i], law)
+        _close(np.linalg.eigvals(jac), [-lam, -sig + 1j * om, -sig - 1j * om], 1e-4)

@@ -1,0 +1,441 @@
+"""Runtime guidance controllers: our laws (11)–(13), (20)–(22) and the factory of every kind.
+
+Owns :class:`ControlOutput`, the :class:`Controller` protocol, the shared error measurement
+(:func:`guide_errors`, SPEC §4.1 sign conventions), the steering-rate saturation
+(:func:`saturate_rate`), :class:`LawParams`, :class:`LawController` and
+:func:`make_controller` (which also builds the peers of :mod:`validation.peers`).
+
+A controller runs in discrete time: the harness calls :meth:`Controller.command` once per
+control period T with the localizer's pose estimate of O (propagated by odometry) and the
+encoders' γ and v, and holds the returned steering-rate demand for the period (zero-order
+hold). Nothing inside reads ground truth. Everything is vectorised over N runs.
+
+Sign conventions (SPEC §4.1). Errors are those of the guided point G (ℓ ahead of O on the
+chassis axis) w.r.t. its projection on the path: ε > 0 left of the *chassis-forward*
+direction θ_p (opposite to the direction of travel when the path is reversed), ξ = ψ − θ_p,
+ξ_r = ξ + γ, κ the curvature relative to θ_p. In reverse (v < 0), a vehicle to the left of
+its path (ε > 0) therefore still gets ``γ̇ = −a ε …`` with a > 0 and b < 0 (b ∝ 1/v).
+
+Gain scheduling. Gains come from a :class:`design.gains.GainTable` through
+``GainTable.schedule`` (SPEC §10 rule) evaluated at the *measured* speed, with its sign forced
+to the path's direction of travel (``v_sched = ±|v_meas|``), so that encoder noise around a
+stop never selects the other direction's gains. At |v| below the table's first entry the
+nearest entry is held (the schedule rule); in the distance domain gains vanish at v = 0 and
+the law holds the steering.
+
+Curved paths (SPEC §4.3, derived in :mod:`design.curvature`). General law:
+``γ̇ = −a ε − b' (ξ − ξ_ref) − c' (γ − γ_ref)`` with the arc references of the guide point at
+the projection's curvature (``LawParams.references``), optionally with the gains re-placed
+for the curvature so that the straight-line poles hold on the arc
+(``LawParams.curvature_compensation``, via :func:`design.curvature.gains_for_arc`).
+Simple law (20)/(21): the feedforward ``+κ v cos ξ_r / (1 − κ ε_C)``
+(``LawParams.feedforward``); with ``LawParams.exact`` (default) the compensation is
+``(v/L) sin γ`` and the (ε_C, ξ_r) error dynamics are κ-independent; the paper's linear
+``(v/L) γ`` leaves a steady offset on arcs (:func:`design.curvature.simple_law_arc_equilibrium`).
+(22) guides O and tracks the O references.
+
+Saturation (documented behaviour, :func:`saturate_rate`): the demand is clipped to
+±``steer_rate_max`` and, inside that, to the rate that keeps the *measured* γ within
+±``steer_max`` at the end of the period: ``u ∈ [(−γ_max − γ)/T, (γ_max − γ)/T]``. The law has
+no internal state (γ is measured), so saturation causes no wind-up; ``ControlOutput.saturated``
+flags the periods where a limit was active.
+
+The simple law refuses reverse travel: :func:`make_controller` raises
+:class:`~plant.errors.TricycleInputError` for a reversed path or a table with v < 0 entries,
+and :meth:`LawController.command` raises when a measured speed is below
+``-LawParams.reverse_speed_tolerance`` (speeds in [−tol, 0] count as 0).
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from design import curvature
+from plant.errors import TricycleInputError, input_error
+
+__all__ = [
+    "KINDS",
+    "ControlOutput",
+    "Controller",
+    "GuideErrors",
+    "LawController",
+    "LawParams",
+    "guide_errors",
+    "guide_offset_of",
+    "make_controller",
+    "saturate_rate",
+]
+
+KINDS = ("law", "pure-pursuit", "stanley")
+_SOURCE = "validation.controllers"
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One period's command and the controller's own error estimates (arrays (N,)).
+
+    Attributes
+    ----------
+    u_cmd : ndarray
+        Steering-rate demand [rad/s], already saturated (:func:`saturate_rate`).
+    lateral : ndarray
+        Estimated lateral error ε of the guided point [m] (left of θ_p positive).
+    xi : ndarray
+        Estimated orientation error ξ = ψ − θ_p [rad].
+    xi_r : ndarray
+        Estimated drive-wheel orientation error ξ + γ [rad].
+    s : ndarray
+        Arc length of the guided point's projection [m].
+    done : ndarray of bool
+        End of path reached (s ≥ length − end tolerance).
+    saturated : ndarray of bool
+        A rate or angle limit clipped the demand this period.
+    """
+
+    u_cmd: np.ndarray
+    lateral: np.ndarray
+    xi: np.ndarray
+    xi_r: np.ndarray
+    s: np.ndarray
+    done: np.ndarray
+    saturated: np.ndarray
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the closed-loop harness drives (see module docstring)."""
+
+    name: str
+    guide_point: str
+    path: object
+
+    def reset(self, n):
+        """Forget the projection hints; prepare for ``n`` runs."""
+
+    def command(self, t, x_hat, y_hat, psi_hat, gamma_meas, v_meas):
+        """Return the :class:`ControlOutput` for this period."""
+
+
+@dataclass(frozen=True)
+class GuideErrors:
+    """Errors of a guide point w.r.t. a path (arrays (N,)), SPEC §4.1 conventions.
+
+    Attributes
+    ----------
+    s : ndarray
+        Arc length of the projection (direction of travel) [m].
+    lateral : ndarray
+        ε [m], left of the chassis-forward direction positive.
+    xi : ndarray
+        ξ = ψ − θ_p [rad].
+    kappa : ndarray
+        Curvature at the projection relative to θ_p [1/m].
+    x, y : ndarray
+        Guide point [m].
+    """
+
+    s: np.ndarray
+    lateral: np.ndarray
+    xi: np.ndarray
+    kappa: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
+def guide_errors(path, x_o, y_o, psi, offset, s_hint=None):
+    """Project the guide point at ``offset`` ahead of O on ``path``.
+
+    Parameters
+    ----------
+    path : plant.paths.Path
+    x_o, y_o, psi : array_like (N,)
+        Pose of O [m, m, rad].
+    offset : float
+        Distance ℓ of the guide point ahead of O [m].
+    s_hint : array_like (N,), optional
+        Previous projections (tracking search window).
+
+    Returns
+    -------
+    GuideErrors
+    """
+    psi = np.asarray(psi, dtype=float)
+    gx = np.asarray(x_o, dtype=float) + offset * np.cos(psi)
+    gy = np.asarray(y_o, dtype=float) + offset * np.sin(psi)
+    pr = path.project(gx, gy, s_hint=s_hint, psi=psi)
+    return GuideErrors(pr.s, pr.lateral, pr.xi, pr.kappa, gx, gy)
+
+
+def guide_offset_of(guide_point, wheelbase):
+    """ℓ of a guide point: L for ``"C"``, 0 for ``"O"`` [m]."""
+    if guide_point == "C":
+        return float(wheelbase)
+    if guide_point == "O":
+        return 0.0
+    raise input_error(_SOURCE, "guide_point", guide_point, '"C" or "O"')
+
+
+def saturate_rate(u, gamma_meas, robot):
+    """Apply the actuator limits to a steering-rate demand (vectorised).
+
+    ``u`` is clipped to ±``robot.steer_rate_max`` and, within that, to the rate that keeps
+    γ inside ±``robot.steer_max`` after one control period. The rate limit always wins.
+
+    Parameters
+    ----------
+    u : array_like
+        Demand [rad/s].
+    gamma_meas : array_like
+        Measured steering angle [rad].
+    robot : plant.robot.Robot
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(u_sat [rad/s], saturated (bool))``.
+    """
+    u = np.asarray(u, dtype=float)
+    g = np.asarray(gamma_meas, dtype=float)
+    umax, gmax, period = robot.steer_rate_max, robot.steer_max, robot.control_period
+    lo = np.clip((-gmax - g) / period, -umax, umax)
+    hi = np.clip((gmax - g) / period, -umax, umax)
+    out = np.minimum(np.maximum(u, lo), hi)
+    return out, out != u
+
+
+@dataclass(frozen=True)
+class LawParams:
+    """Options of our laws at run time.
+
+    Parameters
+    ----------
+    exact : bool
+        Simple law: compensation (v/L) sin γ (exact variant) instead of (v/L) γ.
+    feedforward : bool
+        Simple law (20)/(21): curvature feedforward κ v cos ξ_r / (1 − κ ε_C).
+    references : bool
+        General law and (22): steady-arc references γ_ref, ξ_ref at the projection's κ.
+    curvature_compensation : bool
+        General law: re-place the gains on arcs so the straight-line poles hold
+        (:func:`design.curvature.gains_for_arc`).
+    end_tolerance : float
+        ``done`` when the projection is within this of the path's end [m].
+    reverse_speed_tolerance : float
+        Simple law: measured speeds below −tol raise; in [−tol, 0] they count as 0 [m/s].
+    window : float
+        Projection search half-window around the previous projection [m].
+    """
+
+    exact: bool = True
+    feedforward: bool = True
+    references: bool = True
+    curvature_compensation: bool = False
+    end_tolerance: float = 0.005
+    reverse_speed_tolerance: float = 0.01
+    window: float = 0.5
+
+
+class LawController:
+    """Our general or simple law driven by a gain table (see module docstring).
+
+    Parameters
+    ----------
+    path : plant.paths.Path
+        The guided point's path.
+    robot : plant.robot.Robot
+        Actuator limits and control period (the law uses the table's wheelbase).
+    table : design.gains.GainTable
+    params : LawParams
+    name : str
+    """
+
+    def __init__(self, path, robot, table, params=None, name=None):
+        self.path = path
+        self.robot = robot
+        self.table = table
+        self.params = LawParams() if params is None else params
+        self.variant = str(table.variant)
+        self.law = table.law
+        self.guide_point = table.guide_point
+        self.offset = float(table.guide_offset)
+        self.wheelbase = float(table.wheelbase)
+        self.direction = -1.0 if path.reverse else 1.0
+        self.name = name or f"law-{self.variant}"
+        speeds = np.asarray(table.speeds, dtype=float)
+        if self.law == "simple" and (path.reverse or np.any(speeds < 0)):
+            raise input_error(
+                _SOURCE,
+                "law",
+                f"simple (variant {self.variant}) on a reverse path",
+                "the general law in reverse: the simple law's zero-dynamics pole −v/L is "
+                "unstable for v < 0 whatever a, b (SPEC §4.2)",
+            )
+        if not np.any(self.direction * speeds > 0) and not np.any(speeds == 0):
+            raise input_error(
+                _SOURCE,
+                "gains",
+                f"{table.mode} table with speeds {speeds.min():g}…{speeds.max():g} m/s",
+                f"entries with {'v < 0' if path.reverse else 'v > 0'} for a "
+                f"{'reverse' if path.reverse else 'forward'} path",
+            )
+        if self.variant in ("20", "21") and not math.isclose(self.offset, self.wheelbase):
+            raise input_error(
+                _SOURCE, "guide_offset", self.offset, f"ℓ = L = {self.wheelbase} for variant 20/21"
+            )
+        self._hint = None
+
+    def reset(self, n):
+        """Forget projection hints (a new batch of ``n`` runs)."""
+        self._hint = None
+        self._n = int(n)
+
+    def gains(self, v_meas):
+        """Scheduled gains at the measured speeds -> ``(a, b, c or None)``."""
+        speed = np.abs(np.asarray(v_meas, dtype=float))
+        # at a stop, a tiny speed of the path's direction selects that direction's entries
+        v_sched = self.direction * np.where(speed > 0, speed, 1e-12)
+        return self.table.schedule(v_sched)
+
+    def errors(self, x_hat, y_hat, psi_hat):
+        """:class:`GuideErrors` of the table's guide point (updates the projection hint)."""
+        e = guide_errors(self.path, x_hat, y_hat, psi_hat, self.offset, s_hint=self._hint)
+        self._hint = e.s
+        return e
+
+    def command(self, t, x_hat, y_hat, psi_hat, gamma_meas, v_meas):
+        """One period's steering-rate demand (vectorised over runs).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (unused by the law; part of the protocol).
+        x_hat, y_hat, psi_hat : array_like (N,)
+            Estimated pose of O [m, m, rad].
+        gamma_meas, v_meas : array_like (N,)
+            Steering and traction encoders [rad, m/s].
+
+        Returns
+        -------
+        ControlOutput
+
+        Raises
+        ------
+        TricycleInputError
+            Simple law with a measured speed below ``-reverse_speed_tolerance``.
+        """
+        p = self.params
+        g = np.asarray(gamma_meas, dtype=float)
+        v = np.asarray(v_meas, dtype=float)
+        L = self.wheelbase
+        if self.law == "simple":
+            if np.any(v < -p.reverse_speed_tolerance):
+                raise input_error(
+                    _SOURCE,
+                    "v_meas",
+                    float(np.min(v)),
+                    "v >= 0: the simple law cannot run in reverse (SPEC §4.2)",
+                )
+            v = np.maximum(v, 0.0)
+        e = self.errors(x_hat, y_hat, psi_hat)
+        a, b, c = self.gains(v)
+        eps, xi = e.lateral, e.xi
+        kappa = e.kappa
+        if self.variant in ("11", "12", "13", "22"):
+            if p.references:
+                g_ref, xi_ref = curvature.arc_reference(
+                    _feasible(kappa, self.offset), L, self.guide_point, guide_offset=self.offset
+                )
+            else:
+                g_ref = xi_ref = np.zeros_like(eps)
+        if self.law == "general":
+            if p.curvature_compensation:
+                nz = v != 0
+                v_eff = np.where(nz, v, self.direction)
+                a2, b2, c2 = curvature.gains_for_arc(
+                    self.variant,
+                    a,
+                    b,
+                    c,
+                    v_eff,
+                    L,
+                    np.where(nz, kappa, 0.0),
+                )
+                a, b, c = np.where(nz, a2, a), np.where(nz, b2, b), np.where(nz, c2, c)
+            dxi, dg = xi - xi_ref, g - g_ref
+            if self.variant == "13":
+                u = -a * eps - (b - a * self.offset) * (dxi + dg) - (c - b + a * self.offset) * dg
+            else:
+                u = -a * eps - (b - a * self.offset) * dxi - c * dg
+        else:
+            comp = np.sin if p.exact else (lambda x: x)
+            if self.variant == "22":
+                u = (
+                    -a * eps
+                    - (b + a * L) * (xi - xi_ref)
+                    - b * (g - g_ref)
+                    - v / L * (comp(g) - comp(g_ref))
+                )
+            else:
+                u = -a * eps - b * (xi + g) - v / L * comp(g)
+                if p.feedforward:
+                    u = u + curvature.simple_feedforward(kappa, v, xi + g, eps)
+        u_sat, sat = saturate_rate(u, g, self.robot)
+        done = e.s >= self.path.length - p.end_tolerance
+        return ControlOutput(u_sat, eps, xi, xi + g, e.s, done, sat)
+
+
+def _feasible(kappa, offset):
+    """Clip |κ ℓ| below 1 so the references stay defined off a feasible path."""
+    if offset == 0:
+        return kappa
+    lim = (1.0 - 1e-6) / offset
+    return np.clip(kappa, -lim, lim)
+
+
+def make_controller(kind, path, robot, *, gains=None, guide_point=None, params=None):
+    """Build a controller of any kind for ``path``.
+
+    Parameters
+    ----------
+    kind : {"law", "pure-pursuit", "stanley"}
+    path : plant.paths.Path
+    robot : plant.robot.Robot
+    gains : design.gains.GainTable
+        Required for "law"; for the peers, the table whose closed-loop poles their fair
+        tuning matches when ``params`` is None (:mod:`validation.peers`).
+    guide_point : {"C", "O"}, optional
+        "law": must agree with the table. Peers: see :mod:`validation.peers`.
+    params : LawParams or peer params, optional
+
+    Returns
+    -------
+    Controller
+
+    Raises
+    ------
+    TricycleInputError
+        Unknown kind, missing table, simple law in reverse, inconsistent guide point.
+    """
+    if kind == "law":
+        if gains is None:
+            raise input_error(_SOURCE, "gains", None, "a design.gains.GainTable for kind 'law'")
+        if guide_point is not None and guide_point != gains.guide_point:
+            raise input_error(
+                _SOURCE, "guide_point", guide_point, f"{gains.guide_point!r} (the table's)"
+            )
+        if params is not None and not isinstance(params, LawParams):
+            raise input_error(_SOURCE, "params", type(params).__name__, "LawParams")
+        return LawController(path, robot, gains, params)
+    if kind in ("pure-pursuit", "stanley"):
+        from validation import peers
+
+        return peers.make_peer(kind, path, robot, gains=gains, guide_point=guide_point,
+                               params=params)  # fmt: skip
+    raise TricycleInputError(
+        f"{_SOURCE}: field 'kind': got {kind!r}, expected one of {', '.join(KINDS)}",
+        source=_SOURCE,
+        field="kind",
+        value=kind,
+    )
