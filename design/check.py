@@ -1,16 +1,1054 @@
-"""Command line of `tricycle check` (placeholder until its issue lands)."""
+"""The stability-margin gate: :func:`check_table` (Python API) and ``tricycle check`` (CLI).
 
-__all__ = ["register"]
+Owns the verdicts of SPEC §4.4 on a gain table: which criteria are evaluated where, their
+thresholds (:class:`Thresholds`, also read from ``[tool.tricycle.check]`` of a pyproject.toml
+or a ``--config`` TOML file), the failure reasons in words, the report (:class:`CheckReport`,
+text or JSON) and the exit codes (0 all pass, 1 a gated check failed, 2 bad input). The
+numbers come from :mod:`design.margins` and :mod:`design.robustness`; the table's loading,
+validation and schedule rule from :mod:`design.gains`.
+
+Criteria, with the robot's steering-servo lag τ in the loop for every one of them:
+
+- per entry at its speed v: Routh–Hurwitz; the stable speed interval of the entry's fixed
+  gains and that it covers v (1 ± speed tolerance); minimum damping ratio and decay rate
+  (1/s, or 1/m for a distance-domain table) over every closed-loop pole (the simple law's
+  zero-dynamics pole −v/L is labelled); stability, damping and decay for every plant wheelbase
+  L′ in L(1 ± wheelbase tolerance) (worst L′ by sweep and golden section); the exactly
+  discretised (ZOH) loop at the robot's control period (|z| < 1, damping and decay of
+  s = ln z / T); loop margins: gain-reduction margin, phase margin, crossover, whole-loop delay
+  margin (reported) and pose-only delay margin (gated against ``--delay``);
+- along the schedule (SPEC §10 rule), on the envelope = each direction's speed range widened
+  by the speed tolerance plus the held region toward zero: exact unstable speed ranges from the
+  Hurwitz polynomials, and the worst point (sweep + golden section) of damping, decay, discrete
+  eigenvalues and the pose-only delay margin. In the time domain the decay requirement is not
+  applied in the held region toward zero (any gains' decay rate tends to 0 as v → 0).
+
+Without ``--robot`` the embedded default robot's servo lag and control period are used with the
+table's own wheelbase; with ``--robot`` a table tuned for another wheelbase is refused (exit 2)
+unless ``--allow-wheelbase-mismatch`` is given, in which case the robot's wheelbase is the
+plant's nominal L′.
+"""
+
+import argparse
+import math
+import sys
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from plant.errors import TricycleInputError, input_error
+
+__all__ = [
+    "CheckReport",
+    "CriterionResult",
+    "Thresholds",
+    "check_file",
+    "check_table",
+    "load_config",
+    "register",
+]
+
+_CONFIG_KEYS = {
+    "min-damping": "min_damping",
+    "min-decay": "min_decay",
+    "speed-tolerance": "speed_tolerance",
+    "wheelbase-tolerance": "wheelbase_tolerance",
+    "delay": "delay",
+}
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Thresholds of the gate (defaults: SPEC §10).
+
+    Parameters
+    ----------
+    min_damping : float
+        Minimum damping ratio ζ of every closed-loop pole [-].
+    min_decay : float
+        Minimum decay rate min(−Re s) [1/s], or [1/m] for a distance-domain table; 0 means
+        asymptotically stable.
+    speed_tolerance : float
+        Relative speed tolerance: fixed gains must be stable on v(1 ± tol) and the schedule
+        envelope extends each direction's range by this fraction [-].
+    wheelbase_tolerance : float
+        Relative wheelbase mismatch L′ ∈ L(1 ± tol) the loop must survive [-].
+    delay : float
+        Latency of the pose-derived terms (ε, ξ) the loop must tolerate [s] (one control period
+        plus the localizer's processing).
+    """
+
+    min_damping: float = 0.4
+    min_decay: float = 0.0
+    speed_tolerance: float = 0.1
+    wheelbase_tolerance: float = 0.02
+    delay: float = 0.02
+
+    def __post_init__(self):
+        from plant.fileio import require_number
+
+        src = "thresholds"
+        require_number(self.min_damping, src, "min_damping", lo=-1.0, hi=1.0)
+        require_number(self.min_decay, src, "min_decay", lo=0.0)
+        require_number(self.speed_tolerance, src, "speed_tolerance", lo=0.0, hi=0.99)
+        require_number(self.wheelbase_tolerance, src, "wheelbase_tolerance", lo=0.0, hi=0.99)
+        require_number(self.delay, src, "delay", lo=0.0)
+
+
+@dataclass(frozen=True)
+class CriterionResult:
+    """One criterion evaluated at one place.
+
+    Attributes
+    ----------
+    where : str
+        ``"entry v=1.20 m/s"`` or ``"schedule forward"`` / ``"schedule reverse"``.
+    criterion : str
+        Name, e.g. ``"routh"``, ``"damping"``, ``"delay_margin_pose"``.
+    value : float
+        Measured value (the worst one for a search).
+    threshold : str or None
+        The requirement, e.g. ``">= 0.4"`` (``None``: reported, not gated).
+    unit : str
+        Unit of value and threshold.
+    passed : bool
+    speed : float or None
+        Speed of the entry, or of the worst point [m/s].
+    reason : str or None
+        For a failure, the reason in words.
+    detail : dict
+        Extra figures (worst L′, unstable ranges, …), JSON-ready.
+    """
+
+    where: str
+    criterion: str
+    value: float
+    threshold: str | None
+    unit: str
+    passed: bool
+    speed: float | None = None
+    reason: str | None = None
+    detail: dict = field(default_factory=dict)
+
+    @property
+    def gated(self):
+        """True when the criterion decides the verdict."""
+        return self.threshold is not None
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Result of :func:`check_table`.
+
+    Attributes
+    ----------
+    source : str
+        The table's file name (or ``"<table>"``).
+    table : dict
+        Summary: mode, law, variant, pole_domain, wheelbase_m, n_entries.
+    robot : dict
+        steer_lag_s, control_period_s, wheelbase_plant_m.
+    thresholds : Thresholds
+    results : tuple of CriterionResult
+    entries : tuple of dict
+        Per entry: speed, closed-loop poles (labelled), stable speed interval.
+    notes : tuple of str
+    """
+
+    source: str
+    table: dict
+    robot: dict
+    thresholds: Thresholds
+    results: tuple
+    entries: tuple
+    notes: tuple = ()
+
+    @property
+    def passed(self):
+        """True when every gated criterion passed."""
+        return all(r.passed for r in self.results if r.gated)
+
+    @property
+    def failures(self):
+        """The gated criteria that failed."""
+        return [r for r in self.results if r.gated and not r.passed]
+
+    @property
+    def exit_code(self):
+        """0 when all gated criteria pass, else 1."""
+        return 0 if self.passed else 1
+
+    def to_dict(self):
+        """JSON-ready dictionary (no NaN: non-finite numbers become strings)."""
+        return _jsonable(
+            {
+                "schema": "tricycle-check/1",
+                "source": self.source,
+                "passed": self.passed,
+                "table": self.table,
+                "robot": self.robot,
+                "thresholds": asdict(self.thresholds),
+                "n_checks": sum(1 for r in self.results if r.gated),
+                "n_failed": len(self.failures),
+                "failures": [r.reason for r in self.failures],
+                "results": [{**asdict(r), "gated": r.gated} for r in self.results],
+                "entries": list(self.entries),
+                "notes": list(self.notes),
+            }
+        )
+
+    def to_text(self, verbose=True):
+        """Human-readable report: one row per entry (failed cells starred), the schedule's
+        worst points, then every failure in words."""
+        t, r, th = self.table, self.robot, self.thresholds
+        unit = "1/m" if t["pole_domain"] == "distance" else "1/s"
+        lines = [
+            f"{self.source}: {t['law']} law ({t['variant']}), {t['mode']}, "
+            f"{t['n_entries']} entries, {t['pole_domain']} domain, L = {t['wheelbase_m']:g} m",
+            f"robot: servo lag {r['steer_lag_s']:g} s, control period "
+            f"{r['control_period_s']:g} s, plant L' = {r['wheelbase_plant_m']:g} m",
+            f"thresholds: damping >= {th.min_damping:g}, decay >= {th.min_decay:g} {unit} "
+            f"(and > 0), speed tolerance {th.speed_tolerance:g}, wheelbase tolerance "
+            f"{th.wheelbase_tolerance:g}, pose delay margin >= {th.delay:g} s",
+            "",
+        ]
+        if verbose:
+            lines += [*self._entry_table(unit), "", *self._schedule_table(), ""]
+        for note in self.notes:
+            lines.append(f"note: {note}")
+        fails = self.failures
+        for res in fails:
+            lines.append(f"FAIL {res.reason}")
+        n = sum(1 for res in self.results if res.gated)
+        lines.append(f"{'PASS' if not fails else 'FAILED'}: {n - len(fails)} of {n} checks passed")
+        return "\n".join(lines) + "\n"
+
+    def _entry_table(self, unit):
+        cols = [
+            ("routh", "gm_low<1"),
+            ("speed_tolerance", "v-headroom"),
+            ("damping", "zeta"),
+            ("decay", f"decay[{unit}]"),
+            ("wheelbase_damping", "zeta(L')"),
+            ("wheelbase_decay", "decay(L')"),
+            ("discrete_stability", "|z|max"),
+            ("discrete_damping", "zeta_d"),
+            ("discrete_decay", "decay_d"),
+            ("phase_margin", "PM[deg]"),
+            ("crossover", "wc[rad/s]"),
+            ("delay_margin", "DM[s]"),
+            ("delay_margin_pose", "DMpose[s]"),
+        ]
+        rows = {}
+        for res in self.results:
+            if res.where.startswith("entry"):
+                rows.setdefault(res.speed, {})[res.criterion] = res
+        head = f"{'v[m/s]':>8} " + " ".join(f"{h:>10}" for _, h in cols) + "  result"
+        out = [head, "-" * len(head)]
+        for speed, row in rows.items():
+            cells, ok = [], True
+            for key, _ in cols:
+                res = row.get(key)
+                if res is None:
+                    cells.append(f"{'-':>10}")
+                    continue
+                bad = res.gated and not res.passed
+                ok &= not bad
+                cells.append(f"{_fmt(res.value) + ('*' if bad else ''):>10}")
+            out.append(f"{speed:>8.3g} " + " ".join(cells) + f"  {'pass' if ok else 'FAIL'}")
+        return out
+
+    def _schedule_table(self):
+        head = (
+            f"{'schedule':<9} {'criterion':<20} {'worst':>12} {'at v[m/s]':>10} "
+            f"{'threshold':>10}  result"
+        )
+        out = [head, "-" * len(head)]
+        for res in self.results:
+            if not res.where.startswith("schedule"):
+                continue
+            val = _fmt(res.value) + ("" if res.unit in ("-", "") else f" {res.unit}")
+            at = "-" if res.speed is None or math.isnan(res.speed) else f"{res.speed:.4g}"
+            out.append(
+                f"{res.where.split()[1]:<9} {res.criterion:<20} {val:>12} {at:>10} "
+                f"{res.threshold:>10}  {'pass' if res.passed else 'FAIL'}"
+            )
+        return out
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, complex):
+        return {"re": _jsonable(obj.real), "im": _jsonable(obj.imag)}
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        obj = obj.item()
+        if isinstance(obj, complex):
+            return _jsonable(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    return obj
+
+
+def _fmt(x):
+    if x is None:
+        return "-"
+    x = float(x)
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    if 0.9999 < x < 1.0:
+        return f"1-{1.0 - x:.1e}"
+    return f"{x:.4g}"
+
+
+def _where(v):
+    return f"entry v={v:.2f} m/s"
+
+
+def _interval_words(lo, hi):
+    if math.isnan(lo):
+        return "unstable at every nearby speed"
+    if lo >= 0.0 and math.isinf(hi):
+        return "stable for every v > 0"
+    if hi <= 0.0 and math.isinf(lo):
+        return "stable for every v < 0"
+    if lo >= 0.0:
+        return f"unstable above {hi:.3g} m/s"
+    if hi <= 0.0:
+        return f"unstable below {lo:.3g} m/s"
+    return f"stable only for {lo:.3g} < v < {hi:.3g} m/s"
+
+
+def _routh_reason(law, tau, v, a, b, c, p, lo, hi):
+    """Why the Hurwitz conditions fail, in the law's own gains where possible."""
+    p2, p1, p0 = float(p[1]), float(p[2]), float(p[3])
+    if law == "general" and tau == 0.0 and a > 0 and c > 0:
+        if v > 0:
+            head = f"b·c = {b * c:.3g} < a·v = {a * v:.3g}"
+        else:
+            head = f"|b|·c = {abs(b) * c:.3g} < a·|v| = {a * abs(v):.3g}"
+    elif law == "general" and a > 0 and c > 0:
+        lhs = (c - tau * p1) * abs(b)
+        head = (
+            f"with the servo lag τ = {tau:g} s, (c − τ·b v/L′)·|b| = {lhs:.3g} ≤ a·|v| = "
+            f"{a * abs(v):.3g}"
+        )
+    elif law == "simple" and v < 0:
+        head = f"the zero-dynamics pole −v/L = {-v:.3g} 1/s is unstable in reverse"
+    else:
+        d2 = p2 - tau * p1
+        lag = f" (servo lag τ = {tau:g} s)" if tau else ""
+        if d2 <= 0:
+            head = f"Hurwitz condition p2 − τ·p1 = {d2:.3g} ≤ 0{lag}"
+        else:
+            head = f"Hurwitz condition (p2 − τ·p1)·p1 = {d2 * p1:.3g} ≤ p0 = {p0:.3g}{lag}"
+    return f"{_where(v)}: {head}, {_interval_words(lo, hi)}"
+
+
+def _label_poles(poles, law, v, lp, tau):
+    """Closed-loop poles as dicts, the simple law's zero dynamics and the servo pole labelled."""
+    import numpy as np
+
+    poles = np.asarray(poles, dtype=complex)
+    labels = [""] * poles.size
+    if tau > 0:
+        labels[int(np.argmin(np.abs(poles + 1.0 / tau)))] = "servo lag"
+    if law == "simple":
+        order = np.argsort(np.abs(poles + v / lp))
+        for k in order:
+            if not labels[int(k)]:
+                labels[int(k)] = "zero dynamics −v/L"
+                break
+    return [
+        {"re": float(z.real), "im": float(z.imag), "kind": lab}
+        for z, lab in zip(poles, labels, strict=True)
+    ]
+
+
+def _row(where, criterion, value, threshold, unit, passed, speed, reason=None, **detail):
+    return CriterionResult(
+        where=where,
+        criterion=criterion,
+        value=float(value),
+        threshold=threshold,
+        unit=unit,
+        passed=bool(passed),
+        speed=None if speed is None else float(speed),
+        reason=None if passed else reason,
+        detail=detail,
+    )
+
+
+def check_table(
+    table,
+    robot=None,
+    thresholds=None,
+    *,
+    source=None,
+    allow_wheelbase_mismatch=False,
+    samples=16,
+):
+    """Check a gain table on every criterion of SPEC §4.4.
+
+    Parameters
+    ----------
+    table : design.gains.GainTable
+        The table (e.g. from :func:`design.gains.load_gain_table`).
+    robot : plant.robot.Robot, optional
+        The vehicle: servo lag, control period and wheelbase. ``None`` = the embedded default
+        robot's lag and period with the table's own wheelbase.
+    thresholds : Thresholds, optional
+        Default :class:`Thresholds()`.
+    source : str, optional
+        Name of the table for messages.
+    allow_wheelbase_mismatch : bool
+        Accept a robot whose wheelbase differs from the table's (the robot's is then the
+        plant's nominal L′); otherwise such a robot raises.
+    samples : int
+        Sweep points per schedule piece before refinement.
+
+    Returns
+    -------
+    CheckReport
+
+    Raises
+    ------
+    TricycleInputError
+        The table's wheelbase differs from the robot's (naming the file and ``wheelbase_m``).
+
+    Examples
+    --------
+    In a user's test suite::
+
+        from design.check import Thresholds, check_table
+        from design.gains import load_gain_table
+
+        def test_gains_are_safe():
+            report = check_table(load_gain_table("gains.json"), thresholds=Thresholds(delay=0.05))
+            assert report.passed, report.to_text(verbose=False)
+    """
+    import numpy as np
+
+    from design import robustness as rb
+    from design.gains import require_matching_wheelbase
+    from plant.robot import default_robot
+
+    th = Thresholds() if thresholds is None else thresholds
+    src = "<table>" if source is None else str(source)
+    if robot is None:
+        base = default_robot()
+        lp0 = float(table.wheelbase)
+        tau, period = float(base.steer_lag), float(base.control_period)
+    else:
+        if not allow_wheelbase_mismatch:
+            require_matching_wheelbase(table, robot, src)
+        lp0 = float(robot.wheelbase)
+        tau, period = float(robot.steer_lag), float(robot.control_period)
+    domain = table.pole_domain
+    unit = "1/m" if domain == "distance" else "1/s"
+    law, L = table.law, float(table.wheelbase)
+    model = rb.LoopModel(table.variant, L, tau, period, domain, lp0)
+    speeds = np.asarray(table.speeds, dtype=float)
+    A, B = np.asarray(table.a, dtype=float), np.asarray(table.b, dtype=float)
+    C = np.zeros_like(A) if table.c is None else np.asarray(table.c, dtype=float)
+    results, entries, notes = [], [], []
+    zeta_thr = f">= {th.min_damping:g}"
+    decay_thr = f">= {th.min_decay:g}" if th.min_decay > 0 else "> 0"
+
+    def decay_ok(d):
+        return (d > 0) & (d >= th.min_decay)
+
+    # ---------------------------------------------------------------- per entry
+    moving = speeds != 0.0
+    if not np.all(moving):
+        notes.append(
+            "entries at v = 0 (the law holds the steering at standstill) are checked through "
+            "the schedule on either side, not on their own"
+        )
+    iv = np.flatnonzero(moving)
+    v, a, b, c = speeds[iv], A[iv], B[iv], C[iv]
+    met = model.metrics(a, b, c, v) if iv.size else {}
+    p = model.coefficients(a, b, c, v) if iv.size else np.zeros((0, 4))
+    lo_l, hi_l = lp0 * (1 - th.wheelbase_tolerance), lp0 * (1 + th.wheelbase_tolerance)
+    if iv.size:
+        lo_b, hi_b = np.full(iv.size, lo_l), np.full(iv.size, hi_l)
+
+        def wb_metric(name):
+            return lambda lp: model.metrics(
+                a[:, None], b[:, None], c[:, None], v[:, None], lp, which={"poles"}
+            )[name]
+
+        wb_zeta, wb_zeta_at = rb.minimise_on_interval(wb_metric("zeta"), lo_b, hi_b)
+        wb_decay, wb_decay_at = rb.minimise_on_interval(wb_metric("decay"), lo_b, hi_b)
+    for k in range(iv.size):
+        vk, ak, bk, ck = float(v[k]), float(a[k]), float(b[k]), float(c[k])
+        w = _where(vk)
+        lo, hi = rb.fixed_gain_interval(model, ak, bk, None if law == "simple" else ck, vk)
+        stable = bool(met["stable"][k])
+        gm = float(met["gm_low"][k])
+        results.append(
+            _row(
+                w,
+                "routh",
+                gm,
+                "< 1",
+                "-",
+                stable,
+                vk,
+                _routh_reason(law, tau, vk, ak, bk, ck, p[k], lo, hi),
+                stable_interval=[lo, hi],
+            )
+        )
+        tol = th.speed_tolerance
+        if math.isnan(lo):
+            head = -math.inf
+        else:
+            head = min((vk - lo) / abs(vk), (hi - vk) / abs(vk))
+        need = sorted((vk * (1 - tol), vk * (1 + tol)))
+        results.append(
+            _row(
+                w,
+                "speed_tolerance",
+                head,
+                f"> {tol:g}",
+                "-",
+                head > tol,
+                vk,
+                f"{w}: fixed gains {_interval_words(lo, hi)}, not all of "
+                f"{need[0]:.3g}…{need[1]:.3g} m/s (±{100 * tol:g} %)",
+                stable_interval=[lo, hi],
+            )
+        )
+        zk, dk = float(met["zeta"][k]), float(met["decay"][k])
+        poles = met["poles"][k]
+        results.append(
+            _row(
+                w,
+                "damping",
+                zk,
+                zeta_thr,
+                "-",
+                zk >= th.min_damping,
+                vk,
+                f"{w}: damping ratio ζ = {zk:.3g} < {th.min_damping:g}",
+            )
+        )
+        slow = poles[int(np.argmin(-poles.real))]
+        why = ""
+        if law == "simple" and abs(slow + vk / lp0) <= 0.05 * abs(vk / lp0):
+            why = f", limited by the zero-dynamics pole −v/L = {-vk / L:.3g} 1/s"
+        results.append(
+            _row(
+                w,
+                "decay",
+                dk,
+                decay_thr,
+                unit,
+                bool(decay_ok(dk)) and stable,
+                vk,
+                f"{w}: decay rate {dk:.3g} {unit} < {th.min_decay:g} {unit}{why}",
+            )
+        )
+        wz, wd = float(wb_zeta[k]), float(wb_decay[k])
+        pct = f"±{100 * th.wheelbase_tolerance:g} %"
+        results.append(
+            _row(
+                w,
+                "wheelbase_damping",
+                wz,
+                zeta_thr,
+                "-",
+                wz >= th.min_damping,
+                vk,
+                f"{w}: with plant wheelbase L′ = {wb_zeta_at[k]:.4g} m ({pct} of "
+                f"{lp0:g} m) damping ratio ζ = {wz:.3g} < {th.min_damping:g}",
+                worst_wheelbase_m=float(wb_zeta_at[k]),
+            )
+        )
+        results.append(
+            _row(
+                w,
+                "wheelbase_decay",
+                wd,
+                decay_thr,
+                unit,
+                bool(decay_ok(wd)),
+                vk,
+                f"{w}: with plant wheelbase L′ = {wb_decay_at[k]:.4g} m ({pct} of "
+                f"{lp0:g} m) decay rate {wd:.3g} {unit} "
+                + ("(unstable)" if wd <= 0 else f"< {th.min_decay:g} {unit}"),
+                worst_wheelbase_m=float(wb_decay_at[k]),
+            )
+        )
+        rad = float(met["radius"][k])
+        zd, dd = float(met["zeta_d"][k]), float(met["decay_d"][k])
+        results.append(
+            _row(
+                w,
+                "discrete_stability",
+                rad,
+                "< 1",
+                "|z|",
+                rad < 1.0,
+                vk,
+                f"{w}: sampled at T = {period:g} s (ZOH) an eigenvalue has |z| = {rad:.4g} ≥ 1",
+            )
+        )
+        results.append(
+            _row(
+                w,
+                "discrete_damping",
+                zd,
+                zeta_thr,
+                "-",
+                zd >= th.min_damping,
+                vk,
+                f"{w}: sampled at T = {period:g} s damping ratio of ln(z)/T is ζ = {zd:.3g} "
+                f"< {th.min_damping:g}",
+            )
+        )
+        results.append(
+            _row(
+                w,
+                "discrete_decay",
+                dd,
+                decay_thr,
+                unit,
+                bool(decay_ok(dd)) and rad < 1,
+                vk,
+                f"{w}: sampled at T = {period:g} s decay rate −ln|z|/T = {dd:.3g} {unit} "
+                f"< {th.min_decay:g} {unit}",
+            )
+        )
+        results.append(_row(w, "gain_reduction_margin", gm, None, "-", True, vk))
+        results.append(_row(w, "phase_margin", met["pm_deg"][k], None, "deg", True, vk))
+        results.append(_row(w, "crossover", met["wc"][k], None, "rad/s", True, vk))
+        results.append(_row(w, "delay_margin", met["delay_margin"][k], None, "s", True, vk))
+        dmp = float(met["delay_margin_pose"][k])
+        results.append(
+            _row(
+                w,
+                "delay_margin_pose",
+                dmp,
+                f">= {th.delay:g}",
+                "s",
+                dmp >= th.delay,
+                vk,
+                f"{w}: with only the pose terms (ε, ξ) delayed the loop tolerates "
+                f"{dmp:.3g} s < {th.delay:g} s of latency",
+                pm_pose_deg=float(met["pm_pose_deg"][k]),
+                wc_pose=float(met["wc_pose"][k]),
+            )
+        )
+        entries.append(
+            {
+                "speed_mps": vk,
+                "poles": _label_poles(poles, law, vk, lp0, tau),
+                "stable_interval_mps": [lo, hi],
+            }
+        )
+
+    # ---------------------------------------------------------------- along the schedule
+    all_pieces = rb.envelope_pieces(speeds, th.speed_tolerance)
+    sched = table.schedule
+
+    def metric(name, sign=1.0, which=None):
+        def f(vv):
+            aa, bb, cc = sched(vv)
+            return sign * model.metrics(aa, bb, cc, vv, which=which)[name]
+
+        return f
+
+    for direction, pieces in (
+        ("forward", [pc for pc in all_pieces if pc[1] > 0]),
+        ("reverse", [pc for pc in all_pieces if pc[0] < 0]),
+    ):
+        if not pieces:
+            continue
+        w = f"schedule {direction}"
+        span = f"{min(pc[0] for pc in pieces):.3g}…{max(pc[1] for pc in pieces):.3g} m/s"
+
+        def ctx(speed, pieces=pieces):
+            for v0, v1, kind in pieces:
+                if min(v0, v1) <= speed <= max(v0, v1):
+                    if kind == "between entries":
+                        return f"between entries {v0:.3g} and {v1:.3g} m/s"
+                    if kind == "beyond":
+                        return f"held beyond the last entry, up to {v1 if v1 else v0:.3g} m/s"
+                    return "held toward zero"
+            return ""
+
+        def search(name, sign=1.0, which=None, pcs=pieces):
+            val, at, _ = rb.minimise_on_pieces(metric(name, sign, which), pcs, samples)
+            return sign * val, at
+
+        bad = rb.schedule_unstable_ranges(model, sched, pieces)
+        gm_w, gm_at = search("gm_low", -1.0, set())
+        words = "; ".join(
+            f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})" for lo, hi in bad
+        )
+        results.append(
+            _row(
+                w,
+                "routh",
+                gm_w,
+                "< 1",
+                "-",
+                not bad,
+                gm_at,
+                f"{w} ({span}): scheduled gains {words}",
+                unstable_ranges_mps=[list(x) for x in bad],
+            )
+        )
+        z_w, z_at = search("zeta", which={"poles"})
+        results.append(
+            _row(
+                w,
+                "damping",
+                z_w,
+                zeta_thr,
+                "-",
+                z_w >= th.min_damping,
+                z_at,
+                f"{w}: scheduled gains at v = {z_at:.4g} m/s ({ctx(z_at)}) have damping ratio "
+                f"ζ = {z_w:.3g} < {th.min_damping:g}",
+            )
+        )
+        dec_pieces = pieces
+        if domain == "time":
+            dec_pieces = [pc for pc in pieces if pc[2] != "toward zero"]
+        if dec_pieces:
+            d_w, d_at = search("decay", which={"poles"}, pcs=dec_pieces)
+            results.append(
+                _row(
+                    w,
+                    "decay",
+                    d_w,
+                    decay_thr,
+                    unit,
+                    bool(decay_ok(d_w)) and not bad,
+                    d_at,
+                    f"{w}: scheduled gains at v = {d_at:.4g} m/s ({ctx(d_at)}) have decay "
+                    f"rate {d_w:.3g} {unit} < {th.min_decay:g} {unit}",
+                )
+            )
+        r_w, r_at = search("radius", -1.0, {"discrete"}, dec_pieces or pieces)
+        r_ok, r_why = r_w < 1.0, f"an eigenvalue |z| = {r_w:.6g} ≥ 1"
+        near_zero = [pc for pc in pieces if pc not in dec_pieces]
+        if near_zero:  # |z| → 1 as v → 0: test the sign of −ln|z| / (T |v|) there instead
+
+            def per_metre(vv):
+                aa, bb, cc = sched(vv)
+                dd = model.metrics(aa, bb, cc, vv, which={"discrete"})["decay_d"]
+                return dd / np.abs(vv)
+
+            z_d, z_at = rb.minimise_on_pieces(per_metre, near_zero, samples)[:2]
+            if z_d <= 0.0:
+                r_ok, r_at = False, z_at
+                r_why = f"an eigenvalue outside the unit circle (−ln|z|/(T|v|) = {z_d:.3g} 1/m)"
+        results.append(
+            _row(
+                w,
+                "discrete_stability",
+                r_w,
+                "< 1",
+                "|z|",
+                r_ok,
+                r_at,
+                f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {r_at:.4g} m/s "
+                f"({ctx(r_at)}) have {r_why}",
+            )
+        )
+        zd_w, zd_at = search("zeta_d", which={"discrete"})
+        results.append(
+            _row(
+                w,
+                "discrete_damping",
+                zd_w,
+                zeta_thr,
+                "-",
+                zd_w >= th.min_damping,
+                zd_at,
+                f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {zd_at:.4g} m/s "
+                f"({ctx(zd_at)}) have damping ratio ζ = {zd_w:.3g} < {th.min_damping:g}",
+            )
+        )
+        if dec_pieces:
+            dd_w, dd_at = search("decay_d", which={"discrete"}, pcs=dec_pieces)
+            results.append(
+                _row(
+                    w,
+                    "discrete_decay",
+                    dd_w,
+                    decay_thr,
+                    unit,
+                    bool(decay_ok(dd_w)) and r_w < 1.0,
+                    dd_at,
+                    f"{w}: sampled at T = {period:g} s, the scheduled gains at v = "
+                    f"{dd_at:.4g} m/s ({ctx(dd_at)}) have decay rate {dd_w:.3g} {unit} "
+                    f"< {th.min_decay:g} {unit}",
+                )
+            )
+        dm_w, dm_at = search("delay_margin_pose", which={"margins"})
+        results.append(
+            _row(
+                w,
+                "delay_margin_pose",
+                dm_w,
+                f">= {th.delay:g}",
+                "s",
+                dm_w >= th.delay,
+                dm_at,
+                f"{w}: scheduled gains at v = {dm_at:.4g} m/s ({ctx(dm_at)}) tolerate only "
+                f"{dm_w:.3g} s < {th.delay:g} s of pose latency",
+            )
+        )
+    if domain == "time":
+        notes.append(
+            "time-domain table: the decay requirement is not applied in the held region "
+            "toward zero (every decay rate tends to 0 as v → 0)"
+        )
+    return CheckReport(
+        source=src,
+        table={
+            "mode": table.mode,
+            "law": law,
+            "variant": table.variant,
+            "pole_domain": domain,
+            "wheelbase_m": L,
+            "n_entries": int(speeds.size),
+        },
+        robot={"steer_lag_s": tau, "control_period_s": period, "wheelbase_plant_m": lp0},
+        thresholds=th,
+        results=tuple(results),
+        entries=tuple(entries),
+        notes=tuple(notes),
+    )
+
+
+def check_file(path, robot_path=None, thresholds=None, *, allow_wheelbase_mismatch=False):
+    """Load a gain table (and a robot file) and :func:`check_table` it.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``tricycle-gains/1`` JSON file.
+    robot_path : str or Path, optional
+        ``tricycle-robot/1`` file; ``None`` = default robot dynamics, table's wheelbase.
+    thresholds : Thresholds, optional
+    allow_wheelbase_mismatch : bool
+
+    Returns
+    -------
+    CheckReport
+
+    Raises
+    ------
+    TricycleInputError
+        Unreadable or malformed file, or a wheelbase that differs from the robot's.
+    """
+    from design.gains import load_gain_table
+    from plant.robot import load_robot
+
+    table = load_gain_table(path)
+    robot = None if robot_path is None else load_robot(robot_path)
+    return check_table(
+        table,
+        robot,
+        thresholds,
+        source=str(path),
+        allow_wheelbase_mismatch=allow_wheelbase_mismatch,
+    )
+
+
+def _toml():
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    return tomllib
+
+
+def load_config(path=None, *, required=False):
+    """Threshold overrides from a TOML file's ``[tool.tricycle.check]`` table.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file; ``None`` = ``./pyproject.toml`` if it exists. A file given with
+        ``--config`` may hold the keys in ``[tool.tricycle.check]`` or at its top level.
+    required : bool
+        The file must exist (``--config``).
+
+    Returns
+    -------
+    dict
+        Field name of :class:`Thresholds` → value, for the keys present (``min-damping``,
+        ``min-decay``, ``speed-tolerance``, ``wheelbase-tolerance``, ``delay``; underscores
+        accepted too).
+
+    Raises
+    ------
+    TricycleInputError
+        Unreadable or invalid TOML, unknown key, or a non-numeric value.
+    """
+    from plant.fileio import require_number
+
+    explicit = path is not None
+    path = Path("pyproject.toml") if path is None else Path(path)
+    src = str(path)
+    if not path.exists():
+        if required or explicit:
+            raise TricycleInputError(f"{src}: file not found", source=src)
+        return {}
+    try:
+        data = _toml().loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
+    except ValueError as exc:  # tomllib.TOMLDecodeError
+        raise TricycleInputError(f"{src}: invalid TOML: {exc}", source=src) from None
+    section = data.get("tool", {}).get("tricycle", {}).get("check")
+    where = "tool.tricycle.check"
+    if section is None:
+        if not explicit or "tool" in data:
+            return {}
+        section, where = data, ""
+    if not isinstance(section, dict):
+        raise input_error(src, where, section, "a TOML table")
+    out = {}
+    for key, value in section.items():
+        name = _CONFIG_KEYS.get(key) or (key if key in _CONFIG_KEYS.values() else None)
+        full = f"{where}.{key}" if where else key
+        if name is None:
+            raise TricycleInputError(
+                f"{src}: unknown key '{full}' (expected one of {', '.join(_CONFIG_KEYS)}; a typo?)",
+                source=src,
+                field=full,
+                value=key,
+            )
+        out[name] = require_number(value, src, full)
+    return out
+
+
+# ------------------------------------------------------------------------- command line
+_DEFAULTS = Thresholds()
 
 
 def register(subparsers):
-    """Add the `check` sub-command to ``subparsers``."""
+    """Add the ``check`` sub-command to ``subparsers``."""
+    d = _DEFAULTS
     p = subparsers.add_parser(
-        "check", help="gate a gain table on stability margins (not implemented yet)"
+        "check",
+        help="gate a gain table on stability margins (exit 0 pass, 1 fail, 2 bad input)",
+        description=(
+            "Check a tricycle-gains/1 table on every criterion of SPEC §4.4: Routh–Hurwitz "
+            "and damping/decay per entry and at every speed of the schedule envelope (exact "
+            "Routh boundaries, worst point otherwise), the fixed gains' stable speed interval, "
+            "wheelbase mismatch, the ZOH-sampled loop, and loop margins (gain-reduction, "
+            "phase, crossover, whole-loop and pose-only delay margins), with the robot's "
+            "steering-servo lag in the loop. Thresholds come from the options, else from "
+            "[tool.tricycle.check] in ./pyproject.toml (or --config FILE), else the defaults."
+        ),
+        epilog="Exit codes: 0 every check passed, 1 a check failed, 2 unreadable or malformed "
+        "input, or a table wheelbase that differs from the robot's.",
     )
-    p.set_defaults(func=_not_yet)
+    p.add_argument("gains", metavar="GAINS.json", help="gain table (tricycle-gains/1)")
+    p.add_argument(
+        "--robot",
+        metavar="F",
+        help="robot file (tricycle-robot/1): servo lag, control period and wheelbase "
+        "(default: the embedded default robot's lag 0.05 s and period 0.02 s with the "
+        "table's wheelbase)",
+    )
+    p.add_argument(
+        "--min-damping",
+        type=float,
+        metavar="Z",
+        help=f"minimum damping ratio of every closed-loop pole (default: {d.min_damping:g})",
+    )
+    p.add_argument(
+        "--min-decay",
+        type=float,
+        metavar="RATE",
+        help="minimum decay rate min(−Re s), 1/s or 1/m following the table's pole_domain "
+        f"(default: {d.min_decay:g}, i.e. asymptotically stable)",
+    )
+    p.add_argument(
+        "--speed-tolerance",
+        type=float,
+        metavar="F",
+        help="relative speed tolerance: fixed gains stable on v(1±F), schedule envelope "
+        f"widened by F (default: {d.speed_tolerance:g})",
+    )
+    p.add_argument(
+        "--wheelbase-tolerance",
+        type=float,
+        metavar="F",
+        help=f"plant wheelbase mismatch L′ in L(1±F) (default: {d.wheelbase_tolerance:g})",
+    )
+    p.add_argument(
+        "--delay",
+        type=float,
+        metavar="S",
+        help="latency of the pose-derived terms the loop must tolerate, seconds (default: "
+        f"{d.delay:g} = one control period plus localizer processing; 0.125 = one head "
+        "revolution without odometric propagation)",
+    )
+    p.add_argument(
+        "--config",
+        metavar="FILE",
+        help="TOML file with the thresholds in [tool.tricycle.check] (default: "
+        "./pyproject.toml when it exists)",
+    )
+    p.add_argument(
+        "--allow-wheelbase-mismatch",
+        action="store_true",
+        help="accept a robot whose wheelbase differs from the table's (default: refuse, exit 2)",
+    )
+    p.add_argument(
+        "--format",
+        choices=("text", "json"),
+        default="text",
+        help="output format (default: text)",
+    )
+    p.add_argument(
+        "--failures-only",
+        action="store_true",
+        help="text output: print only the summary and the failures (default: every criterion)",
+    )
+    p.set_defaults(func=_handler)
 
 
-def _not_yet(args):
-    print(f"tricycle {args.command}: not implemented yet")
-    return 2
+def _handler(args):
+    from plant.fileio import dumps_json
+
+    values = load_config(args.config, required=args.config is not None)
+    for f in fields(Thresholds):
+        given = getattr(args, f.name, None)
+        if given is not None:
+            values[f.name] = given
+    try:
+        th = Thresholds(**values)
+    except TricycleInputError as exc:
+        raise TricycleInputError(str(exc).replace("thresholds", "options", 1)) from None
+    report = check_file(
+        args.gains,
+        args.robot,
+        th,
+        allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
+    )
+    if args.format == "json":
+        sys.stdout.write(dumps_json(report.to_dict()))
+    else:
+        sys.stdout.write(report.to_text(verbose=not args.failures_only))
+    return report.exit_code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    parser = argparse.ArgumentParser(prog="tricycle")
+    register(parser.add_subparsers(dest="command"))
+    ns = parser.parse_args()
+    sys.exit(ns.func(ns))

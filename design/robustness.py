@@ -98,6 +98,8 @@ class LoopModel:
         Control period T [s] of the zero-order-hold law; ``None`` skips the discrete check.
     domain : str
         ``"time"`` (decay in 1/s) or ``"distance"`` (decay in 1/m, s = |v| μ).
+    wheelbase_plant : float or None
+        The vehicle's nominal wheelbase L′ [m]; ``None`` = the controller's.
     """
 
     variant: str
@@ -105,10 +107,13 @@ class LoopModel:
     steer_lag: float = 0.0
     period: float | None = None
     domain: str = "time"
+    wheelbase_plant: float | None = None
 
     def coefficients(self, a, b, c, v, wheelbase_plant=None):
         """Closed-loop cubic (1, p2, p1, p0) at gains (a, b, c), speed v [m/s], plant L′ [m]."""
-        lp = self.wheelbase if wheelbase_plant is None else wheelbase_plant
+        lp = wheelbase_plant
+        if lp is None:
+            lp = self.wheelbase if self.wheelbase_plant is None else self.wheelbase_plant
         return coefficient_function(self.variant)(a, b, c, v, self.wheelbase, lp)
 
     def metrics(self, a, b, c, v, wheelbase_plant=None, which=None):
