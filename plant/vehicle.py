@@ -28,6 +28,7 @@ poses are computed with cumulative sums over all sub-steps at once, so the only 
 is the one over sub-steps of the lagged servo (a handful of array operations each).
 """
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -236,6 +237,51 @@ def _speed_profile(v0, v_cmd, accel_max, tk):
     return vb, dist
 
 
+@functools.lru_cache(maxsize=32)
+def _lag_matrices(s_count, h, tau):
+    """Powers of e^{-h/τ} for the closed-form solution of the lag recursion over S sub-steps."""
+    e1 = math.exp(-h / tau)
+    k = np.arange(s_count)
+    expo = k[:, None] - k[None, :]
+    conv = np.where(expo >= 0, e1 ** np.maximum(expo, 0), 0.0)  # (S, S) lower triangular
+    return e1, math.exp(-0.5 * h / tau), conv, e1 ** (k + 1.0)
+
+
+def _lagged_steering(robot, gamma0, ref_b, h):
+    """First-order servo following the reference ramps ``ref_b`` (S+1, N), rate-limited.
+
+    On each sub-step the reference is a ramp of slope r_k, for which the lag has the exact
+    solution γ(τ') = ref_k + r_k (τ' − τ) + (γ_k − ref_k + r_k τ) e^{−τ'/τ}. The recursion
+    over sub-steps is linear, so it is solved for all sub-steps at once; only if the wheel
+    would turn faster than ``steer_rate_max`` somewhere is it redone sub-step by sub-step
+    with the rate clipped.
+    """
+    tau = robot.steer_lag
+    s_count = ref_b.shape[0] - 1
+    e1, eh, conv, powers = _lag_matrices(s_count, h, tau)
+    rk = np.diff(ref_b, axis=0) / h
+    base = ref_b[:-1] - rk * tau
+    c = (1.0 - e1) * base + rk * h
+    gamma_b = np.empty_like(ref_b)
+    gamma_b[0] = gamma0
+    gamma_b[1:] = powers[:, None] * gamma0 + conv @ c
+    gamma_mid = base + 0.5 * h * rk + (gamma_b[:-1] - base) * eh
+    lim1 = robot.steer_rate_max * h * (1.0 + 1e-12)
+    if np.all(np.abs(np.diff(gamma_b, axis=0)) <= lim1) and np.all(
+        np.abs(gamma_mid - gamma_b[:-1]) <= 0.5 * lim1
+    ):
+        return gamma_b, gamma_mid
+    lim1, limh = robot.steer_rate_max * h, robot.steer_rate_max * 0.5 * h
+    g = gamma0
+    for k in range(s_count):
+        gm = base[k] + rk[k] * (0.5 * h) + (g - base[k]) * eh
+        g1 = base[k] + rk[k] * h + (g - base[k]) * e1
+        gamma_mid[k] = g + np.clip(gm - g, -limh, limh)
+        g = g + np.clip(g1 - g, -lim1, lim1)
+        gamma_b[k + 1] = g
+    return gamma_b, gamma_mid
+
+
 def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=False):
     """Advance N vehicles by ``dt`` holding the commands (zero-order hold).
 
@@ -290,22 +336,7 @@ def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=F
         gamma_b = ref_b
         gamma_mid = np.clip(ref0 + u * tmid, -gmax, gmax)
     else:
-        tau = robot.steer_lag
-        e1, eh = math.exp(-h / tau), math.exp(-0.5 * h / tau)
-        lim1, limh = robot.steer_rate_max * h, robot.steer_rate_max * 0.5 * h
-        gamma_b = np.empty_like(ref_b)
-        gamma_mid = np.empty((s_count, n))
-        g = state.gamma
-        gamma_b[0] = g
-        for k in range(s_count):
-            rk = (ref_b[k + 1] - ref_b[k]) / h
-            off = g - ref_b[k] + rk * tau  # transient of the lag to a ramp
-            base = ref_b[k] - rk * tau
-            gm = base + rk * (0.5 * h) + off * eh
-            g1 = base + rk * h + off * e1
-            gamma_mid[k] = g + np.clip(gm - g, -limh, limh)
-            g = g + np.clip(g1 - g, -lim1, lim1)
-            gamma_b[k + 1] = g
+        gamma_b, gamma_mid = _lagged_steering(robot, state.gamma, ref_b, h)
 
     # Traction: exact mean speed of each sub-step.
     v_b, dist_b = _speed_profile(state.v, v_cmd, robot.accel_max, tk)

@@ -2,6 +2,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -159,6 +160,24 @@ def test_rate_and_angle_limits_respected():
             np.testing.assert_allclose(ye, tr.y[1:], atol=1e-12)
             np.testing.assert_allclose(pe, tr.psi[1:], atol=1e-12)
             s = s1
+
+
+def test_servo_rate_clipped_when_far_from_its_reference():
+    robot = default_robot()  # lag 0.05 s: a 0.5 rad offset would demand 10 rad/s
+    s = initial_state(0.0, 0.0, 0.0, np.array([0.0, 0.2]), v=0.5)
+    s = replace(s, gamma_cmd=np.array([0.5, -0.6]))
+    umax = robot.steer_rate_max
+    for _ in range(120):
+        s1 = step(robot, s, 0.5, 0.0)
+        dg = s1.gamma - s.gamma
+        assert np.all(np.abs(dg) <= umax * 0.02 + 1e-12)
+        s = s1
+    # the wheel moves at the rate limit, then the lag settles on the reference
+    np.testing.assert_allclose(s.gamma, [0.5, -0.6], atol=1e-6)
+    s = replace(initial_state(0.0, 0.0, 0.0, 0.0, v=0.5), gamma_cmd=np.array([0.5]))
+    for _ in range(10):
+        s = step(robot, s, 0.5, 0.0)
+    assert s.gamma[0] == pytest.approx(umax * 0.2, rel=1e-9)
 
 
 def test_gamma_saturates_at_limit_and_turns_at_minimum_radius():
