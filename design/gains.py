@@ -231,14 +231,6 @@ def _check_speeds(mode, law, domain, speeds, source, field_name="speeds"):
         raise input_error(source, field_name, [], "at least one speed")
     if not np.all(np.isfinite(v)):
         raise input_error(source, field_name, float(v[~np.isfinite(v)][0]), "finite speeds [m/s]")
-    if domain == "time" and np.any(v == 0):
-        raise input_error(
-            source,
-            field_name,
-            0.0,
-            "no v = 0 in the time domain (a ∝ 1/v², b ∝ "
-            "1/v are undefined there): use --domain distance, or leave v = 0 out",
-        )
     if law == "simple" and np.any(v < 0):
         raise input_error(source, field_name, float(np.min(v)), _ZERO_DYNAMICS)
     if mode == "cruise" and np.any(v < 0):
@@ -247,6 +239,14 @@ def _check_speeds(mode, law, domain, speeds, source, field_name="speeds"):
             field_name,
             float(np.min(v)),
             "speeds v > 0 in cruise mode (drive wheel ahead; reverse travel is manoeuvre mode)",
+        )
+    if domain == "time" and np.any(v == 0):
+        raise input_error(
+            source,
+            field_name,
+            0.0,
+            "no v = 0 in the time domain (a ∝ 1/v², b ∝ 1/v are undefined there): use "
+            "--domain distance, or leave v = 0 out",
         )
     return v
 
