@@ -285,7 +285,7 @@ class Goniometer:
             fb = np.where(right, fm, np.where(side == -1, 0.5 * fb, fb))
             tb = np.where(right, tm, tb)
             side = np.where(right, 1, -1).astype(np.int8)
-            if np.all(((tb - ta) < 1e-12) | (fb < 1e-13)):
+            if np.all(((tb - ta) < 1e-12) | (fb < 1e-11)):
                 break
         t_star = tb
         d = self._phase(traj, t_star, tcoarse, gc, thc, run, refl, h)[2]

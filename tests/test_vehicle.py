@@ -220,3 +220,23 @@ def test_vectorised_equals_one_by_one():
         singles = [step(robot, sj, vc[j], u[j]) for j, sj in enumerate(singles)]
     np.testing.assert_allclose(s.x, [sj.x[0] for sj in singles], atol=1e-14)
     np.testing.assert_allclose(s.gamma, [sj.gamma[0] for sj in singles], atol=1e-14)
+
+
+def test_integrator_agrees_with_the_symbolic_model_at_random_states():
+    import sympy as sp
+
+    from plant import kinematics
+
+    psi, gam, v, lw = sp.symbols("psi gamma v L", real=True)
+    rates = sp.lambdify((psi, gam, v, lw), kinematics.pose_rates(psi, gam, v, lw, xp=sp))
+    rng = np.random.default_rng(11)
+    x0, y0 = rng.normal(size=(2, 200))
+    p0, g0, v0 = rng.uniform(-3, 3, 200), rng.uniform(-1.4, 1.4, 200), rng.uniform(-2, 2, 200)
+    h = 1e-6
+    # central difference of the exact arc = the symbolic velocity field (error O(h²))
+    xa, ya, pa = arc_step(x0, y0, p0, g0, v0, -h, L, wrap=False)
+    xb, yb, pb = arc_step(x0, y0, p0, g0, v0, h, L, wrap=False)
+    xd, yd, pd = rates(p0, g0, v0, L)
+    np.testing.assert_allclose((xb - xa) / (2 * h), xd, atol=1e-8)
+    np.testing.assert_allclose((yb - ya) / (2 * h), yd, atol=1e-8)
+    np.testing.assert_allclose((pb - pa) / (2 * h), pd, atol=1e-8)
