@@ -85,6 +85,7 @@ def run(quick: bool) -> dict:
     n_base, t_base = (2, 1.0) if quick else (10, 5.0)
 
     ours_1, _, _ = _ours(1, t1)
+    ours_1_kin, _, _ = _ours(1, t1, with_laser=False)
     ours_n, _, detn = _ours(n_many, t_many)
     ours_n_kin, _, _ = _ours(n_many, t_many, with_laser=False)
 
@@ -97,7 +98,7 @@ def run(quick: bool) -> dict:
         s = step(ROBOT, s, v, u)
     err_ours = math.hypot(s.x[0] - ref[0], s.y[0] - ref[1])
     chosen, err_ivp = None, None
-    for tol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+    for tol in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
         z = _ivp_vehicle(0, n_base, periods, "RK45", tol, tol * 1e-2)
         err = math.hypot(z[0] - ref[0], z[1] - ref[1])
         if err <= max(TOL_M, err_ours):
@@ -109,6 +110,7 @@ def run(quick: bool) -> dict:
     base = n_base * t_base / (time.perf_counter() - t0)
     return {
         "vehicle_s_per_wall_s_1": ours_1,
+        "vehicle_s_per_wall_s_1_kinematics_only": ours_1_kin,
         "vehicle_s_per_wall_s_1000": ours_n,
         "vehicle_s_per_wall_s_1000_kinematics_only": ours_n_kin,
         "solve_ivp_vehicle_s_per_wall_s": base,
