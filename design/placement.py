@@ -467,7 +467,7 @@ def stable_speed_interval(variant, a, b, c, wheelbase):
         return np.where(ok, 0.0, 0.0), np.where(ok, np.inf, 0.0)
     c = np.asarray(c, dtype=float)
     base = (a > 0) & (c > 0)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         edge = b * c / np.where(a > 0, a, 1.0)
     fwd = base & (b > 0)
     rev = base & (b < 0)

@@ -206,3 +206,46 @@ def test_stable_speed_interval_vs_roots(a, b, c, L, variant):
         if abs(margin) < 1e-6 or min(abs(v - lo), abs(v - hi)) < 1e-6:
             continue
         assert (lo < v < hi) == (margin < 0), (v, lo, hi, r)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    variant=st.sampled_from(GENERAL),
+    poles=pole_sets("general"),
+    v=speeds_any,
+    L=st.floats(0.3, 3.0),
+)
+def test_python_control_place_agrees(variant, poles, v, L):
+    """python-control's place on the named StateSpace model gives our feedback row."""
+    import control
+
+    from design.derivation import feedback_row
+    from design.linear import closed_loop_ss, plant_ss
+
+    p = np.asarray(poles)
+    sep = min(abs(x - y) for i, x in enumerate(p) for y in p[i + 1 :])
+    assume(sep > 0.05)  # place() (Kautsky-Nichols) needs distinct poles
+    plant = plant_ss(v, L)
+    assert plant.state_labels == ["eps_O", "xi", "gamma"]
+    assert plant.input_labels == ["gamma_dot"]
+    K_ref = control.place(plant.A, plant.B, p)
+    a, b, c = place(variant, poles, v, L)
+    K = feedback_row(variant, float(a), float(b), float(c), v, L)
+    np.testing.assert_allclose(K, K_ref[0], rtol=1e-7, atol=1e-9 * np.max(np.abs(K_ref)))
+    cl = closed_loop_ss(variant, float(a), float(b), float(c), v, L)
+    _match(p, control.poles(cl), 1e-7)
+
+
+def test_statespace_outputs_and_step_response():
+    import control
+
+    from design.linear import closed_loop_ss
+
+    a, b, c = place("12", [-1, -0.8 + 0.6j, -0.8 - 0.6j], 0.5, 1.0)
+    cl = closed_loop_ss("12", float(a), float(b), float(c), 0.5, 1.0, extra_outputs=True)
+    assert cl.output_labels == ["eps_O", "xi", "gamma", "eps_C", "xi_r"]
+    resp = control.step_response(cl, T=np.linspace(0, 40, 401))
+    y = np.asarray(resp.outputs)[:, 0, -1]
+    # unit steering-rate disturbance: the stable loop settles where A x + B = 0
+    x_ss = np.linalg.solve(cl.A, -cl.B[:, 0])
+    np.testing.assert_allclose(y[:3], x_ss, rtol=1e-3, atol=1e-6)
