@@ -320,7 +320,8 @@ def summarise_runs(per_run):
 
     With one run the metrics are returned as they are (numbers); with more, every numeric
     metric becomes a :func:`distribution`, ``stable`` is True only if all runs are stable and
-    ``unstable_runs`` counts the others.
+    ``unstable_runs`` counts the others; other boolean flags become the number of runs that
+    raised them.
 
     Parameters
     ----------
@@ -341,6 +342,8 @@ def summarise_runs(per_run):
             out[key] = all(bool(v) for v in vals)
             if key == "stable":
                 out["unstable_runs"] = sum(1 for v in vals if not v)
+        elif all(isinstance(v, bool) for v in vals):
+            out[key] = sum(1 for v in vals if v)  # a flag: how many runs raised it
         else:
             out[key] = distribution(vals)
     return out
