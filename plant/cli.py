@@ -94,7 +94,10 @@ def _handler(args):
     commands = read_inputs_csv(args.inputs)
     errors = load_error_model(args.errors)
     log = simulate(robot, world, commands, initial, errors=errors, seed=args.seed)
-    counts = write_logs(log, args.out, world, drawn=args.errors is not None)
+    try:
+        counts = write_logs(log, args.out, world, drawn=args.errors is not None)
+    except OSError as exc:
+        raise input_error("--out", None, args.out, f"a writable folder ({exc})") from None
     summary = ", ".join(f"{name} ({rows} rows)" for name, rows in counts.items())
     if args.errors is not None:
         summary += ", errors_drawn.json"
