@@ -146,8 +146,10 @@ def sample_odometry(robot, state, errors=None, rng=None, per_run=None):
     if errors is None or errors.exact:
         return state.v.copy(), state.gamma.copy()
     n = state.n
+    if rng is None:
+        rng = np.random.default_rng()
     if per_run is None:
-        per_run = errors.draw(rng if rng is not None else np.random.default_rng(), n)
+        per_run = errors.draw(rng, n)
     v = state.v * (1.0 + per_run.traction_scale)
     if errors.traction_noise_sigma > 0.0:
         v = v + state.v * errors.traction_noise_sigma * rng.standard_normal(n)
