@@ -503,7 +503,7 @@ def check_table(
             )
         )
         tol = th.speed_tolerance
-        if math.isnan(lo):
+        if math.isnan(lo) or not lo < vk < hi:
             head = -math.inf
         else:
             head = min((vk - lo) / abs(vk), (hi - vk) / abs(vk))

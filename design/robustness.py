@@ -163,6 +163,10 @@ def _p_polys_in(model, gains_at, x_of_t, lp=None):
     a, b, c = gains_at(v)
     p = model.coefficients(a, b, 0.0 if c is None else c, v, lp)  # (..., 5, 4)
     coef = np.einsum("ij,...jk->...ik", _VANDER_INV, p)  # (..., 5 powers, 4)
+    # rounding of the fit leaves ~1e-16 where a coefficient is exactly zero (e.g. the gains
+    # vanish at v = 0 in the distance domain): clean it so that such roots stay exact
+    size = np.max(np.abs(coef), axis=-2, keepdims=True)
+    coef = np.where(np.abs(coef) <= 1e-11 * size, 0.0, coef)
     return coef[..., 1], coef[..., 2], coef[..., 3]
 
 
@@ -183,7 +187,8 @@ def fixed_gain_interval(model, a, b, c, v, wheelbase_plant=None):
     -------
     (float, float)
         (v_lo, v_hi) [m/s] of the stable interval containing v (may be ±inf), or
-        (nan, nan) when the gains are unstable at v.
+        the stable interval nearest to v on the same side of zero when the gains are unstable at
+    v (so that ``lo < v < hi`` is false), or (nan, nan) when there is none.
     """
     scale = max(abs(float(v)), 1e-3)
 
@@ -197,11 +202,17 @@ def fixed_gain_interval(model, a, b, c, v, wheelbase_plant=None):
 
     p2, p1, p0 = _p_polys_in(model, gains_at, x_of_t, wheelbase_plant)
     ivs = mg.stable_subintervals((p2, p1, p0), model.steer_lag)
+    found = []
     for t0, t1 in ivs:
-        v0, v1 = (x_of_t(t) if np.isfinite(t) else t * np.sign(scale) for t in (t0, t1))
+        v0, v1 = (x_of_t(t) if np.isfinite(t) else t for t in (t0, t1))
         v0, v1 = (0.0 if abs(x) < 1e-9 * scale else float(x) for x in (v0, v1))
         if v0 < v < v1:
             return v0, v1
+        if (v > 0 and v0 >= 0.0) or (v < 0 and v1 <= 0.0):
+            found.append((min(abs(v - v0), abs(v - v1)), v0, v1))
+    if found:
+        _, v0, v1 = min(found)
+        return v0, v1
     return np.nan, np.nan
 
 
