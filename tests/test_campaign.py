@@ -1,0 +1,150 @@
+"""Tests of validation.campaign: batching, reproducibility, workers, resume after interruption,
+Dask (when installed)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from design.export import write_gain_table
+from design.gains import tune
+from plant.errors import TricycleInputError
+from plant.robot import default_robot
+from validation import campaign as C
+
+SPEEDS = np.round(np.arange(0.1, 1.51, 0.1), 10)
+
+
+@pytest.fixture(scope="module")
+def gains_file(tmp_path_factory):
+    table = tune(
+        "cruise", "simple", "20", [complex(-0.8, 0.6), complex(-0.8, -0.6)], SPEEDS, default_robot()
+    )
+    path = tmp_path_factory.mktemp("g") / "cruise.json"
+    write_gain_table(table, path)
+    return str(path)
+
+
+SHORT = {
+    "schema": "tricycle-scenario/1",
+    "name": "short",
+    "initial": {"lateral_offset_m": 0.05, "steer": 0.0},
+    "randomise": {"lateral_offset_sigma_m": 0.01, "heading_error_sigma_deg": 0.5},
+    "legs": [
+        {
+            "name": "l",
+            "mode": "cruise",
+            "path": {
+                "start_m": [6.0, 6.0],
+                "heading_deg": 0.0,
+                "segments": [{"type": "line", "length_m": 1.5}],
+            },
+            "speed": {"speed_mps": 0.5},
+        }
+    ],
+}
+
+
+@pytest.fixture(scope="module")
+def short_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("s") / "short.json"
+    path.write_text(json.dumps(SHORT))
+    return str(path)
+
+
+@pytest.fixture
+def spec_of(gains_file, short_file):
+    def make(runs=6, batch=2, controllers=("law",)):
+        # a short scenario and exact pose feedback keep these tests fast
+        return _spec(gains_file, short_file, runs, batch, controllers)
+
+    return make
+
+
+def _spec(gains_file, scenario, runs=6, batch=2, controllers=("law",)):
+    return C.CampaignSpec(
+        scenario=scenario,
+        controllers=controllers,
+        runs=runs,
+        seed=3,
+        batch_size=batch,
+        gains_cruise=gains_file,
+        pose_feedback="exact",
+    )
+
+
+def test_batches_cover_every_run_once():
+    spec = C.CampaignSpec(scenario="paper-track", runs=7, batch_size=3)
+    got = [i for _, runs in spec.batches() for i in runs]
+    assert got == list(range(7)) and [b for b, _ in spec.batches()] == [0, 1, 2]
+
+
+def test_resume_after_interruption_loses_no_run_and_matches_uninterrupted(tmp_path, spec_of):
+    spec = spec_of()
+    ref = C.run_campaign(spec, tmp_path / "ref", progress=False)
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        C.run_campaign(spec, out, progress=False, _stop_after=1)
+    on_disk = sorted((out / "runs" / "law").glob("run_*.json"))
+    assert len(on_disk) == 2  # the first batch was written before the interruption
+    # resuming without --resume is refused (would mix campaigns)
+    with pytest.raises(TricycleInputError):
+        C.run_campaign(spec, out, progress=False)
+    res = C.run_campaign(spec, out, resume=True, progress=False)
+    assert res.simulated == 4  # only the missing runs were simulated
+    assert sorted(res.results["law"]) == list(range(6))
+    for i in range(6):
+        assert res.results["law"][i] == ref.results["law"][i]
+        f = out / "runs" / "law" / f"run_{i:06d}.json"
+        assert json.loads(f.read_text()) == ref.results["law"][i]
+    # a third resume has nothing to do
+    again = C.run_campaign(spec, out, resume=True, progress=False)
+    assert again.simulated == 0 and len(again.results["law"]) == 6
+
+
+def test_resume_refuses_other_settings(tmp_path, spec_of):
+    spec = spec_of(runs=2, batch=2)
+    C.run_campaign(spec, tmp_path, progress=False)
+    other = C.CampaignSpec(**{**spec.__dict__, "seed": 4})
+    with pytest.raises(TricycleInputError) as err:
+        C.run_campaign(other, tmp_path, resume=True, progress=False)
+    assert "seed" in str(err.value)
+
+
+def test_workers_give_the_same_results_as_one_process(spec_of):
+    spec = spec_of(runs=4, batch=2)
+    one = C.run_campaign(spec, None, workers=1, progress=False)
+    two = C.run_campaign(spec, None, workers=2, progress=False)
+    assert one.results == two.results
+    runs = one.per_run_metrics("law")
+    assert len(runs) == 4 and all(r["stable"] for r in runs)
+    # randomised initial conditions: the runs differ
+    assert len({r["settling_distance_m"] for r in runs}) == 4
+
+
+def test_dask_local_cluster_on_loopback(spec_of):
+    distributed = pytest.importorskip("dask.distributed")
+    spec = spec_of(runs=4, batch=2)
+    ref = C.run_campaign(spec, None, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        res = C.run_campaign(spec, None, scheduler=cluster.scheduler_address, progress=False)
+    assert res.results == ref.results
+
+
+def test_scheduler_without_dask_is_a_clear_input_error(spec_of, monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name.startswith("dask"):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    with pytest.raises(TricycleInputError) as err:
+        C.run_campaign(spec_of(runs=2), None, scheduler="tcp://127.0.0.1:1", progress=False)
+    assert "cluster" in str(err.value)

@@ -1,0 +1,379 @@
+"""Monte Carlo campaigns of closed-loop runs: batching, local processes, Dask, resume.
+
+This module owns how N randomised runs of a scenario are split into vectorised batches, run
+in this process, in local worker processes (``workers``) or on a Dask distributed cluster
+(``scheduler``, optional extra ``cluster``; imported only when asked for), written to disk one
+file per run as soon as their batch finishes, and summarised.
+
+Reproducibility and resume. Run ``i`` belongs to batch ``i // batch_size`` and the batch's
+random generator is :func:`validation.closed_loop.run_rng` ``(seed, batch)``, the same for
+every controller kind (common random numbers: our law and the peers see the same per-run
+error draws and initial conditions). A run's result therefore depends only on the campaign
+settings, never on the number of workers or on interruptions. With an output folder each
+finished run is written atomically to ``runs/<controller>/run_<i>.json``; ``resume`` skips
+every run already on disk (and refuses a folder written with different settings, recorded in
+``campaign.json``), so an interrupted campaign loses no finished run.
+"""
+
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from plant.errors import TricycleInputError
+from plant.fileio import atomic_write_text, dumps_json
+
+__all__ = [
+    "CampaignResult",
+    "CampaignSpec",
+    "default_workers",
+    "load_inputs",
+    "run_batch",
+    "run_campaign",
+]
+
+_MANIFEST = "campaign.json"
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """Everything that defines a campaign's results (picklable, plain values only).
+
+    Parameters
+    ----------
+    scenario : str
+        Embedded scenario name or scenario file.
+    controllers : tuple of str
+        Controller kinds, ``"law"`` first.
+    runs : int
+        Number of runs N.
+    seed : int
+        Campaign seed.
+    batch_size : int
+        Runs simulated together (vectorised) in one task.
+    robot, map : str or None
+        Robot / map files (None = defaults, or the scenario's map).
+    gains_cruise, gains_manoeuvre : str or None
+        Gain-table files (None = the scenario's, i.e. the embedded defaults).
+    errors : str or None
+        Error model (None = the scenario's).
+    randomise : bool
+        Randomise the initial conditions per run (True for Monte Carlo).
+    pose_feedback : str
+        ``"localizer"`` (the product) or ``"exact"`` (see ``SimulationOptions``).
+    """
+
+    scenario: str
+    controllers: tuple = ("law",)
+    runs: int = 1
+    seed: int = 0
+    batch_size: int = 50
+    robot: str | None = None
+    map: str | None = None
+    gains_cruise: str | None = None
+    gains_manoeuvre: str | None = None
+    errors: str | None = None
+    randomise: bool = True
+    pose_feedback: str = "localizer"
+
+    def batches(self):
+        """``[(batch index, [run indices]), ...]``."""
+        out = []
+        for b, lo in enumerate(range(0, self.runs, self.batch_size)):
+            out.append((b, list(range(lo, min(lo + self.batch_size, self.runs)))))
+        return out
+
+
+def _default_gains_file(mode):
+    from importlib import resources
+
+    return str(resources.files("validation").joinpath(f"data/gains_{mode}.json"))
+
+
+def load_inputs(spec):
+    """Load the scenario, robot, map, error model and gain tables of ``spec``.
+
+    Returns
+    -------
+    dict
+        ``scenario, robot, map, errors, gains`` (``gains`` = ``{mode: GainTable}``).
+
+    Raises
+    ------
+    TricycleInputError
+        Any bad file, or a gain table whose wheelbase differs from the robot's (SPEC §10).
+    """
+    from design.gains import load_gain_table, require_matching_wheelbase
+    from plant.error_model import load_error_model
+    from plant.maps import default_lab_map, load_map
+    from plant.robot import load_robot
+    from validation.scenarios import resolve_scenario
+
+    scenario = resolve_scenario(spec.scenario)
+    robot = load_robot(spec.robot)
+    map_spec = spec.map if spec.map is not None else scenario.map
+    reflector_map = default_lab_map() if map_spec == "default" else load_map(map_spec)
+    err_spec = spec.errors if spec.errors is not None else scenario.errors
+    errors = load_error_model("ideal" if err_spec == "none" else err_spec)
+    gains = {}
+    override = {"cruise": spec.gains_cruise, "manoeuvre": spec.gains_manoeuvre}
+    for mode in scenario.modes():
+        src = override[mode] or scenario.gains[mode]
+        path = _default_gains_file(mode) if src == "default" else src
+        table = load_gain_table(path)
+        if table.mode != mode:
+            raise TricycleInputError(
+                f"{path}: field 'mode': got {table.mode!r}, expected {mode!r} for the "
+                f"{mode} legs of scenario {scenario.name}"
+            )
+        require_matching_wheelbase(table, robot, str(path))
+        gains[mode] = table
+    return {
+        "scenario": scenario,
+        "robot": robot,
+        "map": reflector_map,
+        "errors": errors,
+        "gains": gains,
+    }
+
+
+def run_batch(spec, controller, batch, runs, inputs=None):
+    """Simulate one batch for one controller; returns ``[(run index, result dict), ...]``.
+
+    The result dict of a run holds ``metrics`` (whole scenario) and ``legs`` (per leg).
+    """
+    from validation.closed_loop import SimulationOptions, run_rng, simulate
+
+    inp = load_inputs(spec) if inputs is None else inputs
+    rng = run_rng(spec.seed, batch)
+    res = simulate(
+        inp["scenario"],
+        inp["robot"],
+        inp["gains"],
+        controller,
+        n=len(runs),
+        rng=rng,
+        reflector_map=inp["map"],
+        errors=inp["errors"],
+        options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
+    )
+    per_run, per_leg = res.metrics()
+    out = []
+    for j, i in enumerate(runs):
+        legs = {name: vals[j] for name, vals in per_leg.items()}
+        out.append((i, {"run": i, "controller": controller, "metrics": per_run[j], "legs": legs}))
+    return out
+
+
+def _task(args):
+    spec, controller, batch, runs = args
+    return controller, run_batch(spec, controller, batch, runs)
+
+
+def _run_file(out_dir, controller, i):
+    return Path(out_dir) / "runs" / controller / f"run_{i:06d}.json"
+
+
+def _manifest_dict(spec):
+    d = asdict(spec)
+    d["controllers"] = list(d["controllers"])
+    return {"schema": "tricycle-campaign/1", **d}
+
+
+def _check_manifest(out_dir, spec, resume):
+    path = Path(out_dir) / _MANIFEST
+    want = _manifest_dict(spec)
+    if path.exists():
+        have = json.loads(path.read_text("utf-8"))
+        if not resume:
+            raise TricycleInputError(
+                f"{path}: a campaign already exists in this folder; pass --resume to continue "
+                "it or choose another --out"
+            )
+        core = ("scenario", "runs", "seed", "batch_size", "robot", "map", "gains_cruise",
+                "gains_manoeuvre", "errors", "randomise", "pose_feedback")  # fmt: skip
+        for key in core:
+            if have.get(key) != want.get(key):
+                raise TricycleInputError(
+                    f"{path}: field '{key}': got {want.get(key)!r}, expected {have.get(key)!r} "
+                    "(the campaign being resumed was run with other settings)"
+                )
+        extra = [c for c in want["controllers"] if c not in have.get("controllers", [])]
+        if extra:
+            have["controllers"] = have.get("controllers", []) + extra
+            atomic_write_text(path, dumps_json(have))
+    else:
+        atomic_write_text(path, dumps_json(want))
+
+
+class _Progress:
+    """A one-line progress bar on stderr (only when there is something to do)."""
+
+    def __init__(self, total, enabled):
+        self.total, self.done, self.enabled = total, 0, enabled and total > 0
+        self.t0 = time.perf_counter()
+
+    def add(self, k):
+        self.done += k
+        if not self.enabled:
+            return
+        frac = self.done / self.total
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        rate = self.done / max(time.perf_counter() - self.t0, 1e-9)
+        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} runs  {rate:.1f} runs/s")
+        sys.stderr.flush()
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+
+
+@dataclass
+class CampaignResult:
+    """Per-run results of a campaign: ``results[controller][i]`` = run i's result dict."""
+
+    spec: CampaignSpec
+    results: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+    simulated: int = 0
+
+    def per_run_metrics(self, controller):
+        """List of run i's whole-scenario metrics, in run order."""
+        return [self.results[controller][i]["metrics"] for i in sorted(self.results[controller])]
+
+    def per_run_legs(self, controller):
+        """``{leg: [per-run metrics]}`` in run order."""
+        rows = [self.results[controller][i]["legs"] for i in sorted(self.results[controller])]
+        return {name: [r[name] for r in rows] for name in rows[0]} if rows else {}
+
+
+def run_campaign(
+    spec,
+    out_dir=None,
+    *,
+    workers=1,
+    scheduler=None,
+    resume=False,
+    progress=True,
+    _stop_after=None,
+):
+    """Run (or resume) a campaign.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    out_dir : str or pathlib.Path, optional
+        Folder for ``campaign.json`` and the per-run files (needed for ``resume``).
+    workers : int
+        Local worker processes (1 = in this process).
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://host:port``); needs the ``cluster``
+        extra (``pip install tricycle-workbench[cluster]``).
+    resume : bool
+        Continue the campaign in ``out_dir``, skipping runs already written.
+    progress : bool
+        Progress bar on stderr.
+    _stop_after : int, optional
+        Testing hook: raise ``KeyboardInterrupt`` after this many batches were written.
+
+    Returns
+    -------
+    CampaignResult
+    """
+    t0 = time.perf_counter()
+    inputs = load_inputs(spec)  # validate every input before any work (exit 2 early)
+    result = CampaignResult(spec, {c: {} for c in spec.controllers})
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        _check_manifest(out_dir, spec, resume)
+    tasks = []
+    for controller in spec.controllers:
+        for b, runs in spec.batches():
+            missing = []
+            for i in runs:
+                f = None if out_dir is None else _run_file(out_dir, controller, i)
+                if f is not None and resume and f.exists():
+                    result.results[controller][i] = json.loads(f.read_text("utf-8"))
+                else:
+                    missing.append(i)
+            if missing:
+                # the whole batch is re-simulated (its random stream), only missing runs kept
+                tasks.append((spec, controller, b, runs, set(missing)))
+    bar = _Progress(sum(len(t[4]) for t in tasks), progress)
+    written = 0
+
+    def collect(controller, pairs, keep):
+        nonlocal written
+        for i, r in pairs:
+            if i not in keep:
+                continue
+            result.results[controller][i] = r
+            if out_dir is not None:
+                atomic_write_text(_run_file(out_dir, controller, i), dumps_json(r))
+            result.simulated += 1
+        bar.add(len(keep))
+        written += 1
+        if _stop_after is not None and written >= _stop_after:
+            raise KeyboardInterrupt("stopped by _stop_after (test hook)")
+
+    if scheduler is not None:
+        _run_dask(scheduler, tasks, collect)
+    elif workers > 1 and len(tasks) > 1:
+        _run_processes(workers, tasks, collect)
+    else:
+        for spec_, controller, b, runs, keep in tasks:
+            collect(controller, run_batch(spec_, controller, b, runs, inputs), keep)
+    result.wall_time = time.perf_counter() - t0
+    return result
+
+
+def _run_processes(workers, tasks, collect):
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("spawn" if sys.platform == "darwin" else "fork")
+    keep = {}
+    with ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx) as pool:
+        futs = {}
+        for spec, controller, b, runs, k in tasks:
+            f = pool.submit(_task, (spec, controller, b, runs))
+            futs[f] = None
+            keep[f] = k
+        try:
+            for f in as_completed(futs):
+                controller, pairs = f.result()
+                collect(controller, pairs, keep[f])
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+
+
+def _run_dask(address, tasks, collect):
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise TricycleInputError(
+            "--scheduler needs Dask distributed: pip install 'tricycle-workbench[cluster]'"
+        ) from None
+    client = Client(address, set_as_default=False)
+    try:
+        futs = []
+        keep = {}
+        for spec, controller, b, runs, k in tasks:
+            f = client.submit(_task, (spec, controller, b, runs), pure=False)
+            futs.append(f)
+            keep[f.key] = k
+        for f in as_completed(futs):
+            controller, pairs = f.result()
+            collect(controller, pairs, keep[f.key])
+    finally:
+        client.close()
+
+
+def default_workers():
+    """A sensible default for ``--workers``: the number of CPUs available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
