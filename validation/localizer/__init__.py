@@ -1,1 +1,143 @@
-"""Laser localizer (robot software): triangulation methods and the dynamic localizer."""
+"""Laser localizer (robot software): triangulation methods and the dynamic localizer.
+
+Public entry point of the static problem: :func:`triangulate` (batch, vectorised over N
+configurations) and :func:`triangulate_one` (one configuration). Methods: ``"absolute"`` (the
+paper's absolute-angle method), ``"relative"`` (intersection of arcs), ``"total"`` (ToTal,
+Pierlot & Van Droogenbroeck 2014) and ``"hybrid"`` (ToTal off the critical-circle band, the
+absolute-angle method with the odometric heading inside it; the default). Statuses are
+defined in :mod:`validation.localizer.geometry`.
+"""
+
+from collections import namedtuple
+
+import numpy as np
+
+from validation.localizer import absolute, hybrid, relative, total
+from validation.localizer.geometry import (
+    FIX_STATUSES,
+    STATUS_ALIGNED,
+    STATUS_COLLINEAR,
+    STATUS_CRITICAL,
+    STATUS_DEGENERATE,
+    STATUS_INVALID,
+    STATUS_NAMES,
+    STATUS_OK,
+    STATUS_SINGULAR,
+    is_fix,
+)
+
+__all__ = [
+    "FIX_STATUSES",
+    "METHODS",
+    "STATUS_ALIGNED",
+    "STATUS_COLLINEAR",
+    "STATUS_CRITICAL",
+    "STATUS_DEGENERATE",
+    "STATUS_INVALID",
+    "STATUS_NAMES",
+    "STATUS_OK",
+    "STATUS_SINGULAR",
+    "Fix",
+    "is_fix",
+    "triangulate",
+    "triangulate_one",
+]
+
+METHODS = {
+    "absolute": absolute.absolute,
+    "relative": relative.relative,
+    "total": total.total,
+    "hybrid": hybrid.hybrid,
+}
+_NEEDS_HEADING = ("absolute", "hybrid")
+#: Rows processed per block: keeps the temporaries in cache (≈2× faster at N = 10⁶).
+CHUNK = 65536
+
+Fix = namedtuple("Fix", "x y psi status")
+Fix.__doc__ = "One fix: pose of P (x [m], y [m], psi [rad]) and its status code."
+
+
+def triangulate(method, reflectors, bearings, heading=None, **options):
+    """Three-reflector resection for N configurations at once.
+
+    Parameters
+    ----------
+    method : {"absolute", "relative", "total", "hybrid"}
+        Triangulation method.
+    reflectors : array_like, shape (N, 3, 2)
+        World positions of the three reflectors of each configuration [m].
+    bearings : array_like, shape (N, 3)
+        Bearings of the reflectors relative to the chassis axis, measured at the head centre
+        P [rad].
+    heading : array_like, shape (N,), optional
+        Odometric heading estimate ψ̂ [rad]; required by ``absolute`` and ``hybrid``.
+    **options
+        Method options (``sigma_bearing``, ``sigma_heading`` for absolute/hybrid,
+        ``delta_method`` for absolute).
+
+    Returns
+    -------
+    x, y, psi : ndarray, shape (N,)
+        Pose of the head centre P and the heading [m, m, rad]; NaN where no fix.
+    status : ndarray of int8, shape (N,)
+        Status codes (``STATUS_NAMES``; a fix where ``status <= STATUS_CRITICAL``).
+
+    Raises
+    ------
+    TricycleInputError
+        Unknown method, wrong shapes, missing heading. Bad *data* (NaN, degenerate
+        geometry) never raises: it gives a status.
+    """
+    from plant.errors import input_error
+
+    if method not in METHODS:
+        raise input_error("triangulate", "method", method, " | ".join(METHODS))
+    func = METHODS[method]
+    if method in _NEEDS_HEADING and heading is None:
+        raise input_error("triangulate", "heading", None, f"an odometric heading for {method!r}")
+    r = np.asarray(reflectors, dtype=float)
+    b = np.asarray(bearings, dtype=float)
+    n = r.shape[0] if r.ndim else 0
+    h = None
+    if heading is not None and method in _NEEDS_HEADING:
+        h = np.asarray(heading, dtype=float)
+        if h.ndim == 0:
+            h = np.full(n, float(h))
+    if n <= CHUNK:
+        return func(r, b, h, **options) if h is not None else func(r, b, **options)
+    from validation.localizer.geometry import check_inputs
+
+    check_inputs(r, b, h)  # shape errors before any work
+    out = [np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int8)]
+    for lo in range(0, n, CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        res = func(r[sl], b[sl], h[sl], **options) if h is not None else func(r[sl], b[sl])
+        for o, v in zip(out, res, strict=True):
+            o[sl] = v
+    return tuple(out)
+
+
+def triangulate_one(method, reflectors, bearings, heading=None, **options):
+    """One configuration: the scalar convenience wrapper of :func:`triangulate`.
+
+    Parameters
+    ----------
+    method : str
+        As :func:`triangulate`.
+    reflectors : array_like, shape (3, 2)
+        Reflector positions [m].
+    bearings : array_like, shape (3,)
+        Bearings [rad].
+    heading : float, optional
+        Odometric heading [rad].
+
+    Returns
+    -------
+    Fix
+        ``(x, y, psi, status)`` as Python floats and int.
+    """
+    h = None if heading is None else [float(heading)]
+    x, y, p, s = triangulate(
+        method, np.asarray(reflectors, float)[None], np.asarray(bearings, float)[None], h, **options
+    )
+    return Fix(float(x[0]), float(y[0]), float(p[0]), int(s[0]))

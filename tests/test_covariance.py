@@ -1,0 +1,129 @@
+"""Linearised accuracy floor (SPEC §7.5) and the static quantisation Monte Carlo."""
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from plant.maps import default_lab_map
+from validation.localizer import STATUS_OK, triangulate
+from validation.localizer.covariance import (
+    QUANTISATION_SIGMA,
+    bearing_gradients,
+    best_triples,
+    drms,
+    fallback_covariance,
+    fix_covariance,
+    prefer_fallback,
+    triple_drms,
+)
+
+DELTA = 2 * math.pi / 65535
+
+
+def numeric_jacobian(refl, p, psi, h=1e-6):
+    """Finite-difference Jacobian of the bearings w.r.t. (x, y, ψ): an independent H."""
+
+    def f(state):
+        d = refl - state[:2]
+        return np.arctan2(d[:, 1], d[:, 0]) - state[2]
+
+    s0 = np.array([p[0], p[1], psi])
+    cols = []
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        cols.append((f(s0 + e) - f(s0 - e)) / (2 * h))
+    return np.stack(cols, -1)
+
+
+def test_spec_example_values():
+    """P at the centre of three reflectors 120° apart at 10 m: DRMS ≈ 0.32 mm; 30 m: 0.96 mm."""
+    assert QUANTISATION_SIGMA == math.tau / 65535 / math.sqrt(12)
+    for radius, expected in ((10.0, 0.32e-3), (30.0, 0.96e-3)):
+        ang = np.radians([90.0, 210.0, 330.0])
+        refl = radius * np.stack([np.cos(ang), np.sin(ang)], -1)
+        cov = fix_covariance(refl[None], np.zeros((1, 2)))
+        assert abs(drms(cov)[0] - expected) < 0.01e-3
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-20, 20), min_size=8, max_size=8), st.floats(-3, 3))
+def test_closed_form_matches_inverse_of_numeric_jacobian(coords, psi):
+    refl = np.array(coords[:6]).reshape(3, 2)
+    p = np.array(coords[6:])
+    if np.min(np.hypot(*(refl - p).T)) < 0.5:
+        return
+    h = numeric_jacobian(refl, p, psi)
+    info = h.T @ h
+    if np.linalg.cond(info) > 1e8:
+        return
+    ref = QUANTISATION_SIGMA**2 * np.linalg.inv(info)
+    ours = fix_covariance(refl[None], p[None])[0]
+    np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-16)
+    # fallback: heading known, position by least squares of the bearings
+    hp = h[:, :2]
+    g = np.linalg.solve(hp.T @ hp, hp.T @ np.ones(3))
+    sp = math.radians(0.2)
+    ref_fb = QUANTISATION_SIGMA**2 * np.linalg.inv(hp.T @ hp) + sp**2 * np.outer(g, g)
+    np.testing.assert_allclose(fallback_covariance(refl[None], p[None])[0], ref_fb, rtol=1e-5)
+    assert prefer_fallback(refl[None], p[None])[0] == (np.trace(ref_fb) < np.trace(ref[:2, :2]))
+    a, b = bearing_gradients(refl[None], p[None])
+    assert math.isclose(triple_drms(a, b)[0], math.sqrt(np.trace(ref[:2, :2])), rel_tol=1e-5)
+
+
+def test_mask_and_best_triple_brute_force():
+    rng = np.random.default_rng(0)
+    xy = default_lab_map().xy
+    p = rng.uniform([1, 1], [19, 11], (20, 2))
+    visible = rng.random((20, len(xy))) > 0.3
+    tri, best = best_triples(xy, p, visible)
+    from itertools import combinations
+
+    for k in range(20):
+        vals = []
+        for c in combinations(range(len(xy)), 3):
+            if not visible[k, list(c)].all():
+                continue
+            cov = fix_covariance(xy[list(c)][None], p[k][None])
+            vals.append((drms(cov)[0], c))
+        if not vals:
+            assert (tri[k] == -1).all()
+            continue
+        d_ref, _ = min(vals)
+        assert math.isclose(best[k], d_ref, rel_tol=1e-9)
+        # masked M-reflector covariance of the chosen triple equals the 3-reflector one
+        mask = np.zeros((1, len(xy)), bool)
+        mask[0, tri[k]] = True
+        cov_m = fix_covariance(xy[None], p[k][None], mask=mask)
+        assert math.isclose(drms(cov_m)[0], d_ref, rel_tol=1e-9)
+
+
+def test_static_quantisation_monte_carlo_lab_grid():
+    """Quantisation noise only, dithered poses, default lab: the RMS position error of the
+    hybrid fix is within 15 % of the linearised floor off the critical-circle band."""
+    rng = np.random.default_rng(1)
+    lab = default_lab_map()
+    gx, gy = np.meshgrid(np.arange(2.0, 19.0, 3.0), np.arange(2.0, 11.0, 3.0))
+    grid = np.stack([gx.ravel(), gy.ravel()], -1)
+    tri, floor = best_triples(lab.xy, grid)
+    m = 600
+    checked = 0
+    for k in range(len(grid)):
+        refl = np.tile(lab.xy[tri[k]], (m, 1, 1))
+        p = grid[k] + rng.uniform(-0.01, 0.01, (m, 2))  # dither the position
+        psi = rng.uniform(-np.pi, np.pi, m)  # and the heading (decorrelates the counts)
+        d = refl - p[:, None, :]
+        theta = np.mod(np.arctan2(d[..., 1], d[..., 0]) - psi[:, None], 2 * np.pi)
+        meas = (np.floor(theta / DELTA) + 0.5) * DELTA  # count at the start, + Δ/2
+        heading = psi + rng.normal(0.0, math.radians(0.2), m)
+        x, y, _, s = triangulate("hybrid", refl, meas, heading)
+        assert (s == STATUS_OK).all()
+        if prefer_fallback(lab.xy[tri[k]][None], grid[k][None])[0] or not np.isfinite(floor[k]):
+            continue
+        rms = math.sqrt(np.mean((x - p[:, 0]) ** 2 + (y - p[:, 1]) ** 2))
+        assert abs(rms / floor[k] - 1.0) < 0.15, (grid[k], rms, floor[k])
+        print(f"MC {grid[k]}: rms {rms * 1e3:.3f} mm floor {floor[k] * 1e3:.3f} mm")
+        checked += 1
+    assert checked >= 15

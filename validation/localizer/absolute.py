@@ -1,0 +1,307 @@
+"""Absolute-angle triangulation (the paper's method, §2.3; SPEC §7.1), vectorised.
+
+From the odometric heading ψ̂ each bearing gives a line ℓ_i through R_i with direction
+Φ̂_i = ψ̂ + θ_i. With a heading error δ = ψ̂ − ψ the lines meet pairwise in the error
+triangle T_ij, and each T_ij lies on the circle through R_i, R_j, P with centre C_ij:
+T_ij = C_ij + e^{2iδ}(P − C_ij). Hence, for any two vertices,
+
+    T_a − T_b = (1 − e^{2iδ})(C_a − C_b),
+
+the error triangle is the triangle of centres scaled by r = 2|sin δ| (1) and rotated by
+90° − |δ|, and every corrected intersection is P_ij = C_ij + e^{−2iδ}(T_ij − C_ij)
+(identical to intersecting the lines rotated by −δ, without recomputing them).
+
+Two ways to obtain δ are implemented (``delta_method``):
+
+``"complex"`` (default)
+    e^{2iδ} = 1 − (T_a − T_b)/(C_a − C_b) on the side of the error triangle opposite the
+    pair with the smallest |sin α| (so the vertex at infinity when P is aligned with two
+    reflectors is never used), δ = ½ arg(·). One complex division and one ``angle``; sign
+    included; no ``arcsin`` clipping. Measured faster and more robust (see
+    ``benchmarks/bench_triangulation.py`` and the tests), hence the default.
+``"area"``
+    The paper's literal recipe: r = √(A_e/A_c) (2), or the ratio of the finite homologous
+    sides when P is aligned with two reflectors (3); |δ| = arcsin(r/2); sign δ = sign of
+    the z component of (T_a − T_b) × (C_a − C_b) (6). The arcsin saturates when noise makes
+    r > 2 and the area ratio loses precision for tiny triangles.
+
+Position: the weighted mean of P₁₂, P₁₃, P₂₃ with W_ij = |sin α_ij| / max(L_ij, 2ρ_ij) (7).
+Critical circle: near the circle through the three reflectors the centres coincide and δ is
+undetermined. The method then keeps ψ̂ (δ = 0) and averages the error-triangle vertices with
+the weights (7), status ``STATUS_CRITICAL``. "Near" is decided by predicted error
+(:func:`validation.localizer.covariance.prefer_fallback`): the fallback is taken where its
+predicted DRMS with an odometric heading error ``sigma_heading`` is below that of an exact
+fix with bearing noise ``sigma_bearing``. A cheap screen (|C_a − C_b| against the circle
+radius) limits that covariance evaluation to the configurations that can be in the band.
+"""
+
+import numpy as np
+
+from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA, prefer_fallback
+from validation.localizer.geometry import (
+    ALIGN_TOL,
+    COT_MAX,
+    STATUS_ALIGNED,
+    STATUS_COLLINEAR,
+    STATUS_CRITICAL,
+    STATUS_DEGENERATE,
+    STATUS_INVALID,
+    STATUS_OK,
+    check_inputs,
+    collinear_rows,
+    finalize,
+    inconsistent_rows,
+)
+
+__all__ = ["SCREEN_FACTOR", "absolute", "critical_screen"]
+
+_I = np.array([0, 0, 1])
+_J = np.array([1, 2, 2])
+# for each worst pair (0:01, 1:02, 2:12) the two other pairs, whose vertices form the side used
+_SIDE_A = np.array([1, 0, 0])
+_SIDE_B = np.array([2, 2, 1])
+
+#: Threshold of the critical-circle screen ratio (1.4× its largest value measured on fallback
+#: rows of 10⁶ random noisy configurations).
+SCREEN_FACTOR = 1.0
+
+
+def critical_screen(side_c, sin2, dmax, sigma_bearing, sigma_heading):
+    """Cheap superset of the critical-circle band.
+
+    The predicted heading error of an exact fix is about σ_θ·d/(2|sin α|·|C_a − C_b|) and the
+    fallback's position error about σ_ψ·d, so a configuration can only prefer the fallback
+    where ``|C_a − C_b|·σ_ψ·|sin α| / (σ_θ·d)`` is small. Measured on 10⁶ random
+    configurations the ratio stays below 0.7 at the 99.9th percentile of the fallback rows;
+    the few exceptions have P nearly aligned with all three reflectors (second-smallest
+    |sin α| < 0.02). The screen flags ratio < :data:`SCREEN_FACTOR` or |sin α|₂ < 0.05.
+
+    Parameters
+    ----------
+    side_c : ndarray
+        |C_a − C_b|, the side of the triangle of centres used for δ [m].
+    sin2 : ndarray
+        Second-smallest |sin α_ij| (the pairs of that side).
+    dmax : ndarray
+        Largest distance from the vertex T_a to a reflector [m].
+    sigma_bearing, sigma_heading : float
+        σ_θ, σ_ψ [rad].
+
+    Returns
+    -------
+    ndarray of bool
+        True where the configuration may be in the band (then decide by predicted error).
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = side_c * sigma_heading * sin2 / (sigma_bearing * dmax)
+        return ~(ratio >= SCREEN_FACTOR) | (sin2 < 0.05)
+
+
+@np.errstate(all="ignore")
+def absolute(
+    reflectors,
+    bearings,
+    heading,
+    *,
+    sigma_bearing=QUANTISATION_SIGMA,
+    sigma_heading=HEADING_SIGMA,
+    delta_method="complex",
+    screen=True,
+):
+    """Absolute-angle (error-triangle) resection for N configurations.
+
+    Parameters
+    ----------
+    reflectors : array_like, shape (N, 3, 2)
+        Reflector positions [m].
+    bearings : array_like, shape (N, 3)
+        Bearings relative to the chassis axis, at P [rad].
+    heading : array_like, shape (N,)
+        Odometric heading estimate ψ̂ [rad].
+    sigma_bearing : float
+        Bearing noise used by the critical-circle decision [rad].
+    sigma_heading : float
+        Odometric heading error used by the critical-circle decision [rad].
+    delta_method : {"complex", "area"}
+        How δ is obtained (see the module docstring).
+    screen : bool
+        Use the cheap screen before the predicted-error decision (False evaluates the
+        covariances everywhere; same result, slower — used by the tests).
+
+    Returns
+    -------
+    x, y, psi : ndarray, shape (N,)
+        Pose of P [m, m, rad].
+    status : ndarray of int8, shape (N,)
+        ``STATUS_OK``, ``STATUS_ALIGNED``, ``STATUS_CRITICAL`` (heading from odometry),
+        ``STATUS_COLLINEAR``, ``STATUS_DEGENERATE`` or ``STATUS_INVALID``.
+    """
+    if delta_method not in ("complex", "area"):
+        raise ValueError(f"delta_method: got {delta_method!r}, expected 'complex' or 'area'")
+    r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        g = _Geometry(r, b, h)
+        if delta_method == "complex":
+            c2, s2 = g.delta_complex()
+        else:
+            c2, s2 = g.delta_area()
+        px, py = g.corrected_position(c2, s2)
+        psi = h - 0.5 * np.arctan2(s2, c2)
+        n = r.shape[0]
+        if screen:
+            cand = g.screen(sigma_bearing, sigma_heading)
+        else:
+            cand = np.ones(n, dtype=bool)
+        cand &= ~bad
+        fb = np.zeros(n, dtype=bool)
+        if cand.any():
+            sub = g if cand.all() else g.subset(cand)
+            x0, y0 = sub.corrected_position(np.ones(sub.n), np.zeros(sub.n))
+            use = prefer_fallback(r[cand], np.stack([x0, y0], -1), sigma_bearing, sigma_heading)
+            fb[cand] = use
+            px[fb] = x0[use]
+            py[fb] = y0[use]
+            psi[fb] = h[fb]
+    status = np.full(n, STATUS_OK, dtype=np.int8)
+    n_aligned = (
+        (np.abs(g.sin[0]) < ALIGN_TOL).astype(np.int8)
+        + (np.abs(g.sin[1]) < ALIGN_TOL)
+        + (np.abs(g.sin[2]) < ALIGN_TOL)
+    )
+    status[n_aligned == 1] = STATUS_ALIGNED
+    status[inconsistent_rows(r, px, py, g.sin[0], g.sin[1]) & ~fb] = STATUS_DEGENERATE
+    status[fb] = STATUS_CRITICAL
+    status[n_aligned >= 2] = STATUS_DEGENERATE
+    status[collinear_rows(r)] = STATUS_COLLINEAR
+    status[bad] = STATUS_INVALID
+    return finalize(px, py, psi, status)
+
+
+class _Geometry:
+    """Error triangle and triangle of centres of N configurations, in real arithmetic.
+
+    Pairs are (0, 1), (0, 2), (1, 2); every attribute is a list of three (N,) arrays.
+    """
+
+    def __init__(self, r, b, h):
+        self.n = r.shape[0]
+        rr = np.ascontiguousarray(r.transpose(2, 1, 0))  # (2, 3, N), contiguous rows
+        rx, ry = rr[0], rr[1]
+        bb = np.ascontiguousarray(b.T)
+        phi = bb + h  # Φ̂_k, shape (3, N)
+        ux, uy = np.cos(phi), np.sin(phi)  # direction of line ℓ_k
+        cb, sb = ux, uy  # α_ij = Φ̂_j − Φ̂_i: its sine and cosine from the same unit vectors
+        self.rx, self.ry = rx, ry
+        self.sin, self.tx, self.ty, self.cx, self.cy = [], [], [], [], []
+        self.mx, self.my, self.len = [], [], []
+        for i, j in zip(_I, _J, strict=True):
+            sin_a = cb[i] * sb[j] - sb[i] * cb[j]
+            cos_a = cb[i] * cb[j] + sb[i] * sb[j]
+            dx, dy = rx[j] - rx[i], ry[j] - ry[i]
+            inv = 1.0 / sin_a
+            s = (dx * uy[j] - dy * ux[j]) * inv
+            self.tx.append(rx[i] + s * ux[i])
+            self.ty.append(ry[i] + s * uy[i])
+            cot = np.clip(cos_a * inv, -COT_MAX, COT_MAX)
+            mx, my = 0.5 * (rx[i] + rx[j]), 0.5 * (ry[i] + ry[j])
+            self.cx.append(mx - 0.5 * cot * dy)
+            self.cy.append(my + 0.5 * cot * dx)
+            self.sin.append(sin_a)
+            self.mx.append(mx)
+            self.my.append(my)
+            self.len.append(np.hypot(dx, dy))
+        a0, a1, a2 = (np.abs(s) for s in self.sin)
+        # side opposite the worst pair: worst=2 -> pairs (0, 1); worst=1 -> (0, 2); else (1, 2)
+        w2 = (a2 <= a0) & (a2 <= a1)
+        w1 = ~w2 & (a1 <= a0)
+        self.worst_sin = np.where(w2, a2, np.where(w1, a1, a0))
+
+        def side(v):
+            return np.where(w2, v[0] - v[1], np.where(w1, v[0] - v[2], v[1] - v[2]))
+
+        self.dtx, self.dty = side(self.tx), side(self.ty)
+        self.dcx, self.dcy = side(self.cx), side(self.cy)
+        # second-smallest |sin α| (the side's pairs) and the largest distance T_a–R_k
+        self.sin2 = np.where(
+            w2, np.minimum(a0, a1), np.where(w1, np.minimum(a0, a2), np.minimum(a1, a2))
+        )
+        self._w12 = w1 | w2
+
+    def subset(self, mask):
+        """The same geometry restricted to the rows where ``mask`` is true."""
+        sub = object.__new__(_Geometry)
+        sub.n = int(np.count_nonzero(mask))
+        for key, val in self.__dict__.items():
+            if key == "n":
+                continue
+            if isinstance(val, list):
+                setattr(sub, key, [v[mask] for v in val])
+            elif val.ndim == 2:
+                setattr(sub, key, val[:, mask])
+            else:
+                setattr(sub, key, val[mask])
+        return sub
+
+    def dmax2(self):
+        """Largest squared distance from the vertex T_a to a reflector [m²]."""
+        tax = np.where(self._w12, self.tx[0], self.tx[1])
+        tay = np.where(self._w12, self.ty[0], self.ty[1])
+        return ((self.rx - tax) ** 2 + (self.ry - tay) ** 2).max(axis=0)
+
+    def delta_complex(self):
+        """(cos 2δ, sin 2δ) from e^{2iδ} = 1 − ΔT/ΔC."""
+        dc2 = self.dcx * self.dcx + self.dcy * self.dcy
+        qr = (self.dtx * self.dcx + self.dty * self.dcy) / dc2
+        qi = (self.dty * self.dcx - self.dtx * self.dcy) / dc2
+        mr, mi = 1.0 - qr, -qi
+        norm = np.hypot(mr, mi)
+        return mr / norm, mi / norm
+
+    def delta_area(self):
+        """(cos 2δ, sin 2δ) by the paper's area ratio (2), side ratio (3), arcsin, sign (6)."""
+
+        def area(x, y):
+            return 0.5 * ((x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]))
+
+        aligned = self.worst_sin < ALIGN_TOL
+        r_area = np.sqrt(np.abs(area(self.tx, self.ty) / area(self.cx, self.cy)))
+        r_side = np.hypot(self.dtx, self.dty) / np.hypot(self.dcx, self.dcy)
+        ratio = np.where(aligned | ~np.isfinite(r_area), r_side, r_area)
+        mag = np.arcsin(np.minimum(0.5 * ratio, 1.0))
+        delta = np.sign(self.dtx * self.dcy - self.dty * self.dcx) * mag
+        return np.cos(2.0 * delta), np.sin(2.0 * delta)
+
+    def corrected_position(self, c2, s2):
+        """Weighted mean (7) of P_ij = C_ij + e^{−2iδ}(T_ij − C_ij)."""
+        px, py = [], []
+        for k in range(3):
+            dx, dy = self.tx[k] - self.cx[k], self.ty[k] - self.cy[k]
+            px.append(self.cx[k] + c2 * dx + s2 * dy)
+            py.append(self.cy[k] - s2 * dx + c2 * dy)
+        # a pair with P aligned (|sin α| tiny) has its vertex at or near infinity: leave it out
+        finite = [
+            np.isfinite(px[k]) & np.isfinite(py[k]) & (np.abs(self.sin[k]) > ALIGN_TOL)
+            for k in range(3)
+        ]
+        px = [np.where(finite[k], px[k], 0.0) for k in range(3)]
+        py = [np.where(finite[k], py[k], 0.0) for k in range(3)]
+        cnt = finite[0].astype(float) + finite[1] + finite[2]
+        ax, ay = (px[0] + px[1] + px[2]) / cnt, (py[0] + py[1] + py[2]) / cnt
+        sw = sx = sy = 0.0
+        for k in range(3):
+            rho = np.hypot(self.mx[k] - ax, self.my[k] - ay)
+            w = np.where(finite[k], np.abs(self.sin[k]) / np.maximum(self.len[k], 2.0 * rho), 0.0)
+            sw = sw + w
+            sx = sx + w * px[k]
+            sy = sy + w * py[k]
+        return sx / sw, sy / sw
+
+    def screen(self, sigma_bearing, sigma_heading):
+        """Cheap superset of the critical-circle band (see :func:`critical_screen`)."""
+        return critical_screen(
+            np.hypot(self.dcx, self.dcy),
+            self.sin2,
+            np.sqrt(self.dmax2()),
+            sigma_bearing,
+            sigma_heading,
+        )

@@ -1,0 +1,318 @@
+"""Linearised accuracy floor of bearing-only localization (SPEC §7.5), vectorised.
+
+Bearing i seen from the head centre P = (x, y) with heading ψ is
+θ_i = atan2(y_i − y, x_i − x) − ψ; its gradient with respect to the state (x, y, ψ) is the
+row H_i = [(y_i − y)/d_i², −(x_i − x)/d_i², −1]. With independent bearing noise σ_θ
+(quantisation alone: σ_θ = Δ/√12, uniform, so this is a linearised covariance, not a strict
+Cramér–Rao bound) the covariance of an exact or least-squares fix is Σ = σ_θ² (HᵀH)⁻¹.
+
+The heading is a nuisance parameter common to all rows, so the position block is computed in
+closed form from the Schur complement S = Σ_i (a_i − ā)(a_i − ā)ᵀ of the centred gradients
+a_i = (H_i1, H_i2): Σ_xy = σ_θ² S⁻¹, cov(xy, ψ) = σ_θ² S⁻¹ ā, var ψ = σ_θ² (1/n + āᵀS⁻¹ā).
+No matrix inversion per row, no loop: everything is an array expression over N.
+
+The critical-circle fallback of the absolute-angle method keeps the odometric heading ψ̂
+(error σ_ψ) and intersects the bearing lines; linearised as a least-squares fit of (x, y)
+with the heading fixed, its position covariance is σ_θ² A⁻¹ + σ_ψ² g gᵀ with A = Σ a_i a_iᵀ
+and g = A⁻¹ Σ a_i. :func:`prefer_fallback` compares the two predicted errors; it is the
+decision rule of the absolute and hybrid methods ("chosen by predicted error").
+"""
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "HEADING_SIGMA",
+    "QUANTISATION_SIGMA",
+    "bearing_gradients",
+    "best_triples",
+    "drms",
+    "fallback_covariance",
+    "fix_covariance",
+    "prefer_fallback",
+    "quantisation_sigma",
+    "triple_drms",
+]
+
+
+def quantisation_sigma(encoder_counts=65535):
+    """Standard deviation of the bearing quantisation error, Δ/√12 [rad].
+
+    Parameters
+    ----------
+    encoder_counts : int
+        Head encoder counts per revolution.
+
+    Returns
+    -------
+    float
+    """
+    return 2.0 * math.pi / encoder_counts / math.sqrt(12.0)
+
+
+#: Δ/√12 for the default 65535-count encoder ≈ 27.7 µrad.
+QUANTISATION_SIGMA = quantisation_sigma()
+#: Default odometric heading error σ_ψ assumed by the critical-circle decision, 0.2° [rad].
+HEADING_SIGMA = math.radians(0.2)
+
+
+def bearing_gradients(reflectors, p):
+    """Position part (a_i, b_i) of the bearing gradient rows H_i [1/m].
+
+    Parameters
+    ----------
+    reflectors : ndarray, shape (N, M, 2)
+        Reflector positions [m].
+    p : ndarray, shape (N, 2)
+        Head centre P [m].
+
+    Returns
+    -------
+    tuple of ndarray, shape (N, M)
+        ``(a, b)`` with a = (y_i − y)/d², b = −(x_i − x)/d².
+    """
+    dx = reflectors[..., 0] - p[:, None, 0]
+    dy = reflectors[..., 1] - p[:, None, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / (dx * dx + dy * dy)
+        return dy * inv, -dx * inv
+
+
+def _sums(reflectors, p, mask):
+    a, b = bearing_gradients(reflectors, p)
+    if mask is None:
+        n = np.full(a.shape[0], float(a.shape[1]))
+    else:
+        m = np.asarray(mask, dtype=bool)
+        a = np.where(m, a, 0.0)
+        b = np.where(m, b, 0.0)
+        n = m.sum(axis=1).astype(float)
+    return a, b, n
+
+
+def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
+    """Covariance σ_θ²(HᵀH)⁻¹ of an exact or least-squares fix from bearings.
+
+    Parameters
+    ----------
+    reflectors : ndarray, shape (N, M, 2)
+        Reflector positions [m], M ≥ 3.
+    p : ndarray, shape (N, 2)
+        Head centre P where the covariance is evaluated [m].
+    sigma_bearing : float or ndarray (N,)
+        Bearing standard deviation σ_θ [rad].
+    mask : ndarray of bool, shape (N, M), optional
+        Reflectors used per row (default all).
+
+    Returns
+    -------
+    ndarray, shape (N, 3, 3)
+        Covariance of (x_P, y_P, ψ) [m², m², rad²]; ``inf`` where HᵀH is singular (critical
+        circle, fewer than three reflectors, collinear).
+    """
+    a, b, n = _sums(reflectors, np.asarray(p, dtype=float), mask)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        am = a.sum(1) / n
+        bm = b.sum(1) / n
+        if mask is None:
+            ac, bc = a - am[:, None], b - bm[:, None]
+        else:
+            m = np.asarray(mask, dtype=bool)
+            ac, bc = np.where(m, a - am[:, None], 0.0), np.where(m, b - bm[:, None], 0.0)
+        sxx = (ac * ac).sum(1)
+        sxy = (ac * bc).sum(1)
+        syy = (bc * bc).sum(1)
+        det = sxx * syy - sxy * sxy
+        s2 = np.asarray(sigma_bearing, dtype=float) ** 2 / det
+        cxx, cxy, cyy = syy * s2, -sxy * s2, sxx * s2
+        cxp = cxx * am + cxy * bm
+        cyp = cxy * am + cyy * bm
+        cpp = np.asarray(sigma_bearing, dtype=float) ** 2 / n + am * cxp + bm * cyp
+    out = np.stack(
+        [
+            np.stack([cxx, cxy, cxp], -1),
+            np.stack([cxy, cyy, cyp], -1),
+            np.stack([cxp, cyp, cpp], -1),
+        ],
+        -2,
+    )
+    with np.errstate(invalid="ignore", over="ignore"):
+        singular = ~(det > 1e-12 * (sxx + syy) ** 2) | (n < 3)
+    out[singular] = np.inf
+    return out
+
+
+def drms(cov):
+    """Distance RMS √(σ_x² + σ_y²) of a covariance [m].
+
+    Parameters
+    ----------
+    cov : ndarray, shape (N, k, k), k ≥ 2
+        Covariance with x, y first [m²].
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    return np.sqrt(cov[:, 0, 0] + cov[:, 1, 1])
+
+
+def fallback_covariance(
+    reflectors, p, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=HEADING_SIGMA, mask=None
+):
+    """Position covariance of a fix with the heading held at the odometric estimate.
+
+    Parameters
+    ----------
+    reflectors : ndarray, shape (N, M, 2)
+        Reflector positions [m].
+    p : ndarray, shape (N, 2)
+        Head centre P [m].
+    sigma_bearing : float
+        Bearing noise σ_θ [rad].
+    sigma_heading : float or ndarray (N,)
+        Odometric heading error σ_ψ [rad].
+    mask : ndarray of bool, shape (N, M), optional
+        Reflectors used.
+
+    Returns
+    -------
+    ndarray, shape (N, 2, 2)
+        σ_θ² A⁻¹ + σ_ψ² g gᵀ [m²] (see the module docstring).
+    """
+    a, b, _ = _sums(reflectors, np.asarray(p, dtype=float), mask)
+    saa, sab, sbb = (a * a).sum(1), (a * b).sum(1), (b * b).sum(1)
+    sa, sb = a.sum(1), b.sum(1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        det = saa * sbb - sab * sab
+        ixx, ixy, iyy = sbb / det, -sab / det, saa / det
+        gx = ixx * sa + ixy * sb
+        gy = ixy * sa + iyy * sb
+        st2 = np.asarray(sigma_bearing, dtype=float) ** 2
+        sp2 = np.asarray(sigma_heading, dtype=float) ** 2
+        cxx = st2 * ixx + sp2 * gx * gx
+        cxy = st2 * ixy + sp2 * gx * gy
+        cyy = st2 * iyy + sp2 * gy * gy
+    return np.stack([np.stack([cxx, cxy], -1), np.stack([cxy, cyy], -1)], -2)
+
+
+def prefer_fallback(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=HEADING_SIGMA):
+    """Where the odometric-heading fallback has a smaller predicted DRMS than an exact fix.
+
+    Compares tr Σ_xy of :func:`fix_covariance` with tr of :func:`fallback_covariance`,
+    computed here directly as traces (no 3×3 matrices) for speed.
+
+    Parameters
+    ----------
+    reflectors : ndarray, shape (N, M, 2)
+        Reflector positions [m].
+    p : ndarray, shape (N, 2)
+        Head centre estimate where both covariances are evaluated [m].
+    sigma_bearing, sigma_heading : float
+        σ_θ and σ_ψ [rad].
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    p = np.asarray(p, dtype=float)
+    rt = np.asarray(reflectors, dtype=float).transpose(2, 1, 0)  # (2, M, N)
+    dx = rt[0] - p[:, 0]
+    dy = rt[1] - p[:, 1]
+    m = dx.shape[0]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv = 1.0 / (dx * dx + dy * dy)
+        a = dy * inv
+        b = -dx * inv
+        saa, sab, sbb = (a * a).sum(0), (a * b).sum(0), (b * b).sum(0)
+        sa, sb = a.sum(0), b.sum(0)
+        # exact fix: Schur complement S = A − s sᵀ/M, tr S⁻¹ = tr S / det S
+        cxx, cxy, cyy = saa - sa * sa / m, sab - sa * sb / m, sbb - sb * sb / m
+        e2 = (cxx + cyy) / (cxx * cyy - cxy * cxy)
+        # fallback: σ_θ² tr A⁻¹ + σ_ψ² |A⁻¹ s|²
+        det = saa * sbb - sab * sab
+        gx = (sbb * sa - sab * sb) / det
+        gy = (saa * sb - sab * sa) / det
+        st2, sp2 = sigma_bearing**2, sigma_heading**2
+        f2 = st2 * (saa + sbb) / det + sp2 * (gx * gx + gy * gy)
+        return ~(st2 * e2 <= f2) | (e2 < 0)
+
+
+def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
+    """Predicted DRMS of fixes from triples of bearings, from their gradient rows.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (..., 3)
+        Position part of the bearing gradients of the three reflectors (see
+        :func:`bearing_gradients`) [1/m].
+    sigma_bearing : float
+        σ_θ [rad].
+    sigma_heading : float, optional
+        If given, the smaller of the exact-fix DRMS and the odometric-heading fallback's
+        (the hybrid method's predicted error) [rad].
+
+    Returns
+    -------
+    ndarray, shape (...)
+        DRMS [m]; ``inf`` where singular.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        saa, sab, sbb = (a * a).sum(-1), (a * b).sum(-1), (b * b).sum(-1)
+        sa, sb = a.sum(-1), b.sum(-1)
+        cxx, cxy, cyy = saa - sa * sa / 3, sab - sa * sb / 3, sbb - sb * sb / 3
+        det_s = cxx * cyy - cxy * cxy
+        e2 = sigma_bearing**2 * (cxx + cyy) / det_s
+        e2 = np.where((det_s > 1e-12 * (cxx + cyy) ** 2) & (e2 >= 0), e2, np.inf)
+        if sigma_heading is not None:
+            det = saa * sbb - sab * sab
+            gx = (sbb * sa - sab * sb) / det
+            gy = (saa * sb - sab * sa) / det
+            f2 = sigma_bearing**2 * (saa + sbb) / det + sigma_heading**2 * (gx * gx + gy * gy)
+            f2 = np.where(det > 0, f2, np.inf)
+            e2 = np.minimum(e2, f2)
+        return np.sqrt(e2)
+
+
+def best_triples(xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
+    """The triple of reflectors with the smallest predicted DRMS, for N positions at once.
+
+    Parameters
+    ----------
+    xy : ndarray, shape (M, 2)
+        All reflector positions of the map [m].
+    p : ndarray, shape (N, 2)
+        Head centre estimates [m].
+    visible : ndarray of bool, shape (N, M), optional
+        Reflectors usable per row (in range, fresh bearing); default all.
+    sigma_bearing, sigma_heading : float
+        As :func:`triple_drms`.
+
+    Returns
+    -------
+    triples : ndarray of int, shape (N, 3)
+        Reflector indices (ascending) of the best triple; -1 where no triple is usable.
+        Collinear triples are never chosen (the triangulation methods refuse them).
+    drms : ndarray, shape (N,)
+        Its predicted DRMS [m]; ``inf`` where none.
+    """
+    from itertools import combinations
+
+    xy = np.asarray(xy, dtype=float)
+    p = np.asarray(p, dtype=float)
+    m = xy.shape[0]
+    combos = np.array(list(combinations(range(m), 3)), dtype=np.intp).reshape(-1, 3)
+    a, b = bearing_gradients(np.broadcast_to(xy, (p.shape[0], m, 2)), p)  # (N, M)
+    d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sigma_heading)  # (N, T)
+    from validation.localizer.geometry import collinear_rows
+
+    d = np.where(collinear_rows(xy[combos]), np.inf, d)  # the methods refuse collinear triples
+    if visible is not None:
+        vis = np.asarray(visible, dtype=bool)[:, combos].all(axis=-1)
+        d = np.where(vis, d, np.inf)
+    k = np.argmin(d, axis=1)
+    rows = np.arange(p.shape[0])
+    best = d[rows, k]
+    tri = np.where(np.isfinite(best)[:, None], combos[k], -1)
+    return tri, best

@@ -1,0 +1,247 @@
+"""Shared geometry of three-reflector resection: fix statuses, input checks, small kernels.
+
+Owns the status codes every triangulation method returns, the validation of the batch inputs
+of :func:`validation.localizer.triangulate`, and the vectorised helpers the methods share
+(row-wise degeneracy tests, cotangent with the published clipping, the cheap
+critical-circle screen). Angles are radians, lengths metres; all arrays have a leading axis N
+(one independent configuration per row).
+
+Statuses (small integers, ``STATUS_NAMES`` maps them to words):
+
+========================  =====  ============================================================
+name                      value  meaning
+========================  =====  ============================================================
+``STATUS_OK``             0      exact fix (position and heading from the three bearings)
+``STATUS_ALIGNED``        1      exact fix, P (nearly) on a line through two reflectors; the
+                                 method used its fallback for that pair (still a fix)
+``STATUS_CRITICAL``       2      fix inside the critical-circle band: position from the
+                                 odometric heading (absolute / hybrid only)
+``STATUS_SINGULAR``       3      no fix: on the critical circle a relative-angle method
+                                 (relative, ToTal) is indeterminate
+``STATUS_COLLINEAR``      4      no fix: the three reflectors are collinear or coincident
+``STATUS_DEGENERATE``     5      no fix: bearings impossible for any pose (all three
+                                 coincident with non-collinear reflectors, or a solution
+                                 that reproduces them only modulo π)
+``STATUS_INVALID``        6      no fix: NaN or infinite input (reflector, bearing, heading)
+========================  =====  ============================================================
+
+A row whose status is not a fix (``status > STATUS_CRITICAL``) has ``x = y = psi = NaN``.
+"""
+
+import numpy as np
+
+from plant.errors import input_error
+
+__all__ = [
+    "ALIGN_TOL",
+    "COT_MAX",
+    "FIX_STATUSES",
+    "STATUS_ALIGNED",
+    "STATUS_COLLINEAR",
+    "STATUS_CRITICAL",
+    "STATUS_DEGENERATE",
+    "STATUS_INVALID",
+    "STATUS_NAMES",
+    "STATUS_OK",
+    "STATUS_SINGULAR",
+    "check_inputs",
+    "clipped_cot",
+    "collinear_rows",
+    "finalize",
+    "inconsistent_rows",
+    "is_fix",
+]
+
+STATUS_OK = 0
+STATUS_ALIGNED = 1
+STATUS_CRITICAL = 2
+STATUS_SINGULAR = 3
+STATUS_COLLINEAR = 4
+STATUS_DEGENERATE = 5
+STATUS_INVALID = 6
+
+STATUS_NAMES = {
+    STATUS_OK: "ok",
+    STATUS_ALIGNED: "aligned",
+    STATUS_CRITICAL: "critical-circle",
+    STATUS_SINGULAR: "singular",
+    STATUS_COLLINEAR: "collinear",
+    STATUS_DEGENERATE: "degenerate",
+    STATUS_INVALID: "invalid",
+}
+FIX_STATUSES = (STATUS_OK, STATUS_ALIGNED, STATUS_CRITICAL)
+
+#: Largest cotangent magnitude used (ToTal's published ``COT_MAX``); bearings closer than
+#: 1e-8 rad to 0 or π modulo π are treated as aligned.
+COT_MAX = 1e8
+#: |sin α_ij| below which P counts as aligned with reflectors i and j.
+ALIGN_TOL = 1e-7
+_COLLINEAR_TOL = 1e-9  # |cross| / (max side)^2 below which the reflectors are collinear
+
+
+def is_fix(status):
+    """True where ``status`` is a fix (OK, aligned or critical-circle fallback).
+
+    Parameters
+    ----------
+    status : int or ndarray of int
+        Status code(s).
+
+    Returns
+    -------
+    bool or ndarray of bool
+    """
+    return np.asarray(status) <= STATUS_CRITICAL
+
+
+def check_inputs(reflectors, bearings, heading=None, need_heading=False):
+    """Validate and convert the batch inputs of a triangulation.
+
+    Parameters
+    ----------
+    reflectors : array_like, shape (N, 3, 2)
+        World positions of the three reflectors [m].
+    bearings : array_like, shape (N, 3)
+        Bearings relative to the chassis axis, measured at P [rad].
+    heading : array_like, shape (N,) or scalar, optional
+        Odometric heading estimate ψ̂ [rad].
+    need_heading : bool
+        Raise if ``heading`` is missing.
+
+    Returns
+    -------
+    tuple
+        ``(reflectors (N,3,2), bearings (N,3), heading (N,) or None, bad (N,) bool)`` as
+        float arrays; ``bad`` marks rows with a NaN or infinite entry.
+
+    Raises
+    ------
+    TricycleInputError
+        Wrong shapes (a contract violation, not a data problem) or a missing heading.
+    """
+    r = np.asarray(reflectors, dtype=float)
+    b = np.asarray(bearings, dtype=float)
+    if r.ndim != 3 or r.shape[1:] != (3, 2):
+        raise input_error("triangulate", "reflectors", r.shape, "an array of shape (N, 3, 2)")
+    n = r.shape[0]
+    if b.shape != (n, 3):
+        raise input_error("triangulate", "bearings", b.shape, f"an array of shape ({n}, 3)")
+    bad = ~(np.isfinite(r).all(axis=(1, 2)) & np.isfinite(b).all(axis=1))
+    h = None
+    if heading is not None:
+        h = (
+            np.broadcast_to(np.asarray(heading, dtype=float), (n,))
+            if np.ndim(heading) == 0
+            else (np.asarray(heading, dtype=float))
+        )
+        if h.shape != (n,):
+            raise input_error("triangulate", "heading", h.shape, f"an array of shape ({n},)")
+        bad = bad | ~np.isfinite(h)
+    elif need_heading:
+        raise input_error("triangulate", "heading", None, "the odometric heading (N,) [rad]")
+    return r, b, h, bad
+
+
+def collinear_rows(reflectors):
+    """Rows whose three reflectors are collinear or coincident (relative tolerance 1e-9).
+
+    Parameters
+    ----------
+    reflectors : ndarray, shape (N, 3, 2)
+        Reflector positions [m].
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    d1 = reflectors[:, 1] - reflectors[:, 0]
+    d2 = reflectors[:, 2] - reflectors[:, 0]
+    d3 = reflectors[:, 2] - reflectors[:, 1]
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    scale = np.maximum(np.maximum((d1 * d1).sum(1), (d2 * d2).sum(1)), (d3 * d3).sum(1))
+    with np.errstate(invalid="ignore"):
+        return ~(np.abs(cross) > _COLLINEAR_TOL * scale)
+
+
+def inconsistent_rows(reflectors, x, y, sin01, sin02):
+    """Rows whose fix reproduces the bearings only modulo π (impossible bearings).
+
+    Relative-angle resections use cot α, which cannot tell α from α + π: bearings that no
+    pose can produce (noise near a reflector, a spurious reflection) give a point that sees
+    a pair of reflectors under α + π. Such a row is caught by the sign of
+    cross(R_i − P, R_j − P) against sin α_ij for the pairs (0, 1) and (0, 2).
+
+    Parameters
+    ----------
+    reflectors : ndarray, shape (N, 3, 2)
+        Reflector positions [m].
+    x, y : ndarray, shape (N,)
+        Candidate head centre [m].
+    sin01, sin02 : ndarray, shape (N,)
+        sin(θ₁ − θ₀), sin(θ₂ − θ₀).
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    ax = reflectors[:, 0, 0] - x
+    ay = reflectors[:, 0, 1] - y
+    bx = reflectors[:, 1, 0] - x
+    by = reflectors[:, 1, 1] - y
+    cx = reflectors[:, 2, 0] - x
+    cy = reflectors[:, 2, 1] - y
+    with np.errstate(invalid="ignore"):
+        c01 = ax * by - ay * bx
+        c02 = ax * cy - ay * cx
+        return (c01 * sin01 < 0) & (np.abs(sin01) > ALIGN_TOL) | (c02 * sin02 < 0) & (
+            np.abs(sin02) > ALIGN_TOL
+        )
+
+
+def clipped_cot(angle):
+    """cot(angle) with its magnitude clipped to :data:`COT_MAX` (finite for every angle).
+
+    Parameters
+    ----------
+    angle : ndarray
+        Angle(s) [rad].
+
+    Returns
+    -------
+    ndarray
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = 1.0 / np.tan(angle)
+    c = np.nan_to_num(c, nan=COT_MAX, posinf=COT_MAX, neginf=-COT_MAX)
+    return np.clip(c, -COT_MAX, COT_MAX)
+
+
+def finalize(x, y, psi, status):
+    """Blank the pose of rows that are not fixes and wrap the heading to [−π, π).
+
+    Parameters
+    ----------
+    x, y, psi : ndarray, shape (N,)
+        Candidate pose of P [m, m, rad].
+    status : ndarray of int, shape (N,)
+        Status codes.
+
+    Returns
+    -------
+    tuple
+        ``(x, y, psi, status)``, with NaN pose where the status is not a fix and
+        non-finite results of a "fix" downgraded to ``STATUS_DEGENERATE``.
+    """
+    from plant.angles import wrap_angle
+
+    status = np.asarray(status, dtype=np.int8)
+    finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(psi)
+    with np.errstate(invalid="ignore"):
+        psi = wrap_angle(psi)
+    ok = status <= STATUS_CRITICAL
+    if (ok & finite).all():
+        return x, y, psi, status
+    status = np.where(ok & ~finite, STATUS_DEGENERATE, status).astype(np.int8)
+    ok = status <= STATUS_CRITICAL
+    nan = np.nan
+    return np.where(ok, x, nan), np.where(ok, y, nan), np.where(ok, psi, nan), status

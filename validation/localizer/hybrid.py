@@ -1,0 +1,95 @@
+"""Hybrid triangulation (the paper's future work (a)): ToTal away from the critical circle,
+the absolute-angle method with the odometric heading inside its band. The localizer default.
+
+Every configuration is first solved by ToTal (:func:`validation.localizer.total.total_core`),
+the cheapest exact method (measured in ``benchmarks/bench_triangulation.py``). A cheap screen
+built from ToTal's own intermediates — the side of the triangle of centres opposite the pair
+with the largest |cot α| (half the modified-centre side of ToTal), the second-smallest |sin α|
+and an upper bound of the largest reflector distance from ToTal's P — flags the
+configurations that may lie in the critical-circle band; only those are re-solved with
+:func:`validation.localizer.absolute.absolute`,
+whose decision by predicted error (:func:`validation.localizer.covariance.prefer_fallback`)
+picks either the exact fix or the odometric-heading fallback (``STATUS_CRITICAL``). Off the
+band both methods are exact, so the hybrid returns the absolute-angle method's answer at
+close to ToTal's cost.
+"""
+
+import numpy as np
+
+from validation.localizer.absolute import SCREEN_FACTOR, absolute
+from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA
+from validation.localizer.geometry import ALIGN_TOL, check_inputs
+from validation.localizer.total import SINGULAR_TOL, _status_and_finish, total_core
+
+__all__ = ["hybrid"]
+
+
+@np.errstate(all="ignore")
+def hybrid(
+    reflectors,
+    bearings,
+    heading,
+    *,
+    sigma_bearing=QUANTISATION_SIGMA,
+    sigma_heading=HEADING_SIGMA,
+):
+    """Hybrid resection for N configurations (ToTal, absolute-angle method in the band).
+
+    Parameters
+    ----------
+    reflectors : array_like, shape (N, 3, 2)
+        Reflector positions [m].
+    bearings : array_like, shape (N, 3)
+        Bearings relative to the chassis axis, at P [rad].
+    heading : array_like, shape (N,)
+        Odometric heading estimate ψ̂ [rad].
+    sigma_bearing, sigma_heading : float
+        Bearing noise σ_θ and odometric heading error σ_ψ of the band decision [rad].
+
+    Returns
+    -------
+    x, y, psi : ndarray, shape (N,)
+        Pose of P [m, m, rad].
+    status : ndarray of int8, shape (N,)
+        As :func:`validation.localizer.absolute.absolute`.
+    """
+    r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True)
+    x, y, psi, d, scale2, sides2, t12, t23, t31, dist2sq, rmax2 = total_core(r, b, extras=True)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        a12, a23, a31 = t12 * t12, t23 * t23, t31 * t31  # cot² per pair
+        amax = np.maximum(np.maximum(a12, a23), a31)  # worst pair = largest |cot|
+        amin = np.minimum(np.minimum(a12, a23), a31)
+        mid = (a12 + a23 + a31) - amax - amin  # cot² of the second-worst pair
+        side2 = np.where(a12 == amax, sides2[0], np.where(a23 == amax, sides2[1], sides2[2]))
+        # squared upper bound of the largest reflector distance:
+        # (|P − R₂| + max|R_k − R₂|)² ≤ 2(|P − R₂|² + max|R_k − R₂|²)
+        dmax2 = 2.0 * (dist2sq + rmax2)
+        # the test of critical_screen, squared (no square roots): |sin α|₂² = 1 / (1 + mid)
+        k = SCREEN_FACTOR * sigma_bearing / sigma_heading
+        cand = ~(0.25 * side2 > k * k * dmax2 * (1.0 + mid)) | (mid > 1.0 / 0.05**2 - 1.0)
+    lim2 = 1.0 / ALIGN_TOL**2
+    n_aligned = _count_aligned(amax > lim2, a12, a23, a31, lim2)
+    cand |= ~(np.abs(d) > SINGULAR_TOL * scale2)
+    cand &= ~bad
+    singular = np.zeros(r.shape[0], dtype=bool)
+    x, y, psi, status = _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
+    if cand.any():
+        xa, ya, pa, sa = absolute(
+            r[cand],
+            b[cand],
+            h[cand],
+            sigma_bearing=sigma_bearing,
+            sigma_heading=sigma_heading,
+            screen=False,
+        )
+        x[cand], y[cand], psi[cand], status[cand] = xa, ya, pa, sa
+    return x, y, psi, status
+
+
+def _count_aligned(any_aligned, a12, a23, a31, lim2):
+    """Number of aligned pairs per row (cot² > lim2), counted only where any is."""
+    n = np.zeros(a12.shape[0], dtype=np.int8)
+    if any_aligned.any():
+        i = np.flatnonzero(any_aligned)
+        n[i] = (a12[i] > lim2).astype(np.int8) + (a23[i] > lim2) + (a31[i] > lim2)
+    return n
