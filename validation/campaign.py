@@ -356,8 +356,7 @@ def _run_dask(address, tasks, collect):
         raise TricycleInputError(
             "--scheduler needs Dask distributed: pip install 'tricycle-workbench[cluster]'"
         ) from None
-    client = Client(address, set_as_default=False)
-    try:
+    with Client(address) as client:
         futs = []
         keep = {}
         for spec, controller, b, runs, k in tasks:
@@ -367,8 +366,6 @@ def _run_dask(address, tasks, collect):
         for f in as_completed(futs):
             controller, pairs = f.result()
             collect(controller, pairs, keep[f.key])
-    finally:
-        client.close()
 
 
 def default_workers():
