@@ -1,0 +1,590 @@
+"""Figures of the design notebooks: pole maps, root loci versus speed, responses, speed intervals.
+
+Owns the plots of the linearised guidance loop (SPEC §4): the s-plane pole map of a design
+(the simple law's zero-dynamics pole −v/L marked as such), the closed loop's initial-offset and
+lane-change (step) responses computed by python-control, the stable speed interval of FIXED
+gains (Routh–Hurwitz (18)/(19)), the root locus of fixed and scheduled gains versus speed, the
+time-domain versus distance-domain designs side by side, and the gains of a
+:class:`~design.gains.GainTable` with the SPEC §10 schedule rule between the entries.
+
+Every ``fig_*`` function returns a :class:`matplotlib.figure.Figure` built with the
+object-oriented API (no pyplot state, no ``show``). The numbers come from
+:mod:`design.placement`, :mod:`design.derivation` and python-control; nothing is re-derived
+here. :func:`closed_loop_system` and :func:`responses` are the computations behind the
+response figures, public so that notebooks and tests can use the same numbers.
+"""
+
+import numpy as np
+
+from design import derivation, placement
+from plant.errors import input_error
+
+__all__ = [
+    "closed_loop_system",
+    "fig_gain_table",
+    "fig_placement",
+    "fig_pole_map",
+    "fig_responses",
+    "fig_root_locus_speed",
+    "fig_stable_speed_interval",
+    "fig_time_vs_distance",
+    "responses",
+]
+
+_STATE_LABELS = ("ε_G [m]", "ξ [rad]", "γ [rad]")
+
+
+def _figure(w=8.0, h=4.5):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(w, h), dpi=100, layout="constrained")
+
+
+def _distance_axis(ax, speed):
+    """A secondary top axis giving the distance travelled |v| t [m]."""
+    k = abs(float(speed))
+    return ax.secondary_xaxis("top", functions=(lambda t: t * k, lambda d: d / k))
+
+
+def _guide_offset(variant, wheelbase):
+    return float(wheelbase) if derivation.guide_point_of(variant) == "C" else 0.0
+
+
+def closed_loop_system(variant, a, b, c, v, wheelbase, wheelbase_plant=None):
+    """Linearised closed loop of one law at one speed, as a python-control state space.
+
+    The state is (ε_O, ξ, γ) (SPEC §3), the plant is :func:`design.derivation.plant_matrices`
+    (wheelbase L′) and the law the row :func:`design.derivation.feedback_row` (wheelbase L),
+    so ẋ = (A_p − B_p K) x + B_p k_ε r. The input r [m] shifts the reference line to the
+    left (a lane change: every law sees ε_G − r), the outputs are ε_G = ε_O + ℓ ξ (ℓ = L for
+    C, 0 for O), ξ and γ.
+
+    Parameters
+    ----------
+    variant : str
+        Law variant ``"11"`` … ``"22"``.
+    a, b : float
+        Gains.
+    c : float or None
+        Third gain (``None`` for the simple law).
+    v : float
+        Speed of C [m/s].
+    wheelbase : float
+        The controller's wheelbase L [m].
+    wheelbase_plant : float, optional
+        The vehicle's true wheelbase L′ [m] (default L).
+
+    Returns
+    -------
+    control.StateSpace
+        One input (r), three outputs (ε_G, ξ, γ).
+    """
+    import control
+
+    lp = wheelbase if wheelbase_plant is None else wheelbase_plant
+    A_p, B_p = derivation.plant_matrices(float(v), float(lp))
+    K = derivation.feedback_row(variant, a, b, c, float(v), float(wheelbase))
+    ell = _guide_offset(variant, wheelbase)
+    A = A_p - B_p @ K[None, :]
+    B = B_p * K[0]
+    C = np.array([[1.0, ell, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    return control.ss(A, B, C, np.zeros((3, 1)))
+
+
+def _horizon(variant, a, b, c, v, wheelbase):
+    poles = placement.closed_loop_poles(variant, a, b, c, v, wheelbase)
+    decay = float(np.min(-poles.real))
+    if not np.isfinite(decay) or decay <= 0.05:
+        return 60.0
+    return float(min(60.0, 8.0 / decay))
+
+
+def responses(variant, a, b, c, v, wheelbase, *, offset=0.11, horizon=None, n=400, **kw):
+    """Initial-offset and step (lane-change) responses of the linearised loop (python-control).
+
+    Parameters
+    ----------
+    variant, a, b, c, v, wheelbase
+        As :func:`closed_loop_system` (``wheelbase_plant`` may be passed by keyword).
+    offset : float
+        Initial lateral offset of the guide point, and size of the lane change [m].
+    horizon : float, optional
+        Duration [s]; default 8 / (slowest decay rate), at most 60 s.
+    n : int
+        Number of samples.
+
+    Returns
+    -------
+    dict
+        ``t`` (n,) [s], ``distance`` (n,) = |v| t [m], ``initial`` and ``step`` (3, n): ε_G [m],
+        ξ [rad], γ [rad] after an initial offset ε_G(0) = ``offset`` (ξ = γ = 0), and after a
+        step of the reference line by ``offset`` from rest on the old line.
+    """
+    import control
+
+    sys = closed_loop_system(variant, a, b, c, v, wheelbase, **kw)
+    if horizon is None:
+        horizon = _horizon(variant, a, b, c, v, wheelbase)
+    t = np.linspace(0.0, float(horizon), int(n))
+    init = control.initial_response(sys, T=t, X0=[offset, 0.0, 0.0])
+    step = control.step_response(sys, T=t)
+    return {
+        "t": t,
+        "distance": abs(float(v)) * t,
+        "initial": np.asarray(init.outputs).reshape(3, -1),
+        "step": offset * np.asarray(step.outputs).reshape(3, -1),
+    }
+
+
+def _damping_rays(ax, zetas, radius):
+    for z in zetas:
+        ang = np.arccos(z)
+        for sgn in (1, -1):
+            ax.plot(
+                [0, -radius * np.cos(ang)],
+                [0, sgn * radius * np.sin(ang)],
+                color="0.8",
+                lw=0.8,
+                zorder=0,
+            )
+        ax.annotate(
+            f"ζ={z:g}",
+            (-radius * np.cos(ang), radius * np.sin(ang)),
+            color="0.5",
+            fontsize=7,
+        )
+
+
+def fig_pole_map(
+    pole_sets,
+    *,
+    labels=None,
+    zero_dynamics=None,
+    zetas=(0.4, 0.7),
+    ax=None,
+    title="Closed-loop poles",
+    unit="1/s",
+):
+    """The s-plane with one or more pole sets.
+
+    Parameters
+    ----------
+    pole_sets : array_like of complex, shape (k,) or sequence of such arrays
+        Poles [``unit``].
+    labels : sequence of str, optional
+        Legend label of each set.
+    zero_dynamics : complex, optional
+        A pole to mark as the simple law's zero dynamics −v/L.
+    zetas : sequence of float
+        Constant-damping rays to draw.
+    ax : matplotlib Axes, optional
+        Draw into this axes (then its figure is returned).
+    title, unit : str
+        Axes title and the unit of the poles.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if isinstance(pole_sets, (list, tuple)) and len(pole_sets) and np.ndim(pole_sets[0]) > 0:
+        sets = [np.atleast_1d(np.asarray(p, dtype=complex)).ravel() for p in pole_sets]
+    else:
+        sets = [np.atleast_1d(np.asarray(pole_sets, dtype=complex)).ravel()]
+    labels = list(labels) if labels is not None else [None] * len(sets)
+    if ax is None:
+        fig = _figure(5.0, 4.2)
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    allp = np.concatenate(
+        sets + ([np.atleast_1d(zero_dynamics)] if zero_dynamics is not None else [])
+    )
+    radius = 1.15 * max(float(np.max(np.abs(allp[np.isfinite(allp)]), initial=0.0)), 0.1)
+    _damping_rays(ax, zetas, radius)
+    markers = ("x", "o", "+", "s", "^")
+    for k, (p, lab) in enumerate(zip(sets, labels, strict=True)):
+        ax.scatter(
+            p.real,
+            p.imag,
+            marker=markers[k % len(markers)],
+            s=60,
+            facecolors="none" if markers[k % len(markers)] in "os^" else None,
+            edgecolors=f"C{k}" if markers[k % len(markers)] in "os^" else None,
+            color=None if markers[k % len(markers)] in "os^" else f"C{k}",
+            label=lab,
+            zorder=3,
+        )
+    if zero_dynamics is not None:
+        zd = complex(zero_dynamics)
+        ax.scatter(
+            [zd.real],
+            [zd.imag],
+            marker="D",
+            s=50,
+            color="C3",
+            zorder=4,
+            label=f"zero dynamics −v/L = {zd.real:.3g}",
+        )
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlim(-radius, max(0.25 * radius, 1.1 * float(np.max(allp.real, initial=0.0))))
+    ax.set_ylim(-radius, radius)
+    ax.set_xlabel(f"Re s [{unit}]")
+    ax.set_ylabel(f"Im s [{unit}]")
+    ax.set_title(title)
+    if any(lab is not None for lab in labels) or zero_dynamics is not None:
+        ax.legend(fontsize=8, loc="upper left")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def _plot_responses(axes, res, against, label=None, color=None, states=(0,)):
+    x = res["t"] if against == "time" else res["distance"]
+    for ax, key in zip(axes, ("initial", "step"), strict=True):
+        for i in states:
+            ax.plot(
+                x,
+                res[key][i],
+                color=color,
+                label=label,
+                ls="-" if i == 0 else ("--" if i == 1 else ":"),
+            )
+
+
+def fig_responses(
+    variant, a, b, c, v, wheelbase, *, offset=0.11, horizon=None, wheelbase_plant=None
+):
+    """Initial-offset and lane-change responses of one design (python-control).
+
+    Parameters
+    ----------
+    variant, a, b, c, v, wheelbase, offset, horizon, wheelbase_plant
+        As :func:`responses`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels: ε_G, ξ and γ versus time after the initial offset and after the step;
+        the top axis gives the distance travelled |v| t [m].
+    """
+    res = responses(
+        variant,
+        a,
+        b,
+        c,
+        v,
+        wheelbase,
+        offset=offset,
+        horizon=horizon,
+        wheelbase_plant=wheelbase_plant,
+    )
+    fig = _figure(9.0, 3.6)
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, key, title in zip(
+        axes,
+        ("initial", "step"),
+        (f"initial offset {offset * 1e3:.0f} mm", f"lane change {offset * 1e3:.0f} mm"),
+        strict=True,
+    ):
+        for i, (lab, ls) in enumerate(zip(_STATE_LABELS, ("-", "--", ":"), strict=True)):
+            ax.plot(res["t"], res[key][i], ls=ls, label=lab)
+        ax.set_title(f"({variant}) at v = {v:g} m/s: {title}")
+        ax.set_xlabel("t [s]")
+        ax.grid(True, alpha=0.3)
+        if abs(v) > 0:
+            sec = _distance_axis(ax, v)
+            sec.set_xlabel("distance |v| t [m]")
+    axes[0].legend(fontsize=8)
+    return fig
+
+
+def fig_stable_speed_interval(variant, a, b, c, wheelbase, speeds, *, design_speed=None, ax=None):
+    """Slowest pole of FIXED gains versus speed, with their Routh–Hurwitz speed interval.
+
+    Parameters
+    ----------
+    variant : str
+    a, b : float
+        Fixed gains.
+    c : float or None
+    wheelbase : float
+        L [m].
+    speeds : array_like
+        Speeds to scan [m/s].
+    design_speed : float, optional
+        The speed the gains were placed at (marked).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        max Re(s) of the closed loop versus v; the interval of
+        :func:`design.placement.stable_speed_interval` shaded.
+    """
+    v = np.asarray(speeds, dtype=float)
+    v = v[v != 0.0]
+    poles = placement.closed_loop_poles(variant, a, b, c, v, wheelbase)
+    lo, hi = (float(x) for x in placement.stable_speed_interval(variant, a, b, c, wheelbase))
+    if ax is None:
+        fig = _figure(6.0, 3.6)
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    for sign in (v > 0, v < 0):
+        if np.any(sign):
+            ax.plot(v[sign], np.max(poles.real, axis=-1)[sign], color="C0")
+    ax.axhline(0.0, color="k", lw=0.8)
+    vmin, vmax = float(v.min()), float(v.max())
+    if hi > lo:
+        ax.axvspan(
+            max(lo, vmin),
+            min(hi, vmax),
+            color="C2",
+            alpha=0.15,
+            label=f"stable for {lo:.3g} < v < {hi:.3g} m/s",
+        )
+    else:
+        ax.plot([], [], " ", label="unstable at every speed")
+    if design_speed is not None:
+        ax.axvline(design_speed, color="C1", ls="--", label=f"placed at v = {design_speed:g} m/s")
+    ax.set_xlim(vmin, vmax)
+    ax.set_xlabel("v [m/s]")
+    ax.set_ylabel("max Re s [1/s]")
+    ax.set_title("Fixed gains: stable speed interval (18)/(19)")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def fig_root_locus_speed(variant, poles, speeds, wheelbase, *, domain="time", design_speed=None):
+    """Closed-loop poles versus speed: scheduled gains (left) and fixed gains (right).
+
+    Parameters
+    ----------
+    variant : str
+    poles : sequence of complex
+        Requested poles [1/s or 1/m] (see :func:`design.placement.place`).
+    speeds : array_like
+        Speeds [m/s] (same sign for the simple law: v > 0).
+    wheelbase : float
+        L [m].
+    domain : {"time", "distance"}
+    design_speed : float, optional
+        Speed at which the fixed gains are placed (default: the median of ``speeds``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib import colors
+
+    v = np.asarray(speeds, dtype=float)
+    v = v[v != 0.0] if domain == "time" else v
+    if design_speed is None:
+        design_speed = float(np.median(v[v != 0.0]))
+    a, b, c = placement.place(variant, poles, v, wheelbase, domain)
+    sched = placement.closed_loop_poles(variant, a, b, c, v, wheelbase)
+    a0, b0, c0 = placement.place(variant, poles, design_speed, wheelbase, domain)
+    fixed = placement.closed_loop_poles(variant, a0, b0, c0, v, wheelbase)
+    fig = _figure(10.0, 4.2)
+    axes = fig.subplots(1, 2)
+    norm = colors.Normalize(float(v.min()), float(v.max()))
+    for ax, p, title in zip(
+        axes,
+        (sched, fixed),
+        (
+            f"gains scheduled on v ({domain}-domain poles)",
+            f"fixed gains placed at v = {design_speed:g} m/s",
+        ),
+        strict=True,
+    ):
+        vv = np.broadcast_to(v[:, None], p.shape)
+        sc = ax.scatter(
+            p.real.ravel(), p.imag.ravel(), c=vv.ravel(), cmap="viridis", norm=norm, s=14
+        )
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_xlabel("Re s [1/s]")
+        ax.set_ylabel("Im s [1/s]")
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, alpha=0.3)
+    fig.colorbar(sc, ax=axes, label="v [m/s]")
+    return fig
+
+
+def fig_time_vs_distance(variant, poles_time, poles_distance, speeds, wheelbase, *, offset=0.11):
+    """Time-domain versus distance-domain design: initial-offset responses at several speeds.
+
+    Parameters
+    ----------
+    variant : str
+    poles_time : sequence of complex
+        Poles of the time-domain design [1/s].
+    poles_distance : sequence of complex
+        Poles of the distance-domain design [1/m] (s = |v| μ).
+    speeds : array_like
+        A few speeds [m/s], non-zero.
+    wheelbase : float
+        L [m].
+    offset : float
+        Initial lateral offset of the guide point [m].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        2 × 2 panels: rows = design domain, columns = ε_G versus time and versus distance.
+        The time-domain design's curves coincide against time, the distance-domain design's
+        against distance.
+    """
+    v = np.asarray(speeds, dtype=float)
+    fig = _figure(10.0, 6.0)
+    axes = fig.subplots(2, 2)
+    for row, (domain, poles) in enumerate((("time", poles_time), ("distance", poles_distance))):
+        a, b, c = placement.place(variant, poles, v, wheelbase, domain)
+        runs = []
+        for k, vk in enumerate(v):
+            ck = None if c is None else float(c[k])
+            runs.append(
+                responses(
+                    variant,
+                    float(a[k]),
+                    float(b[k]),
+                    ck,
+                    float(vk),
+                    wheelbase,
+                    offset=offset,
+                    horizon=None,
+                )
+            )
+        t_end = min(r["t"][-1] for r in runs)
+        d_end = min(r["distance"][-1] for r in runs)
+        for k, (vk, r) in enumerate(zip(v, runs, strict=True)):
+            axes[row, 0].plot(r["t"], r["initial"][0] * 1e3, color=f"C{k}", label=f"v = {vk:g}")
+            axes[row, 1].plot(r["distance"], r["initial"][0] * 1e3, color=f"C{k}")
+        axes[row, 0].set_xlim(0, t_end)
+        axes[row, 1].set_xlim(0, d_end)
+        unit = "1/s" if domain == "time" else "1/m"
+        for col, xl in enumerate(("t [s]", "distance travelled [m]")):
+            ax = axes[row, col]
+            ax.set_xlabel(xl)
+            ax.set_ylabel("ε_G [mm]")
+            ax.grid(True, alpha=0.3)
+            ax.set_title(f"{domain}-domain poles [{unit}] — versus {xl.split()[0]}", fontsize=10)
+    axes[0, 0].legend(fontsize=8, title="m/s")
+    return fig
+
+
+def fig_placement(
+    variant, poles, speed, wheelbase, *, domain="time", offset=0.11, speed_range=None
+):
+    """The pole-placement dashboard: pole map, responses and the fixed gains' speed interval.
+
+    Parameters
+    ----------
+    variant : str
+    poles : sequence of complex
+        Requested poles [1/s or 1/m].
+    speed : float
+        Design speed v [m/s] (non-zero).
+    wheelbase : float
+        L [m].
+    domain : {"time", "distance"}
+    offset : float
+        Initial offset and lane change [m].
+    speed_range : (float, float), optional
+        Speeds scanned for the interval panel (default ±3 |v| for the general law, (0, 3 v]
+        for the simple law).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    speed = float(speed)
+    if speed == 0.0:
+        raise input_error(None, "speed", speed, "a non-zero speed [m/s]")
+    a, b, c = placement.place(variant, poles, speed, wheelbase, domain)
+    a, b = float(a), float(b)
+    c = None if c is None else float(c)
+    achieved = placement.closed_loop_poles(variant, a, b, c, speed, wheelbase)
+    requested = np.asarray(
+        placement.validate_poles(derivation.law_of(variant), poles), dtype=complex
+    )
+    if domain == "distance":
+        requested = requested * abs(speed)
+    simple = derivation.law_of(variant) == "simple"
+    zd = -speed / wheelbase if simple else None
+    fig = _figure(11.0, 7.5)
+    grid = fig.subplots(2, 2)
+    fig_pole_map(
+        [requested, achieved],
+        labels=["requested (in 1/s)", "closed loop"],
+        zero_dynamics=zd,
+        ax=grid[0, 0],
+        title=f"({variant}) a={a:.3g}, b={b:.3g}" + ("" if c is None else f", c={c:.3g}"),
+    )
+    res = responses(variant, a, b, c, speed, wheelbase, offset=offset)
+    for i, (lab, ls) in enumerate(zip(_STATE_LABELS, ("-", "--", ":"), strict=True)):
+        grid[0, 1].plot(res["t"], res["initial"][i], ls=ls, label=lab)
+        grid[1, 0].plot(res["t"], res["step"][i], ls=ls, label=lab)
+    for ax, title in ((grid[0, 1], "initial offset"), (grid[1, 0], "lane change (step)")):
+        ax.set_title(f"{title} {offset * 1e3:.0f} mm (python-control)", fontsize=10)
+        ax.set_xlabel("t [s]")
+        ax.grid(True, alpha=0.3)
+        sec = _distance_axis(ax, speed)
+        sec.set_xlabel("distance [m]", fontsize=8)
+    grid[0, 1].legend(fontsize=8)
+    if speed_range is None:
+        speed_range = (0.0, 3.0 * speed) if simple else (-3.0 * abs(speed), 3.0 * abs(speed))
+    scan = np.linspace(speed_range[0], speed_range[1], 241)
+    fig_stable_speed_interval(variant, a, b, c, wheelbase, scan, design_speed=speed, ax=grid[1, 1])
+    return fig
+
+
+def fig_gain_table(table, *, query=None):
+    """Gains of a table versus speed: entries and the SPEC §10 schedule between them.
+
+    Parameters
+    ----------
+    table : design.gains.GainTable
+    query : array_like, optional
+        Speeds at which to draw the schedule [m/s] (default: a fine grid over the table's
+        range, extended by 20 % and through zero).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per gain (a, b, c) plus the slowest closed-loop decay −max Re s [1/s] of
+        the entries.
+    """
+    v = np.asarray(table.speeds, dtype=float)
+    if query is None:
+        span = max(float(v.max() - v.min()), 0.1)
+        lo = min(float(v.min()) - 0.2 * span, 0.0 if v.min() >= 0 else float(v.min()))
+        hi = max(float(v.max()) + 0.2 * span, 0.0)
+        query = np.linspace(lo if v.min() < 0 else 0.0, hi, 801)
+    q = np.asarray(query, dtype=float)
+    ga, gb, gc = table.schedule(q)
+    names = [("a", table.a, ga), ("b", table.b, gb)]
+    if table.c is not None:
+        names.append(("c", table.c, gc))
+    fig = _figure(3.2 * (len(names) + 1), 3.4)
+    axes = fig.subplots(1, len(names) + 1)
+    for ax, (name, entries, sched) in zip(axes, names, strict=False):
+        ax.plot(q, sched, color="C0", lw=1, label="schedule (SPEC §10)")
+        ax.plot(v, entries, "o", color="C1", ms=4, label="entries")
+        ax.set_xlabel("v [m/s]")
+        ax.set_title(name)
+        ax.grid(True, alpha=0.3)
+        ax.axvline(0.0, color="k", lw=0.5)
+    axes[0].legend(fontsize=7)
+    decay = -np.max(np.asarray(table.poles).real, axis=-1)
+    axes[-1].plot(v, decay, "o-", ms=4)
+    axes[-1].set_xlabel("v [m/s]")
+    axes[-1].set_title("slowest decay −max Re s [1/s]", fontsize=9)
+    axes[-1].grid(True, alpha=0.3)
+    fig.suptitle(
+        f"{table.mode} table, law ({table.variant}), guide {table.guide_point}, "
+        f"{table.pole_domain}-domain poles",
+        fontsize=10,
+    )
+    return fig

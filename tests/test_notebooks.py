@@ -1,0 +1,90 @@
+"""The notebooks (issue 7) execute top to bottom on a fresh kernel, without errors or warnings.
+
+Every ``notebooks/*.py`` (jupytext ``py:percent``, the source of truth) is executed with
+nbclient on a fresh ``python3`` kernel. A first cell is injected (in this harness only) that
+turns every warning raised from our packages (``design``, ``plant``, ``validation``) into an
+error, so a warning of our code fails the run like an exception. The guard tests fail when a
+notebook exists that is not in :data:`NOTEBOOKS`, or when a ``.py`` and its paired
+``.ipynb`` hold different cells.
+"""
+
+import time
+from pathlib import Path
+
+import jupytext
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+
+NOTEBOOKS = (
+    "01_error_dynamics",
+    "02_placing_the_poles",
+    "03_gain_tables_and_ci_gate",
+    "04_laser_localizer",
+    "05_closed_loop_validation",
+    "06_manoeuvre_mode",
+)
+
+#: Injected first cell: our packages' warnings become errors.
+WARNINGS_CELL = (
+    "import warnings\n"
+    'warnings.filterwarnings("error", module=r"(design|plant|validation)(\\..*)?$")'
+)
+
+#: Per-cell time limit [s]; each notebook is designed to run in well under a minute.
+CELL_TIMEOUT = 60
+
+
+def _cells(nb):
+    return [(c.cell_type, c.source.strip()) for c in nb.cells]
+
+
+def test_every_notebook_is_executed():
+    found = {p.stem for p in NOTEBOOK_DIR.glob("*.py")}
+    assert found == set(NOTEBOOKS), f"not executed by this test: {sorted(found - set(NOTEBOOKS))}"
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_pair_in_sync(name):
+    py = NOTEBOOK_DIR / f"{name}.py"
+    ipynb = NOTEBOOK_DIR / f"{name}.ipynb"
+    assert py.is_file(), f"{py} is missing"
+    assert ipynb.is_file(), f"{ipynb} is missing: run .venv/bin/jupytext --to ipynb {py}"
+    assert _cells(jupytext.read(py)) == _cells(nbformat.read(ipynb, as_version=4)), (
+        f"{ipynb.name} is out of sync with {py.name}: run .venv/bin/jupytext --to ipynb {py}"
+    )
+    formats = jupytext.read(py).metadata.get("jupytext", {}).get("formats", "")
+    assert "py:percent" in formats and "ipynb" in formats, f"{py.name}: no jupytext pairing"
+
+
+def _errors(nb):
+    """Error outputs and stderr tracebacks of an executed notebook."""
+    bad = []
+    for i, cell in enumerate(nb.cells):
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "error":
+                bad.append(f"cell {i}: {out.get('ename')}: {out.get('evalue')}")
+            elif out.get("output_type") == "stream" and "Traceback" in out.get("text", ""):
+                bad.append(f"cell {i}: traceback on {out.get('name')}")
+    return bad
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_notebook_executes(name, tmp_path):
+    nb = jupytext.read(NOTEBOOK_DIR / f"{name}.py")
+    nb.cells.insert(0, nbformat.v4.new_code_cell(WARNINGS_CELL))
+    client = NotebookClient(
+        nb,
+        timeout=CELL_TIMEOUT,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(NOTEBOOK_DIR)}},
+    )
+    start = time.perf_counter()
+    client.execute()  # raises CellExecutionError on the first error
+    elapsed = time.perf_counter() - start
+    assert _errors(nb) == []
+    n_outputs = sum(len(c.get("outputs", [])) for c in nb.cells if c.cell_type == "code")
+    assert n_outputs > 0
+    print(f"{name}: executed in {elapsed:.1f} s")
