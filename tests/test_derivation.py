@@ -62,17 +62,24 @@ def numeric_rhs(variant, x, a, b, c, v, L, Lp=None, exact=False, ell=None, theta
     return np.array([lateral(xd, yd), psid, u])
 
 
-def numeric_jacobian(variant, a, b, c, v, L, Lp=None, exact=False, ell=None, h=1e-6):
-    """Central finite-difference Jacobian of :func:`numeric_rhs` at the equilibrium."""
-    J = np.empty((3, 3))
-    for j in range(3):
-        dx = np.zeros(3)
-        dx[j] = h
-        J[:, j] = (
-            numeric_rhs(variant, dx, a, b, c, v, L, Lp, exact, ell)
-            - numeric_rhs(variant, -dx, a, b, c, v, L, Lp, exact, ell)
-        ) / (2 * h)
-    return J
+def numeric_jacobian(variant, a, b, c, v, L, Lp=None, exact=False, ell=None, h=1e-3):
+    """Finite-difference Jacobian of :func:`numeric_rhs` at the equilibrium.
+
+    Central differences at steps h and h/2 combined by Richardson extrapolation (error O(h⁴)).
+    """
+
+    def central(step):
+        J = np.empty((3, 3))
+        for j in range(3):
+            dx = np.zeros(3)
+            dx[j] = step
+            J[:, j] = (
+                numeric_rhs(variant, dx, a, b, c, v, L, Lp, exact, ell)
+                - numeric_rhs(variant, -dx, a, b, c, v, L, Lp, exact, ell)
+            ) / (2 * step)
+        return J
+
+    return (4.0 * central(h / 2) - central(h)) / 3.0
 
 
 def _numeric_A(model, a, b, c, v, L, Lp=None):

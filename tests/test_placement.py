@@ -249,3 +249,26 @@ def test_statespace_outputs_and_step_response():
     # unit steering-rate disturbance: the stable loop settles where A x + B = 0
     x_ss = np.linalg.solve(cl.A, -cl.B[:, 0])
     np.testing.assert_allclose(y[:3], x_ss, rtol=1e-3, atol=1e-6)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    a=st.floats(-5, 5),
+    b=st.floats(-5, 5),
+    c=st.floats(-5, 5),
+    v=st.floats(-3, 3),
+    L=st.floats(0.3, 3.0),
+)
+def test_closed_loop_poles_vs_numpy_roots(a, b, c, v, L):
+    """Closed-form cubic roots (any gains, stable or not) against numpy.roots."""
+    coeffs = _spec_coefficients("general", a, b, c, v, L)
+    want = np.roots(coeffs)
+    got = closed_loop_poles("11", a, b, c, v, L)
+    assert got.shape == (3,)
+    sep = min(abs(x - y) for i, x in enumerate(want) for y in want[i + 1 :])
+    if sep > 1e-3:
+        _match(want, got, 1e-8)
+    # in every case the polynomial of the computed roots reproduces the coefficients
+    np.testing.assert_allclose(
+        np.real(np.poly(got)), coeffs, rtol=1e-7, atol=1e-9 * np.max(np.abs(coeffs))
+    )
