@@ -1,0 +1,151 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 2 · Placing the poles
+#
+# The closed loop of the general law is the cubic (17), s³ + c s² + (b v/L) s + a v²/L, so
+# one real pole −λ and a complex pair −σ ± jω are placed by (SPEC §4.1)
+#
+# c = λ + 2σ,  b = L (2σλ + σ² + ω²) / v,  a = L λ (σ² + ω²) / v².
+#
+# The simple law (20) places only the pair of (23), b = 2ζω_n, a = ω_n²/v; its third pole
+# is the zero dynamics −v/L (24), which the designer does not choose.
+#
+# Use the sliders below: the real pole λ, the pair's damping ζ and natural frequency ω_n,
+# the speed v and the pole domain (time: poles in 1/s; distance: poles in 1/m travelled,
+# s = |v| μ). The dashboard shows the requested and achieved poles, the initial-offset and
+# lane-change responses of the linearised loop computed by python-control, and the speed
+# interval on which the **fixed** gains of this design stay stable (Routh–Hurwitz (18)/(19)).
+# Every number comes from `design.placement`; the figures from `design.plots`.
+
+# %%
+import importlib.util
+
+from IPython import get_ipython
+from IPython.display import Markdown, display
+
+get_ipython().run_line_magic(
+    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
+)
+
+import ipywidgets as widgets
+import numpy as np
+
+from design import derivation, placement, plots
+from plant.errors import TricycleInputError
+from plant.robot import default_robot
+
+robot = default_robot()
+L = robot.wheelbase
+print(f"default robot (illustrative, SPEC §9): L = {L} m")
+
+# %% [markdown]
+# ## The dashboard
+#
+# Executed headless (CI) the dashboard renders once with its defaults: law (12), λ = 1,
+# ζ = 0.8, ω_n = 1 (poles −1, −0.8 ± 0.6j), v = 0.5 m/s. In JupyterLab every slider redraws
+# it. Try the simple law (20) at a negative speed: the workbench refuses it (notebook 6).
+
+
+# %%
+def dashboard(variant="12", real_pole=1.0, zeta=0.8, wn=1.0, speed=0.5, domain="time"):
+    law = derivation.law_of(variant)
+    ratio = real_pole / wn if law == "general" else None
+    poles = placement.poles_from_spec(law, zeta, wn, real_ratio=ratio)
+    try:
+        return plots.fig_placement(variant, poles, speed, L, domain=domain)
+    except TricycleInputError as err:
+        display(Markdown(f"**Refused:** {err}"))
+        return None
+
+
+dashboard_widget = widgets.interact(
+    dashboard,
+    variant=widgets.Dropdown(options=["12", "13", "11", "20", "21", "22"], value="12"),
+    real_pole=widgets.FloatSlider(value=1.0, min=0.1, max=4.0, step=0.1, description="λ"),
+    zeta=widgets.FloatSlider(value=0.8, min=0.1, max=1.5, step=0.05, description="ζ"),
+    wn=widgets.FloatSlider(value=1.0, min=0.1, max=4.0, step=0.1, description="ω_n"),
+    speed=widgets.FloatSlider(value=0.5, min=-1.5, max=1.5, step=0.05, description="v [m/s]"),
+    domain=widgets.ToggleButtons(options=["time", "distance"], value="time"),
+)
+# %% [markdown]
+# ## The gains of one design over speed
+#
+# `placement.place` is vectorised over speeds. With time-domain poles b ∝ 1/v and
+# a ∝ 1/v² (b takes the sign of v, so reverse needs no special case); with distance-domain
+# poles c ∝ |v|, b ∝ v, a ∝ |v| and every gain vanishes at standstill.
+
+# %%
+poles = placement.poles_from_spec("general", 0.8, 1.0)
+speeds = np.array([-1.0, -0.5, -0.2, 0.2, 0.5, 1.0])
+for domain in placement.DOMAINS:
+    a, b, c = placement.place("12", poles, speeds, L, domain)
+    display(Markdown(f"**{domain} domain** (poles {np.round(poles, 3).tolist()})"))
+    display(
+        Markdown(
+            "| v [m/s] | a | b | c |\n|---|---|---|---|\n"
+            + "\n".join(
+                f"| {v:+.2f} | {ai:.3f} | {bi:.3f} | {ci:.3f} |"
+                for v, ai, bi, ci in zip(speeds, a, b, c, strict=True)
+            )
+        )
+    )
+
+# %% [markdown]
+# ## Fixed gains are stable only on a speed interval
+#
+# Placed at v = 0.5 m/s, the gains a = 4, b = 5.2, c = 2.6 satisfy (18) only for
+# 0 < v < b c / a = 3.38 m/s. `placement.stable_speed_interval` gives the interval from
+# the Routh conditions; the curve is the slowest closed-loop pole computed independently
+# from the roots.
+
+# %%
+a0, b0, c0 = placement.place("12", poles, 0.5, L)
+lo, hi = placement.stable_speed_interval("12", a0, b0, c0, L)
+print(
+    f"a = {float(a0):.3f}, b = {float(b0):.3f}, c = {float(c0):.3f}: stable for "
+    f"{float(lo):.3f} < v < {float(hi):.3f} m/s"
+)
+plots.fig_stable_speed_interval("12", a0, b0, c0, L, np.linspace(-2, 5, 281), design_speed=0.5)
+
+# %% [markdown]
+# ## Root loci versus speed
+#
+# Left: gains scheduled on v (each speed has its own placement) — the time-domain poles do
+# not move. Right: the fixed gains of v = 0.5 m/s — as v grows the pair crosses into the
+# right half-plane at v = b c / a; as v → 0 the poles crowd the origin.
+
+# %%
+plots.fig_root_locus_speed("12", poles, np.linspace(0.1, 4.0, 40), L, design_speed=0.5)
+
+# %% [markdown]
+# The same for the simple law (20) with ζ = 0.8, ω_n = 1: the designed pair stays put when
+# scheduled, but the zero-dynamics pole −v/L slides along the real axis with speed
+# (towards the origin at low speed — it is not placed by the gains).
+
+# %%
+pair = placement.poles_from_spec("simple", 0.8, 1.0)
+plots.fig_root_locus_speed("20", pair, np.linspace(0.1, 1.5, 29), L, design_speed=0.5)
+
+# %% [markdown]
+# ## Time domain versus distance domain, side by side
+#
+# Top: time-domain poles −1, −0.8 ± 0.6j [1/s] at 0.25, 0.5 and 1 m/s; bottom:
+# distance-domain poles −2, −1.6 ± 1.2j [1/m]. Right column: against distance travelled, the
+# distance-domain design gives **one** curve at every speed (the path the vehicle draws does
+# not depend on its speed). Left column: the time-domain design has the same poles at every
+# speed, yet its ε_C(t) still differs, because the initial condition in the canonical
+# coordinates does: ε̈_C(0) = −a v ε₀ = −Lλ(σ²+ω²) ε₀ / v.
+
+# %%
+plots.fig_time_vs_distance(
+    "12", poles, placement.poles_from_spec("general", 0.8, 2.0), [0.25, 0.5, 1.0], L
+)
