@@ -35,6 +35,7 @@ def _naive_leg(eps, wheel, s, lat, active, zero=1e-3):
                 "lstd": statistics.pstdev(lat_abs),
                 "lmax": max(lat_abs),
                 "settled": settled,
+                "stable": settled and max(abs(eps[i, k]) for k in after) <= max(e0, 0.05),
             }
         )
     return out
@@ -71,7 +72,7 @@ def test_leg_metrics_match_naive_definition(eps, lat, starts, lens):
         assert math.isclose(got["localizer_std_lateral_error_m"][i], r["lstd"], abs_tol=1e-9)
         assert math.isclose(got["localizer_max_lateral_error_m"][i], r["lmax"], abs_tol=1e-12)
         assert bool(got["settled"][i]) == r["settled"]
-        assert bool(got["stable"][i]) == r["settled"]
+        assert bool(got["stable"][i]) == r["stable"]
 
 
 def test_transient_end_of_damped_oscillation_matches_closed_form():

@@ -23,6 +23,10 @@ Definitions
   point (its true direction of motion), of (estimated − true) position of that point. The
   paper's pair "mean |e_lat|, standard deviation" is reported as the mean and the standard
   deviation of ``|e_lat|`` over every control sample of the leg.
+- ``stable``: the transient ended, every sample is finite, the post-transient max ``|ε|``
+  does not exceed ``max(|ε0|, 50 mm)`` (no limit cycle or slow divergence after the first
+  crossing), and the harness's conditions hold (path completed, no fail-safe stop, no
+  divergence, no time-out).
 - Multi-run distributions: every numeric metric becomes ``{"median", "p95", "max"}`` over runs
   (linear-interpolated percentiles); ``None`` values (never settled) count as +∞, so a
   percentile that reaches them is ``None``. ``stable`` becomes ``True`` only if every run is
@@ -141,7 +145,16 @@ def _masked_max(values, mask):
 
 
 def leg_metrics(
-    *, eps, wheel_error, s, loc_lat, active, heading_error=None, zero_offset=1e-3, ok=None
+    *,
+    eps,
+    wheel_error,
+    s,
+    loc_lat,
+    active,
+    heading_error=None,
+    zero_offset=1e-3,
+    bound_floor=0.05,
+    ok=None,
 ):
     """Metrics of one leg for N runs (vectorised).
 
@@ -161,6 +174,10 @@ def leg_metrics(
         True chassis heading error ξ − ξ_ref [rad] (for the final heading error).
     zero_offset : float
         See :func:`transient_end_index` [m].
+    bound_floor : float
+        ``stable`` also requires the post-transient max ``|ε|`` not to exceed
+        ``max(|ε0|, bound_floor)`` [m] (a limit cycle or a slow divergence after the first
+        crossing is not stable).
     ok : ndarray of bool (N,), optional
         Extra per-run condition for ``stable`` (e.g. path completed, no fail-safe stop,
         no divergence). Defaults to all True.
@@ -201,7 +218,9 @@ def leg_metrics(
     lmean = labs.sum(axis=1) / lcount
     lvar = np.where(lmask, (np.abs(loc_lat) - lmean[:, None]) ** 2, 0.0).sum(axis=1) / lcount
     lmax = _masked_max(loc_lat, lmask)
-    stable = settled & all_finite & has
+    eps0 = np.abs(eps[rows, first])
+    bounded = max_eps <= np.maximum(eps0, bound_floor)
+    stable = settled & all_finite & has & bounded
     if ok is not None:
         stable = stable & np.asarray(ok, bool)
     return {

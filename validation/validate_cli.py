@@ -1,17 +1,370 @@
-"""Command line of `tricycle validate` (placeholder until its issue lands)."""
+"""Command line of ``tricycle validate``: closed-loop validation of gain tables (SPEC §10).
 
-__all__ = ["register"]
+Runs a scenario (embedded name or ``tricycle-scenario/1`` file) with our law and the peers on
+the same plant, localizer and paths, prints the metrics (text table or the ``--format json``
+contract of issue 6), writes the figures into ``--out`` and exits 1 when a run of our law is
+unstable (diverged, stopped by the fail-safe, timed out, or never settled), 0 otherwise, 2 on
+bad input. With ``--runs N > 1`` it runs a Monte Carlo campaign (:mod:`validation.campaign`)
+and reports median / 95th percentile / maximum of every metric.
+
+JSON contract (one object on stdout)::
+
+    {"scenario": NAME, "runs": N, "seed": S, "settings": {...},
+     "metrics": {<metric>: number | {"median", "p95", "max"}, ..., "stable": bool},
+     "legs": {LEG: {<metric>: ...}},
+     "peers": {"pure-pursuit": {<metric>: ...}, "stanley": {...}},
+     "peer_legs": {"pure-pursuit": {LEG: {...}}, ...},
+     "paper": {<metric>: number (the paper's experimental figure, SPEC §8)},
+     "figures": [PNG files written], "exit_code": 0 | 1}
+
+Heavy modules are imported inside the handler so that ``tricycle --help`` stays fast.
+"""
+
+import argparse
+import math
+import sys
+
+__all__ = ["format_table", "register"]
+
+PEERS = ("pure-pursuit", "stanley")
+_ROWS = (
+    ("max_lateral_error_after_transient_m", "max |ε| after transient", "mm", 1e3),
+    ("rms_lateral_error_after_transient_m", "rms ε after transient", "mm", 1e3),
+    ("max_wheel_orientation_error_after_transient_deg", "max |ξ_r| after transient", "deg", 1.0),
+    ("settling_distance_m", "settling distance", "m", 1.0),
+    ("final_lateral_error_m", "final |ε| (at the end)", "mm", 1e3),
+    ("final_heading_error_deg", "final |ξ| (at the end)", "deg", 1.0),
+    ("localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|", "mm", 1e3),
+    ("localizer_std_lateral_error_m", "localizer std |e_lat|", "mm", 1e3),
+    ("localizer_max_lateral_error_m", "localizer max |e_lat|", "mm", 1e3),
+    ("stable", "stable", "", None),
+)
+_COLUMN = {"law": "our law", "pure-pursuit": "pure pursuit", "stanley": "Stanley"}
 
 
 def register(subparsers):
-    """Add the `validate` sub-command to ``subparsers``."""
+    """Add the ``validate`` sub-command to ``subparsers``."""
     p = subparsers.add_parser(
         "validate",
-        help="closed-loop validation of gain tables on named scenarios (not implemented yet)",
+        help="closed-loop validation of gain tables on named scenarios (localizer in the loop)",
+        description=(
+            "Simulate a scenario in closed loop (plant, laser goniometer, dynamic localizer, "
+            "odometry, actuator limits) with our guidance law and the peers (pure pursuit, "
+            "Stanley), print the metrics next to the paper's figures and write the figures. "
+            "Exit 1 when a run of our law is unstable."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.set_defaults(func=_not_yet)
+    p.add_argument("--list", action="store_true", help="list the embedded scenarios and exit")
+    p.add_argument(
+        "--scenario", default="paper-track", help="embedded scenario name or scenario file"
+    )
+    p.add_argument(
+        "--gains-cruise", default=None, help="cruise gain table (default: the scenario's)"
+    )
+    p.add_argument(
+        "--gains-manoeuvre", default=None, help="manoeuvre gain table (default: the scenario's)"
+    )
+    p.add_argument("--robot", default=None, help="robot file (default: the embedded robot)")
+    p.add_argument("--map", default=None, help="reflector map file (default: the scenario's)")
+    p.add_argument(
+        "--errors", default=None, help="error model: default | none | FILE (default: scenario's)"
+    )
+    p.add_argument("--runs", type=int, default=1, help="number of runs (>1: Monte Carlo)")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--batch-size", type=int, default=50, help="runs simulated together")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    p.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address (optional extra 'cluster')"
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="resume the campaign in --out (no run lost)"
+    )
+    p.add_argument("--out", default=None, help="output folder (figures, per-run results)")
+    p.add_argument(
+        "--peers",
+        default="pure-pursuit,stanley",
+        help="comma-separated peers to compare with, or 'none'",
+    )
+    p.add_argument(
+        "--pose-feedback",
+        choices=("localizer", "exact"),
+        default="localizer",
+        help="pose fed to the controllers: the dynamic localizer's estimate, or the exact "
+        "pose (ideal localization, to separate guidance from localization errors)",
+    )
+    p.add_argument(
+        "--budget",
+        action="store_true",
+        help="also run the error budget (sources switched on one at a time)",
+    )
+    p.add_argument("--budget-runs", type=int, default=4, help="runs per error-budget configuration")
+    p.add_argument("--no-figures", action="store_true", help="do not write figures")
+    p.add_argument("--format", choices=("text", "json"), default="text", help="output format")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=handler)
+    return p
 
 
-def _not_yet(args):
-    print(f"tricycle {args.command}: not implemented yet")
-    return 2
+def _cell(value, scale):
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool) or scale is None:
+        return "yes" if value else "NO"
+    if isinstance(value, dict):
+        parts = [_cell(value.get(k), scale) for k in ("median", "p95", "max")]
+        return " / ".join(parts)
+    if isinstance(value, int) and not isinstance(value, bool):
+        return str(value)
+    return f"{value * scale:.2f}" if abs(value * scale) < 1000 else f"{value * scale:.3g}"
+
+
+def format_table(report):
+    """The text table of a report (the dict printed by ``--format json``)."""
+    cols = [("law", report["metrics"])]
+    cols += [(k, v) for k, v in report.get("peers", {}).items()]
+    paper = report.get("paper")
+    headers = ["metric", "unit"] + [_COLUMN.get(k, k) for k, _ in cols]
+    if paper:
+        headers.append("paper (§8)")
+    rows = []
+    for key, label, unit, scale in _ROWS:
+        row = [label, unit] + [_cell(m.get(key), scale) for _, m in cols]
+        if paper:
+            pv = paper.get(key)
+            row.append("" if pv is None else ("yes" if pv is True else _cell(pv, scale)))
+        rows.append(row)
+    widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
+    lines = []
+    title = f"scenario {report['scenario']}: {report['runs']} run(s), seed {report['seed']}"
+    if report["runs"] > 1:
+        title += "  (cells: median / p95 / max over runs)"
+    lines.append(title)
+    fmt = "  ".join(f"{{:<{w}}}" if i < 2 else f"{{:>{w}}}" for i, w in enumerate(widths))
+    lines.append(fmt.format(*headers))
+    lines.append("  ".join("-" * w for w in widths))
+    for r in rows:
+        lines.append(fmt.format(*r))
+    for name, legs in [("our law", report.get("legs", {}))]:
+        if len(legs) > 1:
+            lines.append("")
+            lines.append(f"per leg ({name}):")
+            for leg, m in legs.items():
+                lines.append(
+                    f"  {leg}: max |ε| {_cell(m['max_lateral_error_after_transient_m'], 1e3)} mm, "
+                    f"final |ε| {_cell(m['final_lateral_error_m'], 1e3)} mm, final |ξ| "
+                    f"{_cell(m['final_heading_error_deg'], 1.0)} deg, stable "
+                    f"{_cell(m['stable'], None)}"
+                )
+    flags = []
+    for kind, m in cols:
+        for flag in ("failsafe_stop", "diverged", "timed_out"):
+            v = m.get(flag)
+            if v:
+                flags.append(
+                    f"{_COLUMN.get(kind, kind)}: {flag} ({v if v is not True else 1} run(s))"
+                )
+    if flags:
+        lines.append("")
+        lines.append("flags: " + "; ".join(flags))
+    s = report.get("settings", {})
+    if s:
+        lines.append("")
+        lines.append(
+            "settings: " + ", ".join(f"{k} {v}" for k, v in s.items() if not isinstance(v, dict))
+        )
+    if report.get("figures"):
+        lines.append("")
+        lines.append("figures written:")
+        lines.extend(f"  {f}" for f in report["figures"])
+    return "\n".join(lines)
+
+
+def _peers(arg):
+    from plant.errors import input_error
+
+    if arg in ("none", ""):
+        return ()
+    out = tuple(p.strip() for p in arg.split(",") if p.strip())
+    for p in out:
+        if p not in PEERS:
+            raise input_error(
+                "--peers", None, p, f"a comma-separated subset of {', '.join(PEERS)} or 'none'"
+            )
+    return out
+
+
+def _pole_text(p):
+    if isinstance(p, dict):
+        re, im = float(p.get("re", 0.0)), float(p.get("im", 0.0))
+    else:
+        c = complex(p)
+        re, im = c.real, c.imag
+    return f"{re:g}" if im == 0 else f"{re:g}{im:+g}j"
+
+
+def _settings(inputs, spec):
+    sc = inputs["scenario"]
+    robot = inputs["robot"]
+    out = {
+        "scenario_source": sc.source,
+        "errors": inputs["errors"].name,
+        "pose_feedback": spec.pose_feedback,
+        "wheelbase_m": robot.wheelbase,
+        "control_period_s": robot.control_period,
+        "legs": "; ".join(
+            f"{leg.name}: {leg.mode}, guide {leg.guide_point}, "
+            f"{'reverse' if leg.path.reverse else 'forward'}, "
+            f"{min(leg.speed.v):g}-{max(leg.speed.v):g} m/s"
+            for leg in sc.legs
+        ),
+    }
+    for mode, table in inputs["gains"].items():
+        poles = table.design.get("poles") if isinstance(table.design, dict) else None
+        if isinstance(poles, list):
+            txt = ", ".join(_pole_text(p) for p in poles)
+        else:
+            txt = str(table.design)
+        out[f"gains_{mode}"] = (
+            f"law {table.law} ({table.variant}), guide {table.guide_point}, "
+            f"{table.pole_domain}-domain poles {txt} {table.design.get('unit', '')}".rstrip()
+        )
+    out["initial"] = (
+        f"lateral {sc.initial.lateral_offset:g} m, heading "
+        f"{math.degrees(sc.initial.heading_error):g} deg"
+    )
+    if spec.runs > 1:
+        rs = sc.randomise
+        out["randomise"] = (
+            f"sigma lateral {rs.lateral_offset_sigma:g} m, heading "
+            f"{math.degrees(rs.heading_error_sigma):g} deg, along {rs.along_sigma:g} m"
+        )
+    return out
+
+
+def handler(args):
+    """Run ``tricycle validate``; returns the exit code."""
+    from plant.errors import input_error
+    from plant.fileio import atomic_write_text, dumps_json
+
+    if args.list:
+        from validation.scenarios import list_scenarios
+
+        for name, desc in list_scenarios():
+            print(f"{name:18s} {desc}")
+        return 0
+    if args.runs < 1:
+        raise input_error("--runs", None, args.runs, "an integer >= 1")
+    if args.workers < 1:
+        raise input_error("--workers", None, args.workers, "an integer >= 1")
+    if args.batch_size < 1:
+        raise input_error("--batch-size", None, args.batch_size, "an integer >= 1")
+    if args.resume and args.out is None:
+        raise input_error("--resume", None, True, "an --out folder holding the campaign")
+    from validation import campaign
+    from validation import metrics as M
+
+    peers = _peers(args.peers)
+    kinds = ("law", *peers)
+    spec = campaign.CampaignSpec(
+        scenario=args.scenario,
+        controllers=kinds,
+        runs=args.runs,
+        seed=args.seed,
+        batch_size=min(args.batch_size, args.runs),
+        robot=args.robot,
+        map=args.map,
+        gains_cruise=args.gains_cruise,
+        gains_manoeuvre=args.gains_manoeuvre,
+        errors=args.errors,
+        randomise=args.runs > 1,
+        pose_feedback=args.pose_feedback,
+    )
+    inputs = campaign.load_inputs(spec)
+    report = {"scenario": inputs["scenario"].name, "runs": args.runs, "seed": args.seed}
+    report["settings"] = _settings(inputs, spec)
+    single = None
+    if args.runs == 1 and args.scheduler is None and not args.resume:
+        single = _single_runs(spec, inputs, kinds)
+        per = {k: single[k].metrics() for k in kinds}
+        summary = {k: (per[k][0][0], {leg: v[0] for leg, v in per[k][1].items()}) for k in kinds}
+    else:
+        res = campaign.run_campaign(
+            spec,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
+        summary = {}
+        for k in kinds:
+            legs = {leg: M.summarise_runs(v) for leg, v in res.per_run_legs(k).items()}
+            summary[k] = (M.summarise_runs(res.per_run_metrics(k)), legs)
+        report["wall_time_s"] = round(res.wall_time, 3)
+    report["metrics"], report["legs"] = summary["law"]
+    report["peers"] = {k: summary[k][0] for k in peers}
+    report["peer_legs"] = {k: summary[k][1] for k in peers}
+    report["paper"] = {k: v for k, v in M.PAPER_FIGURES.items() if v is not None}
+    report["paper_note"] = (
+        "the paper's experiment (SPEC §8: simple law (20), 0.2 m/s, arc R 1.24 m + 3 m, 110 mm "
+        "initial offset); the same numbers for every scenario, for side-by-side reading"
+    )
+    figures = []
+    if args.out is not None and not args.no_figures:
+        from validation.plots import write_figures
+
+        if single is None:
+            nominal = campaign.CampaignSpec(**{**spec.__dict__, "runs": 1, "randomise": False})
+            single = _single_runs(nominal, inputs, kinds)
+        figures = write_figures(single, args.out)
+    report["figures"] = figures
+    if args.budget:
+        from validation.budget import budget
+
+        report["budget"] = budget(
+            inputs["scenario"],
+            inputs["robot"],
+            inputs["gains"],
+            inputs["errors"],
+            runs=args.budget_runs,
+            seed=args.seed,
+            reflector_map=inputs["map"],
+        )
+    code = 0 if report["metrics"]["stable"] else 1
+    report["exit_code"] = code
+    if args.out is not None:
+        atomic_write_text(f"{args.out}/report.json", dumps_json(report))
+    if args.format == "json":
+        sys.stdout.write(dumps_json(report))
+    else:
+        print(format_table(report))
+        if "budget" in report:
+            from validation.budget import format_budget
+
+            print()
+            print(format_budget(report["budget"]))
+        if code:
+            print("\nUNSTABLE: at least one run of our law did not converge (exit 1)")
+    return code
+
+
+def _single_runs(spec, inputs, kinds):
+    """One run per controller kind (common random numbers), keeping the time series."""
+    from validation.closed_loop import SimulationOptions, run_rng, simulate
+
+    out = {}
+    for k in kinds:
+        out[k] = simulate(
+            inputs["scenario"],
+            inputs["robot"],
+            inputs["gains"],
+            k,
+            n=1,
+            rng=run_rng(spec.seed, 0),
+            reflector_map=inputs["map"],
+            errors=inputs["errors"],
+            options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
+        )
+        out[k].reflector_xy = inputs["map"].xy
+    return out

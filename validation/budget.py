@@ -1,0 +1,192 @@
+"""Error budget: the contribution of each error source to the post-transient lateral error.
+
+This module owns the decomposition of an error model into *sources* and the budget runs: the
+scenario is simulated with every source off (the floor: ideal odometry, point reflectors, a
+head encoder of 2³¹ counts), then with one source switched on at a time, then with all of
+them (the scenario's model), each with the same seeds (common random numbers). A source is a
+group of fields of :class:`plant.error_model.ErrorModel` that differ from the ideal model
+(mean and per-run spread of one quantity together); the head-encoder quantisation of SPEC §5
+is the source ``"quantisation"``.
+
+Reading the budget: sources that act independently and small add roughly in quadrature
+(``rss`` of the single-source RMS errors above the floor versus the all-sources RMS); a large
+difference means the sources interact (e.g. odometric heading errors amplified by the
+absolute-angle method near the critical circle).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = ["SOURCES", "budget", "format_budget", "sources_of"]
+
+#: Source name -> (section, fields) of ErrorModel; "quantisation" is the head encoder.
+SOURCES = {
+    "quantisation": ("robot", ("encoder_counts",)),
+    "survey": ("laser", ("survey_sigma",)),
+    "bearing_jitter": ("laser", ("bearing_jitter",)),
+    "time_jitter": ("laser", ("time_jitter",)),
+    "mounting_yaw": ("laser", ("mounting_yaw",)),
+    "reflector_width": ("laser", ("reflector_width", "detection")),
+    "missed_detections": ("laser", ("miss_probability",)),
+    "spurious_reflections": ("laser", ("spurious_rate",)),
+    "traction_scale": ("odometry", ("traction_scale", "traction_scale_sigma")),
+    "traction_noise": ("odometry", ("traction_noise_sigma",)),
+    "traction_bias": ("odometry", ("traction_bias",)),
+    "traction_quantum": ("odometry", ("traction_quantum",)),
+    "steer_bias": ("odometry", ("steer_bias", "steer_bias_sigma")),
+    "steer_noise": ("odometry", ("steer_noise_sigma",)),
+    "steer_quantum": ("odometry", ("steer_quantum",)),
+}
+_FINE_COUNTS = 2**31
+_KEYS = (
+    "max_lateral_error_after_transient_m",
+    "rms_lateral_error_after_transient_m",
+    "max_wheel_orientation_error_after_transient_deg",
+    "localizer_mean_abs_lateral_error_m",
+    "localizer_max_lateral_error_m",
+)
+
+
+def sources_of(model):
+    """Names of the sources that are on in ``model`` (quantisation always is)."""
+    from plant.error_model import ideal_error_model
+
+    ideal = ideal_error_model()
+    on = ["quantisation"]
+    for name, (section, fields) in SOURCES.items():
+        if section == "robot":
+            continue
+        a, b = getattr(model, section), getattr(ideal, section)
+        if any(getattr(a, f) != getattr(b, f) for f in fields):
+            on.append(name)
+    return on
+
+
+def _only(model, robot, name):
+    """(ErrorModel, Robot) with only source ``name`` of ``model`` on (None = all off)."""
+    from plant.error_model import ideal_error_model
+
+    ideal = ideal_error_model()
+    fine = dataclasses.replace(robot, encoder_counts=_FINE_COUNTS)
+    if name is None:
+        return dataclasses.replace(ideal, name="none"), fine
+    section, fields = SOURCES[name]
+    if section == "robot":
+        return dataclasses.replace(ideal, name=name), robot
+    part = dataclasses.replace(
+        getattr(ideal, section), **{f: getattr(getattr(model, section), f) for f in fields}
+    )
+    return dataclasses.replace(ideal, **{section: part}, name=name), fine
+
+
+def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None, controller="law"):
+    """Run the error budget of ``scenario``.
+
+    Parameters
+    ----------
+    scenario : validation.scenarios.Scenario
+    robot : plant.robot.Robot
+    gains : dict
+        ``{mode: GainTable}``.
+    model : plant.error_model.ErrorModel
+        The full error model (its non-ideal sources are budgeted).
+    runs : int
+        Runs per configuration (vectorised; randomised initial conditions when > 1).
+    seed : int
+    reflector_map : plant.maps.ReflectorMap, optional
+    controller : str
+
+    Returns
+    -------
+    dict
+        ``{"runs", "seed", "rows": [{"source", <metric>: median over runs, ...}], "rss"}``
+        with rows ``none``, each source, ``all``; metrics in metres / degrees.
+    """
+    from validation.closed_loop import SimulationOptions, run_rng, simulate
+
+    rows = []
+    configs = [("none", None)] + [(s, s) for s in sources_of(model)] + [("all", "all")]
+    for label, name in configs:
+        if name == "all":
+            m, r = model, robot
+        else:
+            m, r = _only(model, robot, name)
+        res = simulate(
+            scenario,
+            r,
+            gains,
+            controller,
+            n=runs,
+            rng=run_rng(seed, 0),
+            reflector_map=reflector_map,
+            errors=m,
+            options=SimulationOptions(randomise=runs > 1),
+        )
+        per_run, _ = res.metrics()
+        row = {"source": label}
+        for key in _KEYS:
+            vals = [p[key] for p in per_run if p[key] is not None]
+            row[key] = float(np.median(vals)) if vals else None
+        row["stable_runs"] = sum(1 for p in per_run if p["stable"])
+        rows.append(row)
+    floor = rows[0]["rms_lateral_error_after_transient_m"] or 0.0
+    singles = [r for r in rows[1:-1]]
+    rss = math.sqrt(
+        sum(
+            max((r["rms_lateral_error_after_transient_m"] or 0.0) ** 2 - floor**2, 0.0)
+            for r in singles
+        )
+        + floor**2
+    )
+    return {
+        "runs": runs,
+        "seed": seed,
+        "controller": controller,
+        "rows": rows,
+        "rss_rms_lateral_error_m": rss,
+    }
+
+
+def format_budget(result):
+    """Text table of a :func:`budget` result (mm and degrees)."""
+    head = (
+        f"error budget ({result['runs']} run(s) per row, seed {result['seed']}; medians over runs; "
+        "one source on at a time)"
+    )
+    cols = (
+        "source",
+        "max|ε| mm",
+        "rms ε mm",
+        "max|ξ_r| deg",
+        "loc mean mm",
+        "loc max mm",
+        "stable",
+    )
+    lines = [head, "  ".join(f"{c:>13}" for c in cols)]
+    for r in result["rows"]:
+
+        def f(key, scale, r=r):
+            v = r[key]
+            return "n/a" if v is None else f"{v * scale:.3f}"
+
+        lines.append(
+            "  ".join(
+                f"{c:>13}"
+                for c in (
+                    r["source"],
+                    f("max_lateral_error_after_transient_m", 1e3),
+                    f("rms_lateral_error_after_transient_m", 1e3),
+                    f("max_wheel_orientation_error_after_transient_deg", 1.0),
+                    f("localizer_mean_abs_lateral_error_m", 1e3),
+                    f("localizer_max_lateral_error_m", 1e3),
+                    f"{r['stable_runs']}/{result['runs']}",
+                )
+            )
+        )
+    rss = 1e3 * result["rss_rms_lateral_error_m"]
+    lines.append(
+        f"root-sum-square of the single-source rms errors: {rss:.3f} mm (compare with 'all')"
+    )
+    return "\n".join(lines)
