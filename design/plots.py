@@ -26,6 +26,7 @@ __all__ = [
     "fig_pole_map",
     "fig_responses",
     "fig_root_locus_speed",
+    "fig_schedule_check",
     "fig_stable_speed_interval",
     "fig_time_vs_distance",
     "responses",
@@ -570,7 +571,15 @@ def fig_gain_table(table, *, query=None):
     fig = _figure(3.2 * (len(names) + 1), 3.4)
     axes = fig.subplots(1, len(names) + 1)
     for ax, (name, entries, sched) in zip(axes, names, strict=False):
-        ax.plot(q, sched, color="C0", lw=1, label="schedule (SPEC §10)")
+        for k, side in enumerate((q < 0, q > 0)):  # never drawn across v = 0
+            if np.any(side):
+                ax.plot(
+                    q[side],
+                    np.asarray(sched)[side],
+                    color="C0",
+                    lw=1,
+                    label="schedule (SPEC §10)" if k == int(np.any(q > 0)) else None,
+                )
         ax.plot(v, entries, "o", color="C1", ms=4, label="entries")
         ax.set_xlabel("v [m/s]")
         ax.set_title(name)
@@ -578,13 +587,105 @@ def fig_gain_table(table, *, query=None):
         ax.axvline(0.0, color="k", lw=0.5)
     axes[0].legend(fontsize=7)
     decay = -np.max(np.asarray(table.poles).real, axis=-1)
-    axes[-1].plot(v, decay, "o-", ms=4)
+    axes[-1].plot(v, decay, "o", ms=4)
     axes[-1].set_xlabel("v [m/s]")
     axes[-1].set_title("slowest decay −max Re s [1/s]", fontsize=9)
     axes[-1].grid(True, alpha=0.3)
     fig.suptitle(
         f"{table.mode} table, law ({table.variant}), guide {table.guide_point}, "
         f"{table.pole_domain}-domain poles",
+        fontsize=10,
+    )
+    return fig
+
+
+def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query=None):
+    """What ``tricycle check`` sees along the schedule: damping, decay and pose delay margin.
+
+    The scheduled gains (SPEC §10 rule) are evaluated on a fine speed grid with the robot's
+    steering-servo lag in the loop (:class:`design.robustness.LoopModel`, the check's own
+    loop model); the table's entries are marked, the gate's thresholds drawn, and the worst
+    points of the failed schedule criteria of a :class:`design.check.CheckReport` marked.
+
+    Parameters
+    ----------
+    table : design.gains.GainTable
+    robot : plant.robot.Robot, optional
+        Servo lag and control period (default: the embedded default robot).
+    thresholds : design.check.Thresholds, optional
+        Default thresholds of the gate.
+    report : design.check.CheckReport, optional
+        Its failed criteria are marked.
+    query : array_like, optional
+        Speeds [m/s] (default: the table's range, each direction widened by 10 %).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from design.check import Thresholds
+    from design.robustness import LoopModel
+    from plant.robot import default_robot
+
+    robot = default_robot() if robot is None else robot
+    thresholds = Thresholds() if thresholds is None else thresholds
+    v = np.asarray(table.speeds, dtype=float)
+    if query is None:
+        parts = []
+        if np.any(v > 0):
+            parts.append(np.linspace(v[v > 0].min(), 1.1 * v.max(), 400))
+        if np.any(v < 0):
+            parts.append(np.linspace(1.1 * v.min(), v[v < 0].max(), 400))
+        if np.any(v == 0):
+            parts.append(np.array([0.0]))
+        query = np.sort(np.concatenate(parts))
+    q = np.asarray(query, dtype=float)
+    q = q[q != 0.0] if table.pole_domain == "time" else q
+    model = LoopModel(
+        table.variant, table.wheelbase, robot.steer_lag, robot.control_period, table.pole_domain
+    )
+    a, b, c = table.schedule(q)
+    m = model.metrics(a, b, np.zeros_like(a) if c is None else c, q, which={"poles", "margins"})
+    ea, eb, ec = table.schedule(v)
+    me = model.metrics(
+        ea, eb, np.zeros_like(ea) if ec is None else ec, v, which={"poles", "margins"}
+    )
+    unit = "1/s" if table.pole_domain == "time" else "1/m"
+    panels = (
+        ("zeta", "min damping ratio ζ", thresholds.min_damping, "damping"),
+        ("decay", f"min decay rate [{unit}]", thresholds.min_decay, "decay"),
+        ("delay_margin_pose", "pose-only delay margin [s]", thresholds.delay, "delay_margin_pose"),
+    )
+    fig = _figure(12.0, 3.6)
+    axes = fig.subplots(1, 3)
+    failed = [] if report is None else [r for r in report.results if not r.passed]
+    for ax, (key, title, thr, crit) in zip(axes, panels, strict=True):
+        for sign in (q < 0, q > 0, q == 0):
+            if np.any(sign):
+                ax.plot(q[sign], np.asarray(m[key])[sign], color="C0", lw=1.2)
+        ax.plot(v, me[key], "o", color="C1", ms=4, label="entries")
+        ax.axhline(thr, color="C3", ls="--", lw=1, label=f"gate {thr:g}")
+        for r in failed:
+            if r.criterion == crit and r.speed is not None and r.where.startswith("schedule"):
+                ax.plot(
+                    [r.speed],
+                    [r.value],
+                    "x",
+                    color="C3",
+                    ms=10,
+                    mew=2,
+                    label=f"worst point {r.speed:.3g} m/s",
+                )
+        ax.set_xlabel("v [m/s]")
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, alpha=0.3)
+        if key == "delay_margin_pose":
+            finite = np.asarray(m[key])[np.isfinite(m[key])]
+            if finite.size:
+                ax.set_ylim(min(0.0, float(finite.min())), 1.2 * max(float(finite.max()), thr))
+        ax.legend(fontsize=7)
+    fig.suptitle(
+        f"{table.mode} table ({table.variant}) along its schedule, servo lag {robot.steer_lag:g} s",
         fontsize=10,
     )
     return fig
