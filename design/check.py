@@ -483,10 +483,11 @@ def check_table(
 
         wb_zeta, wb_zeta_at = rb.minimise_on_interval(wb_metric("zeta"), lo_b, hi_b)
         wb_decay, wb_decay_at = rb.minimise_on_interval(wb_metric("decay"), lo_b, hi_b)
+        iv_lo, iv_hi = rb.fixed_gain_intervals(model, a, b, None if law == "simple" else c, v)
     for k in range(iv.size):
         vk, ak, bk, ck = float(v[k]), float(a[k]), float(b[k]), float(c[k])
         w = _where(vk)
-        lo, hi = rb.fixed_gain_interval(model, ak, bk, None if law == "simple" else ck, vk)
+        lo, hi = float(iv_lo[k]), float(iv_hi[k])
         stable = bool(met["stable"][k])
         gm = float(met["gm_low"][k])
         results.append(
@@ -681,8 +682,14 @@ def check_table(
                     return "held toward zero"
             return ""
 
-        def search(name, sign=1.0, which=None, pcs=pieces):
-            val, at, _ = rb.minimise_on_pieces(metric(name, sign, which), pcs, samples)
+        grid = rb.sweep_grid(pieces, samples)
+        aa, bb, cc = sched(grid["v"])
+        swept = model.metrics(aa, bb, cc, grid["v"])  # one sweep shared by every criterion
+
+        def search(name, sign=1.0, which=None, include=None, grid=grid, swept=swept):
+            val, at, _ = rb.refine_on_pieces(
+                metric(name, sign, which), grid, sign * swept[name], include=include
+            )
             return sign * val, at
 
         bad = rb.schedule_unstable_ranges(model, sched, pieces)
@@ -717,11 +724,10 @@ def check_table(
                 f"ζ = {z_w:.3g} < {th.min_damping:g}",
             )
         )
-        dec_pieces = pieces
-        if domain == "time":
-            dec_pieces = [pc for pc in pieces if pc[2] != "toward zero"]
-        if dec_pieces:
-            d_w, d_at = search("decay", which={"poles"}, pcs=dec_pieces)
+        toward = np.array([pc[2] == "toward zero" for pc in pieces])
+        dec_mask = ~toward if domain == "time" else np.ones(len(pieces), dtype=bool)
+        if dec_mask.any():
+            d_w, d_at = search("decay", which={"poles"}, include=dec_mask)
             results.append(
                 _row(
                     w,
@@ -735,17 +741,17 @@ def check_table(
                     f"rate {d_w:.3g} {unit} < {th.min_decay:g} {unit}",
                 )
             )
-        r_w, r_at = search("radius", -1.0, {"discrete"}, dec_pieces or pieces)
+        r_w, r_at = search("radius", -1.0, {"discrete"}, dec_mask if dec_mask.any() else None)
         r_ok, r_why = r_w < 1.0, f"an eigenvalue |z| = {r_w:.6g} ≥ 1"
-        near_zero = [pc for pc in pieces if pc not in dec_pieces]
-        if near_zero:  # |z| → 1 as v → 0: test the sign of −ln|z| / (T |v|) there instead
+        if not dec_mask.all():  # |z| → 1 as v → 0: test the sign of −ln|z| / (T |v|) there instead
 
             def per_metre(vv):
                 aa, bb, cc = sched(vv)
                 dd = model.metrics(aa, bb, cc, vv, which={"discrete"})["decay_d"]
                 return dd / np.abs(vv)
 
-            z_d, z_at = rb.minimise_on_pieces(per_metre, near_zero, samples)[:2]
+            per_m = swept["decay_d"] / np.abs(grid["v"])
+            z_d, z_at = rb.refine_on_pieces(per_metre, grid, per_m, include=~dec_mask)[:2]
             if z_d <= 0.0:
                 r_ok, r_at = False, z_at
                 r_why = f"an eigenvalue outside the unit circle (−ln|z|/(T|v|) = {z_d:.3g} 1/m)"
@@ -776,8 +782,8 @@ def check_table(
                 f"({ctx(zd_at)}) have damping ratio ζ = {zd_w:.3g} < {th.min_damping:g}",
             )
         )
-        if dec_pieces:
-            dd_w, dd_at = search("decay_d", which={"discrete"}, pcs=dec_pieces)
+        if dec_mask.any():
+            dd_w, dd_at = search("decay_d", which={"discrete"}, include=dec_mask)
             results.append(
                 _row(
                     w,

@@ -24,7 +24,7 @@ the γ-feedback only to p2. The test suite checks this against
 :func:`design.derivation.plant_matrices` and :func:`design.derivation.feedback_row`.
 """
 
-import itertools
+from functools import lru_cache
 
 import numpy as np
 
@@ -36,11 +36,13 @@ __all__ = [
     "discrete_poles",
     "gain_reduction_margin",
     "hurwitz_conditions",
+    "intervals_of",
     "is_stable",
     "loop_margins",
     "loop_margins_control",
     "loop_transfer_functions",
     "stable_subintervals",
+    "stable_subintervals_batch",
 ]
 
 _TINY = 1e-300
@@ -202,6 +204,12 @@ def canonical_closed_loop(p, steer_lag=0.0):
     return A, B, K
 
 
+@lru_cache(maxsize=64)
+def _zoh_cached(steer_lag, period):
+    A, B, _ = canonical_closed_loop(np.zeros(4), steer_lag)
+    return _zoh(A, B, period)
+
+
 def _zoh(A, B, period):
     from scipy.linalg import expm
 
@@ -232,8 +240,8 @@ def discrete_poles(p, steer_lag=0.0, period=0.02):
     ndarray, complex, shape (..., n)
         z-plane eigenvalues (stable iff all |z| < 1).
     """
-    A, B, K = canonical_closed_loop(p, steer_lag)
-    Phi, Gam = _zoh(A, B, float(period))
+    _, _, K = canonical_closed_loop(p, steer_lag)
+    Phi, Gam = _zoh_cached(float(steer_lag), float(period))
     return np.linalg.eigvals(Phi - Gam * K[..., None, :])
 
 
@@ -423,6 +431,81 @@ def loop_margins_control(p, steer_lag=0.0):
     return out
 
 
+def _hurwitz_polys(p2, p1, p0, steer_lag):
+    """The four Hurwitz conditions as polynomials in x, rows (m, k) each, highest first."""
+    k = max(p2.shape[-1], p1.shape[-1], p0.shape[-1])
+    p2, p1, p0 = (_pad_left(q, k) for q in (p2, p1, p0))
+    d2 = p2 - steer_lag * p1
+    last = _polymul(d2, p1)
+    last = last - _pad_left(p0, last.shape[-1])
+    return [d2, p1, p0, last]
+
+
+def _real_roots_batch(c):
+    """Real roots of many polynomials (rows of ``c``), NaN-padded to shape (m, k − 1).
+
+    Rows are grouped by their true degree (exact leading zeros trimmed) and each group is
+    solved at once by companion-matrix eigenvalues.
+    """
+    m, k = c.shape
+    out = np.full((m, k - 1), np.nan)
+    nonzero = c != 0.0
+    lead = np.where(nonzero.any(axis=1), nonzero.argmax(axis=1), k)  # index of first nonzero
+    for first in np.unique(lead):
+        deg = k - 1 - first
+        if deg < 1:
+            continue
+        rows = np.flatnonzero(lead == first)
+        r = _roots(c[rows, first:])
+        real = np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r.real))
+        out[rows, :deg] = np.where(real, r.real, np.nan)
+    return out
+
+
+def stable_subintervals_batch(p_polys, steer_lag=0.0, lo=-np.inf, hi=np.inf):
+    """Vectorised :func:`stable_subintervals`: cut points and stability of each sub-interval.
+
+    Parameters
+    ----------
+    p_polys : sequence of three array_like, each (m, k)
+        Rows of coefficients of p2(x), p1(x), p0(x) (highest power first).
+    steer_lag : float
+        Servo time constant τ [s].
+    lo, hi : float
+        Range of x (may be infinite), the same for every row.
+
+    Returns
+    -------
+    edges : ndarray (m, n + 1)
+        Sorted sub-interval ends per row, ``lo`` first and ``hi`` last (repeated ``hi`` pads
+        rows with fewer cuts: those sub-intervals are empty).
+    stable : ndarray of bool (m, n)
+        Every Hurwitz condition positive inside the sub-interval (False for empty ones).
+    """
+    p2, p1, p0 = (np.atleast_2d(np.asarray(q, dtype=float)) for q in p_polys)
+    conds = _hurwitz_polys(p2, p1, p0, steer_lag)
+    roots = np.concatenate([_real_roots_batch(q) for q in conds], axis=1)
+    scale = max([1.0, *(abs(x) for x in (lo, hi) if np.isfinite(x))])
+    eps = 1e-9 * scale  # roots at the ends (e.g. v = 0 to rounding) are not cuts
+    inside = (roots > lo + eps) & (roots < hi - eps)
+    cuts = np.sort(np.where(inside, roots, np.inf), axis=1)
+    m = cuts.shape[0]
+    edges = np.concatenate([np.full((m, 1), lo), cuts, np.full((m, 1), hi)], axis=1)
+    edges = np.where(np.isinf(edges) & (edges > 0), hi, edges)
+    x0, x1 = edges[:, :-1], edges[:, 1:]
+    span = 1.0 + np.nanmax(np.where(np.isfinite(edges), np.abs(edges), np.nan), axis=1)
+    span = np.where(np.isfinite(span), span, 1.0)[:, None]
+    mid = np.where(
+        np.isfinite(x0) & np.isfinite(x1),
+        0.5 * (x0 + x1),
+        np.where(np.isfinite(x0), x0 + span, np.where(np.isfinite(x1), x1 - span, 0.0)),
+    )
+    ok = x1 > x0
+    for q in conds:
+        ok &= _polyval(q[:, None, :], mid) > 0
+    return edges, ok
+
+
 def stable_subintervals(p_polys, steer_lag=0.0, lo=-np.inf, hi=np.inf):
     """Sub-intervals of [lo, hi] where a loop with polynomial coefficients is stable (exact).
 
@@ -441,37 +524,19 @@ def stable_subintervals(p_polys, steer_lag=0.0, lo=-np.inf, hi=np.inf):
         Maximal open intervals where every Hurwitz condition is positive, from the real roots
         of the Hurwitz polynomials (the Routh boundaries, closed form).
     """
-    p2, p1, p0 = (np.atleast_1d(np.asarray(q, dtype=float)) for q in p_polys)
-    d2 = np.polysub(p2, steer_lag * p1)
-    conds = [d2, p1, p0, np.polysub(np.polymul(d2, p1), p0)]
-    cuts = []
-    for q in conds:
-        q = np.trim_zeros(q, "f")
-        if q.size > 1:
-            r = np.roots(q)
-            r = r[np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r.real))].real
-            cuts.extend(float(x) for x in r)
-    scale = max([1.0, *(abs(x) for x in (lo, hi) if np.isfinite(x))])
-    eps = 1e-9 * scale  # roots at the ends (e.g. v = 0 to rounding) are not cuts
-    cuts = sorted({x for x in cuts if lo + eps < x < hi - eps})
-    span = max([1.0, *(abs(x) for x in cuts)] + [abs(x) for x in (lo, hi) if np.isfinite(x)])
-    edges = [lo, *cuts, hi]
+    rows = [np.atleast_1d(np.asarray(q, dtype=float))[None, :] for q in p_polys]
+    edges, ok = stable_subintervals_batch(rows, steer_lag, lo, hi)
+    return intervals_of(edges[0], ok[0])
+
+
+def intervals_of(edges, ok):
+    """Merge the stable sub-intervals of one row of :func:`stable_subintervals_batch`."""
     out = []
-    for x0, x1 in itertools.pairwise(edges):
-        if x1 <= x0:
+    for x0, x1, good in zip(edges[:-1], edges[1:], ok, strict=True):
+        if not good:
             continue
-        if np.isfinite(x0) and np.isfinite(x1):
-            mid = 0.5 * (x0 + x1)
-        elif np.isfinite(x0):
-            mid = x0 + span
-        elif np.isfinite(x1):
-            mid = x1 - span
+        if out and out[-1][1] == x0:
+            out[-1] = (out[-1][0], float(x1))
         else:
-            mid = 0.0
-        ok = all(np.polyval(q, mid) > 0 for q in conds)
-        if ok:
-            if out and out[-1][1] == x0:
-                out[-1] = (out[-1][0], x1)
-            else:
-                out.append((x0, x1))
+            out.append((float(x0), float(x1)))
     return out

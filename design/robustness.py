@@ -32,10 +32,13 @@ __all__ = [
     "coefficient_function",
     "envelope_pieces",
     "fixed_gain_interval",
+    "fixed_gain_intervals",
     "minimise_on_interval",
     "minimise_on_pieces",
     "piece_polynomials",
+    "refine_on_pieces",
     "schedule_unstable_ranges",
+    "sweep_grid",
 ]
 
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0
@@ -170,6 +173,58 @@ def _p_polys_in(model, gains_at, x_of_t, lp=None):
     return coef[..., 1], coef[..., 2], coef[..., 3]
 
 
+def fixed_gain_intervals(model, a, b, c, v, wheelbase_plant=None):
+    """Open speed intervals on which the FIXED gains of entries are stable (exact, vectorised).
+
+    Parameters
+    ----------
+    model : LoopModel
+    a, b, c : array_like, shape (m,)
+        The entries' gains (``c`` None/ignored for the simple law).
+    v : array_like, shape (m,)
+        The entries' speeds [m/s].
+    wheelbase_plant : float, optional
+        Plant wheelbase L′ [m].
+
+    Returns
+    -------
+    lo, hi : ndarray (m,)
+        Bounds [m/s] of the stable interval containing v (may be ±inf); when the gains are
+        unstable at v, the stable interval nearest to v on the same side of zero (so that
+        ``lo < v < hi`` is false), or NaN when there is none. The bounds are the real roots of
+        the Hurwitz polynomials in v (the Routh boundaries).
+    """
+    v = np.atleast_1d(np.asarray(v, dtype=float))
+    m = v.size
+    scale = np.maximum(np.abs(v), 1e-3)
+    aa = np.broadcast_to(np.asarray(a, dtype=float), (m,))[:, None]
+    bb = np.broadcast_to(np.asarray(b, dtype=float), (m,))[:, None]
+    cc = np.broadcast_to(np.asarray(0.0 if c is None else c, dtype=float), (m,))[:, None]
+
+    def x_of_t(t):
+        return scale[:, None] * (4.0 * t - 2.0)  # nodes at −1.6 … +1.6 |v|
+
+    def gains_at(vv):
+        return (np.broadcast_to(g, vv.shape) for g in (aa, bb, cc))
+
+    p2, p1, p0 = _p_polys_in(model, lambda vv: tuple(gains_at(vv)), x_of_t, wheelbase_plant)
+    edges, ok = mg.stable_subintervals_batch((p2, p1, p0), model.steer_lag)
+    lo, hi = np.full(m, np.nan), np.full(m, np.nan)
+    for i in range(m):
+        found = []
+        for t0, t1 in mg.intervals_of(edges[i], ok[i]):
+            v0, v1 = (scale[i] * (4.0 * t - 2.0) if np.isfinite(t) else t for t in (t0, t1))
+            v0, v1 = (0.0 if abs(x) < 1e-9 * scale[i] else float(x) for x in (v0, v1))
+            if v0 < v[i] < v1:
+                found = [(-1.0, v0, v1)]
+                break
+            if (v[i] > 0 and v0 >= 0.0) or (v[i] < 0 and v1 <= 0.0):
+                found.append((min(abs(v[i] - v0), abs(v[i] - v1)), v0, v1))
+        if found:
+            _, lo[i], hi[i] = min(found)
+    return lo, hi
+
+
 def fixed_gain_interval(model, a, b, c, v, wheelbase_plant=None):
     """Open speed interval on which the FIXED gains of one entry are stable (exact).
 
@@ -179,41 +234,17 @@ def fixed_gain_interval(model, a, b, c, v, wheelbase_plant=None):
     a, b, c : float
         The entry's gains (``c`` None/ignored for the simple law).
     v : float
-        The entry's speed [m/s] (sets the scale of the fit; the interval need not contain it).
+        The entry's speed [m/s].
     wheelbase_plant : float, optional
         Plant wheelbase L′ [m].
 
     Returns
     -------
     (float, float)
-        (v_lo, v_hi) [m/s] of the stable interval containing v (may be ±inf), or
-        the stable interval nearest to v on the same side of zero when the gains are unstable at
-    v (so that ``lo < v < hi`` is false), or (nan, nan) when there is none.
+        As one row of :func:`fixed_gain_intervals`.
     """
-    scale = max(abs(float(v)), 1e-3)
-
-    def x_of_t(t):
-        return scale * (4.0 * t - 2.0)  # nodes at −1.6 … +1.6 |v|
-
-    def gains_at(vv):
-        shape = np.shape(vv)
-        cc = np.full(shape, 0.0 if c is None else float(c))
-        return np.full(shape, float(a)), np.full(shape, float(b)), cc
-
-    p2, p1, p0 = _p_polys_in(model, gains_at, x_of_t, wheelbase_plant)
-    ivs = mg.stable_subintervals((p2, p1, p0), model.steer_lag)
-    found = []
-    for t0, t1 in ivs:
-        v0, v1 = (x_of_t(t) if np.isfinite(t) else t for t in (t0, t1))
-        v0, v1 = (0.0 if abs(x) < 1e-9 * scale else float(x) for x in (v0, v1))
-        if v0 < v < v1:
-            return v0, v1
-        if (v > 0 and v0 >= 0.0) or (v < 0 and v1 <= 0.0):
-            found.append((min(abs(v - v0), abs(v - v1)), v0, v1))
-    if found:
-        _, v0, v1 = min(found)
-        return v0, v1
-    return np.nan, np.nan
+    lo, hi = fixed_gain_intervals(model, [a], [b], None if c is None else [c], [v], wheelbase_plant)
+    return float(lo[0]), float(hi[0])
 
 
 def envelope_pieces(speeds, speed_tolerance):
@@ -287,17 +318,14 @@ def schedule_unstable_ranges(model, schedule, pieces):
     if not pieces:
         return []
     p2, p1, p0 = piece_polynomials(model, schedule, pieces)
+    edges, ok = mg.stable_subintervals_batch((p2, p1, p0), model.steer_lag, 0.0, 1.0)
+    bad_sub = ~ok & (edges[:, 1:] > edges[:, :-1])
     bad = []
-    for i, (v0, v1, _kind) in enumerate(pieces):
-        stable = mg.stable_subintervals((p2[i], p1[i], p0[i]), model.steer_lag, 0.0, 1.0)
-        prev, bad_t = 0.0, []
-        for t0, t1 in stable:
-            if t0 > prev:
-                bad_t.append((prev, t0))
-            prev = t1
-        if prev < 1.0:
-            bad_t.append((prev, 1.0))
-        bad.extend((v0 + t0 * (v1 - v0), v0 + t1 * (v1 - v0)) for t0, t1 in bad_t)
+    for i in np.flatnonzero(bad_sub.any(axis=1)):
+        v0, v1 = pieces[i][0], pieces[i][1]
+        for j in np.flatnonzero(bad_sub[i]):
+            t0, t1 = edges[i, j], edges[i, j + 1]
+            bad.append((v0 + t0 * (v1 - v0), v0 + t1 * (v1 - v0)))
     return _merge(bad)
 
 
@@ -333,22 +361,88 @@ def _finite(values):
     return np.nan_to_num(np.asarray(values, dtype=float), nan=np.inf)
 
 
-def minimise_on_pieces(fn, pieces, samples=16, iters=24, refine=8, t_min=1e-3):
-    """Minimum of a vectorised scalar function of speed over the envelope pieces.
+def sweep_grid(pieces, samples=16, t_min=1e-3):
+    """Sample speeds of a sweep over envelope pieces (shared by several criteria).
 
-    A sweep of ``samples`` points per piece, then golden-section refinement on the bracket
-    around the sampled minimum of the ``refine`` worst pieces.
+    Parameters
+    ----------
+    pieces : list of (v_lo, v_hi, kind)
+    samples : int
+        Points per piece, ends included.
+    t_min : float
+        Pieces with an end at v = 0 are sampled from t_min of their length away from zero (the
+        envelope is open at 0).
+
+    Returns
+    -------
+    dict
+        ``t`` (m, samples) fractions from the piece's start, ``v`` (m, samples) speeds [m/s],
+        ``start``, ``end`` (m,) the piece's ends oriented so that t = 0 is at zero speed, if any.
+    """
+    v0 = np.array([p[0] for p in pieces], dtype=float)
+    v1 = np.array([p[1] for p in pieces], dtype=float)
+    at_zero = v1 == 0.0
+    start = np.where(at_zero, v1, v0)
+    end = np.where(at_zero, v0, v1)
+    lo_t = np.where(start == 0.0, t_min, 0.0)
+    t = np.linspace(0.0, 1.0, samples)
+    tt = lo_t[:, None] + t[None, :] * (1.0 - lo_t[:, None])
+    return {"t": tt, "v": start[:, None] + tt * (end - start)[:, None], "start": start, "end": end}
+
+
+def refine_on_pieces(fn, grid, values, iters=24, refine=8, include=None):
+    """Refine a sweep's minimum by golden section on the brackets of the worst pieces.
 
     Parameters
     ----------
     fn : callable
-        ``fn(v) -> ndarray`` of the same shape (NaN counts as +inf).
-    pieces : list of (v_lo, v_hi, kind)
-    samples, iters, refine : int
-        Sweep size per piece, golden-section iterations, pieces refined.
-    t_min : float
-        Pieces that end at v = 0 are sampled from t_min of their length away from zero (the
-        envelope is open at 0).
+        ``fn(v) -> ndarray`` (NaN counts as +inf).
+    grid : dict
+        From :func:`sweep_grid`.
+    values : ndarray (m, samples)
+        ``fn`` on ``grid["v"]``.
+    iters, refine : int
+        Golden-section iterations; number of pieces refined.
+    include : ndarray of bool (m,), optional
+        Pieces that count (default all).
+
+    Returns
+    -------
+    (float, float, int)
+        (worst value, speed where it occurs [m/s], index of the piece); (inf, nan, −1) when
+        no piece counts.
+    """
+    tt, start, end = grid["t"], grid["start"], grid["end"]
+    val = _finite(values).copy()
+    m, samples = val.shape
+    if include is not None:
+        val[~np.asarray(include, dtype=bool)] = np.inf
+    if include is not None and not np.any(include):
+        return np.inf, np.nan, -1
+    rows = np.arange(m)
+    k = np.argmin(val, axis=1)
+    best, t_best = val[rows, k], tt[rows, k]
+    order = np.argsort(best, kind="stable")[: max(1, refine)]
+    if include is not None:
+        order = order[np.asarray(include, dtype=bool)[order]]
+    if order.size:
+        a = tt[order, np.clip(k[order] - 1, 0, samples - 1)]
+        b = tt[order, np.clip(k[order] + 1, 0, samples - 1)]
+        s0, s1 = start[order], end[order]
+        f_ref, t_ref = _golden(lambda tv: _finite(fn(s0 + tv * (s1 - s0))), a, b, iters)
+        better = f_ref < best[order]
+        best[order] = np.where(better, f_ref, best[order])
+        t_best[order] = np.where(better, t_ref, t_best[order])
+    i = int(np.argmin(best))
+    return float(best[i]), float(start[i] + t_best[i] * (end[i] - start[i])), i
+
+
+def minimise_on_pieces(fn, pieces, samples=16, iters=24, refine=8, t_min=1e-3):
+    """Minimum of a vectorised scalar function of speed over the envelope pieces.
+
+    A sweep of ``samples`` points per piece (:func:`sweep_grid`), then golden-section
+    refinement on the bracket around the sampled minimum of the ``refine`` worst pieces
+    (:func:`refine_on_pieces`).
 
     Returns
     -------
@@ -357,28 +451,8 @@ def minimise_on_pieces(fn, pieces, samples=16, iters=24, refine=8, t_min=1e-3):
     """
     if not pieces:
         return np.inf, np.nan, -1
-    v0 = np.array([p[0] for p in pieces], dtype=float)
-    v1 = np.array([p[1] for p in pieces], dtype=float)
-    at_zero = v1 == 0.0  # orient so that t = 0 is the end at zero speed, if any
-    start = np.where(at_zero, v1, v0)
-    end = np.where(at_zero, v0, v1)
-    lo_t = np.where(start == 0.0, t_min, 0.0)
-    t = np.linspace(0.0, 1.0, samples)
-    tt = lo_t[:, None] + t[None, :] * (1.0 - lo_t[:, None])
-    val = _finite(fn(start[:, None] + tt * (end - start)[:, None]))
-    rows = np.arange(len(pieces))
-    k = np.argmin(val, axis=1)
-    best, t_best = val[rows, k], tt[rows, k]
-    order = np.argsort(best, kind="stable")[: max(1, refine)]
-    a = tt[order, np.clip(k[order] - 1, 0, samples - 1)]
-    b = tt[order, np.clip(k[order] + 1, 0, samples - 1)]
-    s0, s1 = start[order], end[order]
-    f_ref, t_ref = _golden(lambda tv: _finite(fn(s0 + tv * (s1 - s0))), a, b, iters)
-    better = f_ref < best[order]
-    best[order] = np.where(better, f_ref, best[order])
-    t_best[order] = np.where(better, t_ref, t_best[order])
-    i = int(np.argmin(best))
-    return float(best[i]), float(start[i] + t_best[i] * (end[i] - start[i])), i
+    grid = sweep_grid(pieces, samples, t_min)
+    return refine_on_pieces(fn, grid, fn(grid["v"]), iters, refine)
 
 
 def minimise_on_interval(fn, lo, hi, samples=9, iters=24):
