@@ -70,6 +70,9 @@ class SimulationOptions:
     randomise : bool
         Draw the initial condition per run from the scenario's randomisation (Monte Carlo);
         False = nominal initial condition for every run (noise seeds still differ).
+    standstill_revolutions : float
+        The vehicle stands still (localizing) for this many head revolutions before it
+        starts, as a real AGV does after power-up; these samples are not in the metrics.
     pose_feedback : str
         ``"localizer"`` (default: the dynamic localizer's estimate, the product's loop) or
         ``"exact"`` (the true pose of O is fed back and the goniometer is not simulated; for
@@ -84,6 +87,7 @@ class SimulationOptions:
     divergence_limit: float = 1.0
     record: bool = True
     randomise: bool = False
+    standstill_revolutions: float = 1.0
     pose_feedback: str = "localizer"
     localizer_options: dict = field(default_factory=dict)
     controller_params: dict = field(default_factory=dict)
@@ -423,6 +427,7 @@ def simulate(
         rec["ctrl_s"].append(out.s)
         rec["leg"].append(leg_idx)
 
+    t_motion = state.t + opts.standstill_revolutions / robot.laser_rate
     for k, (leg, path) in enumerate(zip(legs, paths, strict=True)):
         ctrl = make_controller(
             controller,
@@ -436,7 +441,7 @@ def simulate(
         sign = -1.0 if path.reverse else 1.0
         off = robot.wheelbase if leg.guide_point == "C" else 0.0
         brake = _BRAKE_FRACTION * (robot.accel_max if robot.accel_max else 1.0)
-        t_leg_end = state.t + time_limit
+        t_leg_end = max(state.t, t_motion) + time_limit
         finished = failsafe | diverged | timed_out
         stopped_flag = finished.copy()
         est = loc.estimate(state.t)
@@ -447,11 +452,16 @@ def simulate(
             remaining = np.maximum(path.length - np.asarray(out.s, float), 0.0)
             v_mag = np.minimum(leg.speed.at(out.s), np.sqrt(2.0 * brake * remaining) + _CREEP)
             halt = done | stopped_flag
+            at_rest = done & (np.abs(v_meas) < _STOPPED)
             v_cmd = np.where(halt, 0.0, sign * v_mag)
-            u_cmd = np.where(stopped_flag, 0.0, np.asarray(out.u_cmd, float))
-            leg_idx = np.where(stopped_flag | (done & (np.abs(v_meas) < _STOPPED)), -1, k)
+            u_cmd = np.where(stopped_flag | at_rest, 0.0, np.asarray(out.u_cmd, float))
+            leg_idx = np.where(stopped_flag | at_rest, -1, k)
+            if state.t < t_motion - 1e-9:  # localizing at standstill before the start
+                v_cmd = np.zeros(n)
+                u_cmd = np.zeros(n)
+                leg_idx = np.full(n, -1)
             record(leg_idx, out, est)
-            arrived = done & (np.abs(v_meas) < _STOPPED) & ~stopped_flag
+            arrived = at_rest & ~stopped_flag
             leg_done[:, k] |= arrived
             if np.all(leg_done[:, k] | stopped_flag):
                 break
@@ -464,7 +474,8 @@ def simulate(
             else:
                 dets = gonio.detect(traj)
                 n_det += len(dets)
-                _feed_detections(loc, dets)
+                if len(dets):
+                    loc.update(dets.run, dets.t, dets.bearing)
             v_meas, g_meas = odometry.sample_odometry(
                 sim_robot, state, errors.odometry, rng, odo_run
             )
@@ -543,22 +554,8 @@ def _sanitize(out):
     return replace(out, **fields) if fields else out
 
 
-def _feed_detections(loc, dets):
-    """Hand detections to the localizer in time order, at most one per run per call."""
-    if not len(dets):
-        return
-    run = np.asarray(dets.run)
-    # rank of each detection within its run (detections are sorted by (run, time))
-    starts = np.r_[0, np.flatnonzero(np.diff(run)) + 1]
-    counts = np.diff(np.r_[starts, run.size])
-    rank = np.arange(run.size) - np.repeat(starts, counts)
-    for r in range(int(rank.max()) + 1):
-        sel = rank == r
-        loc.update(run[sel], np.asarray(dets.t)[sel], np.asarray(dets.bearing)[sel])
-
-
 def _make_localizer(robot, reflector_map, state, v_meas, g_meas, opts, rng):
-    """The dynamic localizer, initialised at the start pose (see :class:`_LocalizerLink`)."""
+    """The dynamic localizer, initialised at the known start pose (see :class:`_LocalizerLink`)."""
     return _LocalizerLink(robot, reflector_map, state, v_meas, g_meas, opts)
 
 
@@ -577,16 +574,30 @@ class _ExactPose:
 
 
 class _LocalizerLink:
-    """Adapter between the harness and :mod:`validation.localizer`'s dynamic localizer."""
+    """Adapter between the harness and :class:`validation.localizer.dynamic.DynamicLocalizer`.
+
+    The localizer starts from the known initial configuration (the paper's assumption: the
+    vehicle is placed at a known pose), with the odometry sample of t = 0 held.
+    """
 
     def __init__(self, robot, reflector_map, state, v_meas, g_meas, opts):
-        raise NotImplementedError
+        from validation.localizer.dynamic import DynamicLocalizer, LocalizerConfig
+
+        cfg = LocalizerConfig(
+            **{"failsafe_distance": opts.failsafe_distance, **opts.localizer_options}
+        )
+        self.loc = DynamicLocalizer(robot, reflector_map, state.n, cfg)
+        self.loc.reset(state.x, state.y, state.psi, t=state.t)
+        self.loc.set_odometry(v_meas, g_meas)
 
     def update(self, run, t, bearing):
-        raise NotImplementedError
+        self.loc.process(run, t, bearing)
 
     def odometry(self, t, v, gamma):
-        raise NotImplementedError
+        # dead reckoning to t with the sample held over the period, then hold the new one
+        self.loc.propagate(t)
+        self.loc.set_odometry(v, gamma)
 
     def estimate(self, t):
-        raise NotImplementedError
+        e = self.loc.estimate()
+        return e.x, e.y, e.psi, e.distance_since_fix
