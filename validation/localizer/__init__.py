@@ -72,8 +72,8 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
     heading : array_like, shape (N,), optional
         Odometric heading estimate ψ̂ [rad]; required by ``absolute`` and ``hybrid``.
     **options
-        Method options (``sigma_bearing``, ``sigma_heading`` for absolute/hybrid,
-        ``delta_method`` for absolute).
+        Options of the absolute and hybrid methods (``sigma_bearing``, ``sigma_heading``
+        — scalar or (N,) — and ``delta_method`` for absolute); ignored by the others.
 
     Returns
     -------
@@ -103,15 +103,18 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         h = np.asarray(heading, dtype=float)
         if h.ndim == 0:
             h = np.full(n, float(h))
+    if method not in _NEEDS_HEADING:
+        options = {}  # relative-angle methods take no options
     if n <= CHUNK:
-        return func(r, b, h, **options) if h is not None else func(r, b, **options)
+        return func(r, b, h, **options) if h is not None else func(r, b)
     from validation.localizer.geometry import check_inputs
 
     check_inputs(r, b, h)  # shape errors before any work
     out = [np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int8)]
     for lo in range(0, n, CHUNK):
         sl = slice(lo, lo + CHUNK)
-        res = func(r[sl], b[sl], h[sl], **options) if h is not None else func(r[sl], b[sl])
+        opts = {k: (v[sl] if np.ndim(v) else v) for k, v in options.items()}
+        res = func(r[sl], b[sl], h[sl], **opts) if h is not None else func(r[sl], b[sl])
         for o, v in zip(out, res, strict=True):
             o[sl] = v
     return tuple(out)

@@ -120,7 +120,7 @@ def absolute(
         Odometric heading estimate ψ̂ [rad].
     sigma_bearing : float
         Bearing noise used by the critical-circle decision [rad].
-    sigma_heading : float
+    sigma_heading : float or ndarray (N,)
         Odometric heading error used by the critical-circle decision [rad].
     delta_method : {"complex", "area"}
         How δ is obtained (see the module docstring).
@@ -157,7 +157,9 @@ def absolute(
         if cand.any():
             sub = g if cand.all() else g.subset(cand)
             x0, y0 = sub.corrected_position(np.ones(sub.n), np.zeros(sub.n))
-            use = prefer_fallback(r[cand], np.stack([x0, y0], -1), sigma_bearing, sigma_heading)
+            sh = np.asarray(sigma_heading, dtype=float)
+            sh = sh[cand] if sh.ndim else sh
+            use = prefer_fallback(r[cand], np.stack([x0, y0], -1), sigma_bearing, sh)
             fb[cand] = use
             px[fb] = x0[use]
             py[fb] = y0[use]

@@ -286,8 +286,10 @@ def best_triples(xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_he
         Head centre estimates [m].
     visible : ndarray of bool, shape (N, M), optional
         Reflectors usable per row (in range, fresh bearing); default all.
-    sigma_bearing, sigma_heading : float
+    sigma_bearing : float
         As :func:`triple_drms`.
+    sigma_heading : float or ndarray (N,), optional
+        As :func:`triple_drms`, per row.
 
     Returns
     -------
@@ -304,7 +306,10 @@ def best_triples(xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_he
     m = xy.shape[0]
     combos = np.array(list(combinations(range(m), 3)), dtype=np.intp).reshape(-1, 3)
     a, b = bearing_gradients(np.broadcast_to(xy, (p.shape[0], m, 2)), p)  # (N, M)
-    d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sigma_heading)  # (N, T)
+    sh = sigma_heading
+    if sh is not None and np.ndim(sh):
+        sh = np.asarray(sh, dtype=float)[:, None]  # one value per row
+    d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh)  # (N, T)
     from validation.localizer.geometry import collinear_rows
 
     d = np.where(collinear_rows(xy[combos]), np.inf, d)  # the methods refuse collinear triples

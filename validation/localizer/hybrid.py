@@ -43,8 +43,10 @@ def hybrid(
         Bearings relative to the chassis axis, at P [rad].
     heading : array_like, shape (N,)
         Odometric heading estimate ψ̂ [rad].
-    sigma_bearing, sigma_heading : float
-        Bearing noise σ_θ and odometric heading error σ_ψ of the band decision [rad].
+    sigma_bearing : float
+        Bearing noise σ_θ of the band decision [rad].
+    sigma_heading : float or ndarray (N,)
+        Odometric heading error σ_ψ of the band decision [rad].
 
     Returns
     -------
@@ -73,13 +75,14 @@ def hybrid(
     cand &= ~bad
     singular = np.zeros(r.shape[0], dtype=bool)
     x, y, psi, status = _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
+    sh = np.asarray(sigma_heading, dtype=float)
     if cand.any():
         xa, ya, pa, sa = absolute(
             r[cand],
             b[cand],
             h[cand],
             sigma_bearing=sigma_bearing,
-            sigma_heading=sigma_heading,
+            sigma_heading=sh[cand] if sh.ndim else sh,
             screen=False,
         )
         x[cand], y[cand], psi[cand], status[cand] = xa, ya, pa, sa

@@ -1,0 +1,681 @@
+"""Dynamic (consistent) laser localization of N independent vehicles (SPEC §7.3), vectorised.
+
+Owns the localizer that turns a stream of single detections plus odometry into poses with a
+health record: bearing/range propagation, data association, best-triple (or least-squares)
+triangulation, dead reckoning and its covariance, the fail-safe flag, and the inconsistent
+baseline. The EKF variant (:mod:`validation.localizer.ekf`) shares this class's bookkeeping.
+
+Model
+-----
+Every reflector i of the map keeps its last bearing θ_i (chassis frame, at P) and range d_i.
+Between detections both are propagated with the odometry sample held (v, γ): the motion of
+the chassis over dt is the exact arc of SPEC §2, and the reflector's position relative to P
+is carried into the new chassis frame, which is the exact solution of
+θ̇_i = −ω + (u_x sin θ_i − u_y cos θ_i)/d_i, ḋ_i = −(u_x cos θ_i + u_y sin θ_i)
+for constant v, γ. At a detection: propagate to its time, associate it with the reflector
+whose predicted bearing (from the dead-reckoned pose) is nearest, within a gate of
+``gate_sigma`` predicted standard deviations (at least ``gate_min``) and the laser's range
+limits; otherwise reject it. Replace that reflector's bearing (adding Δ/2 for the floor
+quantisation, SPEC §5) and set its range from the current estimate. If at least three
+reflectors have bearings younger than ``max_age``, triangulate with the triple of least
+predicted error (:func:`validation.localizer.covariance.best_triples`, the hybrid's
+prediction with the current heading uncertainty) — or, with ``solver="lsq"`` and four or more,
+refine that fix by Gauss–Newton on all fresh bearings — and reset dead reckoning to the fix
+(all ranges recomputed from it). Fewer than three fresh bearings: dead reckoning, flagged.
+``compensate=False`` is the inconsistent baseline: bearings are not propagated, the raw
+readings of the last sweep are triangulated as if taken at one pose.
+
+Vectorised API (the closed-loop harness runs N vehicles at once)
+-----------------------------------------------------------------
+State arrays have a leading axis N (one row per independent run). A run is advanced only
+where a boolean ``mask`` (N,) is true; time may differ between runs::
+
+    loc = DynamicLocalizer(robot, reflector_map, n, LocalizerConfig())
+    loc.reset(x0, y0, psi0, t=0.0)            # pose of O, (N,) or scalars
+    loc.set_odometry(v_meas, gamma_meas)      # odometry sample, held until the next one
+    loc.propagate(t)                          # dead reckoning to time t (scalar or (N,))
+    st = loc.update(mask, t, bearing)         # at most ONE detection per run; runs
+                                              # outside mask untouched; returns (N,) status
+    est = loc.estimate()                      # Estimate: pose of O, status, health, cov
+    out = loc.process(run, t, bearing)        # a batch of detections sorted by (run, t):
+                                              # processed rank by rank, one row per detection
+
+``update`` propagates the masked runs from their own time to ``t`` first. Typical loop of the
+harness: at every control instant ``set_odometry`` with the new sample, ``process`` the
+detections of the next control period, ``propagate`` to the next instant, read ``estimate``.
+
+Statuses of an estimate (``EST_NAMES``): ``EST_FIX`` (a fix at this detection),
+``EST_CRITICAL`` (a fix inside the critical-circle band: heading from odometry),
+``EST_DEAD_RECKONING`` (no fix: fewer than three fresh bearings, or a failed triangulation),
+``EST_REJECTED`` (the detection was not associated, or its fix failed the consistency gate).
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from plant.angles import wrap_angle
+from plant.errors import input_error
+from plant.odometry import dead_reckon
+from validation.localizer import STATUS_CRITICAL, is_fix, triangulate
+from validation.localizer.covariance import (
+    bearing_gradients,
+    best_triples,
+    fallback_covariance,
+    fix_covariance,
+    quantisation_sigma,
+)
+
+__all__ = [
+    "EST_CRITICAL",
+    "EST_DEAD_RECKONING",
+    "EST_FIX",
+    "EST_NAMES",
+    "EST_REJECTED",
+    "DetectionResults",
+    "DynamicLocalizer",
+    "Estimate",
+    "LocalizerConfig",
+]
+
+EST_FIX = 0
+EST_CRITICAL = 1
+EST_DEAD_RECKONING = 2
+EST_REJECTED = 3
+EST_NAMES = {
+    EST_FIX: "fix",
+    EST_CRITICAL: "critical-circle",
+    EST_DEAD_RECKONING: "dead-reckoning",
+    EST_REJECTED: "rejected",
+}
+_METHODS = ("absolute", "relative", "total", "hybrid")
+
+
+@dataclass(frozen=True)
+class LocalizerConfig:
+    """Settings of the dynamic localizer (defaults match SPEC §5, §7.3 and §9).
+
+    Parameters
+    ----------
+    method : str
+        Triangulation method: ``"hybrid"`` (default), ``"absolute"``, ``"relative"``,
+        ``"total"``.
+    solver : str
+        ``"triple"`` (best triple by predicted error) or ``"lsq"`` (Gauss–Newton on every
+        fresh bearing, started from the best triple, when four or more are fresh).
+    compensate : bool
+        Propagate bearings with odometry (consistent triangulation); False = the
+        inconsistent baseline.
+    quantisation_correction : bool
+        Add Δ/2 to every reading (the encoder reports the floor count).
+    max_age : float or None
+        Oldest bearing used in a fix [s]; None = 1.05 head revolutions.
+    gate_sigma : float
+        Association gate in predicted standard deviations of the bearing [-].
+    gate_min : float
+        Smallest association gate [rad].
+    fix_gate : float
+        A fix farther than ``fix_gate`` + ``gate_sigma``·DRMS_pred from the dead-reckoned
+        position is refused (status rejected) [m].
+    sigma_bearing : float or None
+        Bearing noise of the error predictions [rad]; None = quantisation Δ/√12 combined with
+        the SPEC §9 jitter 0.05 mrad.
+    sigma_survey : float
+        Reflector survey error per axis [m] (SPEC §9: 1 mm), added as σ/d to the predicted
+        bearing spread of the association gate.
+    speed_sigma_rel : float
+        Relative speed error of the odometry, per sample [-] (SPEC §9: 0.5 % noise and a
+        0.3 % scale error, combined).
+    steer_sigma : float
+        Steering-encoder error [rad] (SPEC §9: 0.1° bias and 0.02° noise, combined).
+    initial_sigma_xy, initial_sigma_psi : float
+        Standard deviations of the initial pose [m, rad].
+    failsafe_distance : float
+        Dead reckoning farther than this without a fix raises ``failsafe`` [m] (SPEC §7.3).
+    band_sigma_heading : float
+        Smallest odometric heading error assumed by the critical-circle decision and the
+        triple selection [rad] (the larger of this and the dead-reckoning σ_ψ is used): right
+        after a fix the heading is known to the bearings' accuracy, and keeping it would
+        otherwise be "predicted" better than a new exact fix everywhere.
+    """
+
+    method: str = "hybrid"
+    solver: str = "triple"
+    compensate: bool = True
+    quantisation_correction: bool = True
+    max_age: float | None = None
+    gate_sigma: float = 4.0
+    gate_min: float = math.radians(0.1)
+    fix_gate: float = 0.02
+    sigma_bearing: float | None = None
+    sigma_survey: float = 1e-3
+    speed_sigma_rel: float = 0.0058
+    steer_sigma: float = math.radians(0.102)
+    initial_sigma_xy: float = 0.05
+    initial_sigma_psi: float = math.radians(1.0)
+    failsafe_distance: float = 0.5
+    band_sigma_heading: float = math.radians(0.2)
+
+    def __post_init__(self):
+        src = "LocalizerConfig"
+        if self.method not in (*_METHODS, "ekf"):
+            raise input_error(src, "method", self.method, " | ".join((*_METHODS, "ekf")))
+        if self.solver not in ("triple", "lsq"):
+            raise input_error(src, "solver", self.solver, "'triple' or 'lsq'")
+        for name in ("gate_sigma", "gate_min", "fix_gate", "speed_sigma_rel", "steer_sigma"):
+            if not (getattr(self, name) >= 0.0):
+                raise input_error(src, name, getattr(self, name), "a number >= 0")
+        for name in (
+            "initial_sigma_xy",
+            "initial_sigma_psi",
+            "failsafe_distance",
+            "band_sigma_heading",
+        ):
+            if not (getattr(self, name) > 0.0):
+                raise input_error(src, name, getattr(self, name), "a number > 0")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Pose of O and localization health of N runs (arrays (N,), cov (N, 3, 3)).
+
+    Parameters
+    ----------
+    x, y, psi : ndarray
+        Estimated pose of O [m, m, rad].
+    t : ndarray
+        Time of the estimate [s].
+    status : ndarray of int
+        Last status (``EST_*``).
+    n_reflectors : ndarray of int
+        Reflectors used by the last fix, or fresh bearings available when there was none.
+    time_since_fix : ndarray
+        [s]; ``inf`` before the first fix.
+    distance_since_fix : ndarray
+        Odometric path length of O since the last fix (or the reset) [m].
+    cov : ndarray, shape (N, 3, 3)
+        Covariance of (x_O, y_O, ψ) [m², m², rad²].
+    failsafe : ndarray of bool
+        ``distance_since_fix > failsafe_distance``: the controller must stop the vehicle.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    t: np.ndarray
+    status: np.ndarray
+    n_reflectors: np.ndarray
+    time_since_fix: np.ndarray
+    distance_since_fix: np.ndarray
+    cov: np.ndarray
+    failsafe: np.ndarray = field(default=None)
+
+
+@dataclass(frozen=True)
+class DetectionResults:
+    """One row per processed detection (arrays (K,)): the estimate right after it.
+
+    ``reflector`` is the map index the detection was associated with (−1 = rejected).
+    """
+
+    run: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    status: np.ndarray
+    n_reflectors: np.ndarray
+    reflector: np.ndarray
+
+
+def _full(n, value, name):
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        return np.full(n, float(a))
+    if a.shape != (n,):
+        raise input_error("DynamicLocalizer", name, a.shape, f"a scalar or shape ({n},)")
+    return a.astype(float, copy=True)
+
+
+class DynamicLocalizer:
+    """Consistent triangulation of N vehicles, one detection at a time (module docstring).
+
+    Parameters
+    ----------
+    robot : Robot
+        Wheelbase, laser offset, rate, encoder counts and range limits.
+    reflector_map : ReflectorMap
+        Surveyed reflector positions.
+    n : int
+        Number of independent runs N.
+    config : LocalizerConfig, optional
+        Settings.
+    """
+
+    def __init__(self, robot, reflector_map, n, config=None):
+        self.robot = robot
+        self.map = reflector_map
+        self.xy = np.asarray(reflector_map.xy, dtype=float)
+        self.n = int(n)
+        self.config = LocalizerConfig() if config is None else config
+        cfg = self.config
+        self.delta = robot.encoder_resolution
+        self.max_age = cfg.max_age if cfg.max_age is not None else 1.05 / robot.laser_rate
+        if cfg.sigma_bearing is None:
+            self.sigma_bearing = math.hypot(quantisation_sigma(robot.encoder_counts), 5e-5)
+        else:
+            self.sigma_bearing = float(cfg.sigma_bearing)
+        m = self.xy.shape[0]
+        self.theta = np.full((self.n, m), np.nan)
+        self.range = np.full((self.n, m), np.nan)
+        self.t_det = np.full((self.n, m), -np.inf)
+        self.innov = np.zeros((self.n, m))
+        self.reset(0.0, 0.0, 0.0)
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self, x, y, psi, t=0.0, mask=None):
+        """Set the pose of O (dead reckoning restarts, bearings are forgotten).
+
+        Parameters
+        ----------
+        x, y, psi : float or ndarray (N,)
+            Pose of O [m, m, rad].
+        t : float or ndarray (N,)
+            Time [s].
+        mask : ndarray of bool (N,), optional
+            Runs to reset (default all).
+        """
+        n = self.n
+        sel = np.ones(n, bool) if mask is None else np.asarray(mask, bool)
+        vals = [_full(n, v, k) for k, v in (("x", x), ("y", y), ("psi", psi), ("t", t))]
+        if mask is None:
+            self.x, self.y, self.psi, self.t = vals
+            self.v_hold = np.zeros(n)
+            self.g_hold = np.zeros(n)
+            self.cov = np.zeros((n, 3, 3))
+            self.status = np.full(n, EST_DEAD_RECKONING, dtype=np.int8)
+            self.n_used = np.zeros(n, dtype=np.int16)
+            self.t_fix = np.full(n, -np.inf)
+            self.dist = np.zeros(n)
+            self.last_reflector = np.full(n, -1, dtype=np.int64)
+        else:
+            for arr, v in zip((self.x, self.y, self.psi, self.t), vals, strict=True):
+                arr[sel] = v[sel]
+        self.psi[sel] = wrap_angle(self.psi[sel])
+        c = np.zeros((3, 3))
+        c[0, 0] = c[1, 1] = self.config.initial_sigma_xy**2
+        c[2, 2] = self.config.initial_sigma_psi**2
+        self.cov[sel] = c
+        self.status[sel] = EST_DEAD_RECKONING
+        self.n_used[sel] = 0
+        self.t_fix[sel] = -np.inf
+        self.dist[sel] = 0.0
+        self.theta[sel] = np.nan
+        self.range[sel] = np.nan
+        self.t_det[sel] = -np.inf
+
+    def set_odometry(self, v, gamma, mask=None):
+        """Store an odometry sample, held until the next one (zero-order hold).
+
+        Parameters
+        ----------
+        v : float or ndarray (N,)
+            Measured speed of C [m/s].
+        gamma : float or ndarray (N,)
+            Measured steering angle [rad].
+        mask : ndarray of bool (N,), optional
+            Runs concerned (default all).
+        """
+        v = _full(self.n, v, "v")
+        g = _full(self.n, gamma, "gamma")
+        if mask is None:
+            self.v_hold, self.g_hold = v, g
+        else:
+            m = np.asarray(mask, bool)
+            self.v_hold[m] = v[m]
+            self.g_hold[m] = g[m]
+
+    def propagate(self, t, mask=None):
+        """Dead-reckon the masked runs from their own time to ``t`` with the held sample.
+
+        Parameters
+        ----------
+        t : float or ndarray (N,)
+            Target time [s] (not earlier than the run's time; earlier is ignored).
+        mask : ndarray of bool (N,), optional
+            Runs to advance (default all).
+        """
+        t = _full(self.n, t, "t")
+        idx = np.arange(self.n) if mask is None else np.flatnonzero(mask)
+        if idx.size == 0:
+            return
+        dt = np.maximum(t[idx] - self.t[idx], 0.0)
+        v, g = self.v_hold[idx], self.g_hold[idx]
+        lw = self.robot.wheelbase
+        x0, y0, p0 = self.x[idx], self.y[idx], self.psi[idx]
+        x1, y1, p1 = dead_reckon(x0, y0, p0, v, g, dt, lw)
+        self.cov[idx] = self._propagate_cov(self.cov[idx], p0, v, g, dt)
+        self.x[idx], self.y[idx], self.psi[idx] = x1, y1, p1
+        self.t[idx] = np.maximum(self.t[idx], t[idx])
+        self.dist[idx] += np.abs(v * np.cos(g)) * dt
+        if self.config.compensate:
+            self._propagate_bearings(idx, v, g, dt)
+
+    def _propagate_bearings(self, idx, v, g, dt):
+        """Carry every stored bearing and range into the chassis frame at the new time."""
+        lw, p = self.robot.wheelbase, self.robot.laser_offset
+        dx, dy, dpsi = dead_reckon(0.0, 0.0, 0.0, v, g, dt, lw)  # motion in the old frame
+        dpx = dx + p * np.cos(dpsi) - p  # displacement of P in the old chassis frame
+        dpy = dy + p * np.sin(dpsi)
+        th, d = self.theta[idx], self.range[idx]
+        qx = d * np.cos(th) - dpx[:, None]
+        qy = d * np.sin(th) - dpy[:, None]
+        self.theta[idx] = np.arctan2(qy, qx) - dpsi[:, None]
+        self.range[idx] = np.hypot(qx, qy)
+
+    def _propagate_cov(self, cov, psi, v, g, dt):
+        """Σ' = F Σ Fᵀ + G Q Gᵀ for one held odometry sample (first order)."""
+        lw = self.robot.wheelbase
+        ground = v * np.cos(g) * dt
+        mid = psi + 0.5 * v * np.sin(g) / lw * dt
+        f = np.zeros((psi.shape[0], 3, 3))
+        f[:, 0, 0] = f[:, 1, 1] = f[:, 2, 2] = 1.0
+        f[:, 0, 2] = -ground * np.sin(mid)
+        f[:, 1, 2] = ground * np.cos(mid)
+        gm = np.zeros((psi.shape[0], 3, 2))
+        gm[:, 0, 0] = np.cos(g) * np.cos(mid) * dt
+        gm[:, 1, 0] = np.cos(g) * np.sin(mid) * dt
+        gm[:, 2, 0] = np.sin(g) / lw * dt
+        gm[:, 0, 1] = -v * np.sin(g) * np.cos(mid) * dt
+        gm[:, 1, 1] = -v * np.sin(g) * np.sin(mid) * dt
+        gm[:, 2, 1] = v * np.cos(g) / lw * dt
+        q = np.zeros((psi.shape[0], 2, 2))
+        q[:, 0, 0] = (self.config.speed_sigma_rel * v) ** 2
+        q[:, 1, 1] = self.config.steer_sigma**2
+        return f @ cov @ f.transpose(0, 2, 1) + gm @ q @ gm.transpose(0, 2, 1)
+
+    def estimate(self):
+        """The current estimate and health of every run.
+
+        Returns
+        -------
+        Estimate
+        """
+        return Estimate(
+            x=self.x.copy(),
+            y=self.y.copy(),
+            psi=self.psi.copy(),
+            t=self.t.copy(),
+            status=self.status.copy(),
+            n_reflectors=self.n_used.copy(),
+            time_since_fix=self.t - self.t_fix,
+            distance_since_fix=self.dist.copy(),
+            cov=self.cov.copy(),
+            failsafe=self.dist > self.config.failsafe_distance,
+        )
+
+    # -- detections --------------------------------------------------------------------------
+    def _head(self, idx):
+        p = self.robot.laser_offset
+        return self.x[idx] + p * np.cos(self.psi[idx]), self.y[idx] + p * np.sin(self.psi[idx])
+
+    def _predict_bearings(self, idx):
+        """Predicted bearings, ranges and their standard deviations, shape (n, M)."""
+        px, py = self._head(idx)
+        rx = self.xy[None, :, 0] - px[:, None]
+        ry = self.xy[None, :, 1] - py[:, None]
+        d = np.hypot(rx, ry)
+        theta = np.arctan2(ry, rx) - self.psi[idx][:, None]
+        # gradient w.r.t. the state (x_O, y_O, ψ): P = O + p e(ψ)
+        a, b = ry / d**2, -rx / d**2
+        p = self.robot.laser_offset
+        s, c = np.sin(self.psi[idx])[:, None], np.cos(self.psi[idx])[:, None]
+        hp = -1.0 + p * (-a * s + b * c)
+        h = np.stack([a, b, hp], -1)  # (n, M, 3)
+        var = (
+            np.einsum("nmi,nij,nmj->nm", h, self.cov[idx], h)
+            + self.sigma_bearing**2
+            + (self.config.sigma_survey / d) ** 2
+        )
+        return theta, d, np.sqrt(var), h
+
+    def _associate(self, idx, z, reflector):
+        """Reflector index per detection (−1 = rejected) and the predicted ranges."""
+        theta, d, sd, h = self._predict_bearings(idx)
+        lo, hi = self.robot.laser_min_range, self.robot.laser_range
+        in_range = (d >= 0.9 * lo) & (d <= 1.02 * hi)
+        if reflector is not None:
+            k = np.asarray(reflector, dtype=np.int64)
+            ok = (k >= 0) & (k < self.xy.shape[0])
+            self._innov_now = np.zeros(idx.size)
+            return np.where(ok, k, -1), d, h, theta
+        innov = np.abs(wrap_angle(z[:, None] - theta))
+        gate = np.maximum(self.config.gate_sigma * sd, self.config.gate_min)
+        score = np.where(in_range, innov, np.inf)
+        k = np.argmin(score, axis=1)
+        rows = np.arange(idx.size)
+        best = score[rows, k]
+        ok = best <= gate[rows, k]
+        # a reflector is seen once per revolution: a second reading within half a revolution
+        # keeps whichever of the two had the smaller innovation
+        recent = (self.t[idx] - self.t_det[idx, k]) < 0.5 / self.robot.laser_rate
+        ok &= ~(recent & (best > self.innov[idx, k]))
+        self._innov_now = best
+        return np.where(ok, k, -1), d, h, theta
+
+    def update(self, mask, t, bearing, reflector=None):
+        """Process at most one detection per run.
+
+        Parameters
+        ----------
+        mask : ndarray of bool, shape (N,)
+            Runs that have a detection now.
+        t : float or ndarray (N,)
+            Detection time [s] (entries outside ``mask`` ignored).
+        bearing : ndarray (N,)
+            Encoder reading ``count · Δ`` [rad] (the localizer adds Δ/2).
+        reflector : ndarray of int (N,), optional
+            Reflector index per detection (ground truth, ``--use-ids``); −1 = spurious.
+            Default: data association by predicted bearing.
+
+        Returns
+        -------
+        ndarray of int8, shape (N,)
+            Status of each run after the update (``EST_*``); unmasked runs keep theirs.
+        """
+        mask = np.asarray(mask, dtype=bool)
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            return self.status.copy()
+        t = _full(self.n, t, "t")
+        self.propagate(t, mask)
+        z = np.asarray(bearing, dtype=float)[idx]
+        if self.config.quantisation_correction:
+            z = z + 0.5 * self.delta
+        ref = None if reflector is None else np.asarray(reflector)[idx]
+        k, d_pred, h, theta_pred = self._associate(idx, z, ref)
+        acc = k >= 0
+        self.last_reflector[idx] = k
+        self.status[idx[~acc]] = EST_REJECTED
+        ia, ka = idx[acc], k[acc]
+        if ia.size:
+            self.innov[ia, ka] = self._innov_now[acc]
+            self._accept(ia, ka, t[ia], z[acc], d_pred[acc, ka], h[acc, ka], theta_pred[acc, ka])
+        return self.status.copy()
+
+    def _accept(self, ia, ka, t, z, d_pred, h_row, theta_pred):
+        """Store the fresh bearings and triangulate (overridden by the EKF)."""
+        self.theta[ia, ka] = z
+        self.range[ia, ka] = d_pred
+        self.t_det[ia, ka] = t
+        self._fix(ia, t)
+
+    def _fix(self, ia, t):
+        cfg = self.config
+        fresh = (t[:, None] - self.t_det[ia]) <= self.max_age
+        nf = fresh.sum(axis=1)
+        self.n_used[ia] = nf
+        self.status[ia] = EST_DEAD_RECKONING
+        can = nf >= 3
+        if not can.any():
+            return
+        ic, fr = ia[can], fresh[can]
+        px, py = self._head(ic)
+        p_hat = np.stack([px, py], -1)
+        sig_psi = np.sqrt(np.maximum(self.cov[ic, 2, 2], cfg.band_sigma_heading**2))
+        tri, _ = best_triples(self.xy, p_hat, fr, self.sigma_bearing, sig_psi)
+        ok = tri[:, 0] >= 0
+        ic, tri, fr, p_hat, sig_psi = ic[ok], tri[ok], fr[ok], p_hat[ok], sig_psi[ok]
+        if ic.size == 0:
+            return
+        rows = ic[:, None]
+        refl = self.xy[tri]
+        bear = self.theta[rows, tri]
+        heading = self.psi[ic]
+        x, y, psi, s = triangulate(
+            cfg.method,
+            refl,
+            bear,
+            heading,
+            sigma_bearing=self.sigma_bearing,
+            sigma_heading=sig_psi,
+        )
+        good = is_fix(s)
+        n_used = np.full(ic.size, 3)
+        if cfg.solver == "lsq":
+            more = good & (fr.sum(axis=1) >= 4) & (s != STATUS_CRITICAL)
+            if more.any():
+                x[more], y[more], psi[more] = self._lsq(
+                    ic[more], fr[more], x[more], y[more], psi[more]
+                )
+                n_used[more] = fr[more].sum(axis=1)
+        # consistency gate against the dead-reckoned head position
+        cov_xy = self.cov[ic, 0, 0] + self.cov[ic, 1, 1]
+        jump = np.hypot(x - p_hat[:, 0], y - p_hat[:, 1])
+        gate = cfg.fix_gate + cfg.gate_sigma * np.sqrt(cov_xy)
+        bad_jump = good & ~(jump <= gate)
+        self.status[ic[bad_jump]] = EST_REJECTED
+        good &= ~bad_jump
+        if not good.any():
+            return
+        ig = ic[good]
+        crit = s[good] == STATUS_CRITICAL
+        self._set_fix(ig, x[good], y[good], psi[good], tri[good], crit, t[np.isin(ia, ig)])
+        self.n_used[ig] = n_used[good]
+
+    def _set_fix(self, ig, x, y, psi, tri, crit, t):
+        p = self.robot.laser_offset
+        refl = self.xy[tri]
+        pp = np.stack([x, y], -1)
+        cov_p = fix_covariance(refl, pp, self.sigma_bearing)
+        if crit.any():
+            fb = fallback_covariance(
+                refl[crit], pp[crit], self.sigma_bearing, np.sqrt(self.cov[ig[crit], 2, 2])
+            )
+            cov_p[crit] = 0.0
+            cov_p[crit, :2, :2] = fb
+            cov_p[crit, 2, 2] = self.cov[ig[crit], 2, 2]
+        cov_p = np.where(np.isfinite(cov_p), cov_p, 0.0)
+        j = np.zeros((ig.size, 3, 3))
+        j[:, 0, 0] = j[:, 1, 1] = j[:, 2, 2] = 1.0
+        j[:, 0, 2] = p * np.sin(psi)
+        j[:, 1, 2] = -p * np.cos(psi)
+        self.cov[ig] = j @ cov_p @ j.transpose(0, 2, 1)
+        self.x[ig] = x - p * np.cos(psi)
+        self.y[ig] = y - p * np.sin(psi)
+        self.psi[ig] = wrap_angle(psi)
+        self.status[ig] = np.where(crit, EST_CRITICAL, EST_FIX)
+        self.t_fix[ig] = t
+        self.dist[ig] = 0.0
+        # ranges of every known reflector from the fix (SPEC §7.3: d_i from the last fix)
+        rx = self.xy[None, :, 0] - x[:, None]
+        ry = self.xy[None, :, 1] - y[:, None]
+        known = np.isfinite(self.theta[ig])
+        self.range[ig] = np.where(known, np.hypot(rx, ry), np.nan)
+
+    def _lsq(self, ic, fresh, x, y, psi, iterations=3):
+        """Gauss–Newton on all fresh bearings for (x_P, y_P, ψ), from the triple fix."""
+        refl = np.broadcast_to(self.xy, (ic.size, *self.xy.shape))
+        meas = self.theta[ic]
+        w = fresh.astype(float)
+        for _ in range(iterations):
+            p = np.stack([x, y], -1)
+            a, b = bearing_gradients(refl, p)
+            pred = np.arctan2(refl[..., 1] - y[:, None], refl[..., 0] - x[:, None]) - psi[:, None]
+            r = np.where(fresh, wrap_angle(meas - pred), 0.0)
+            hm = np.stack([a, b, -np.ones_like(a)], -1) * w[..., None]
+            nmat = np.einsum("nmi,nmj->nij", hm, hm)
+            rhs = np.einsum("nmi,nm->ni", hm, r)
+            det = np.linalg.det(nmat)
+            okr = np.abs(det) > 1e-300
+            step = np.zeros_like(rhs)
+            if okr.any():
+                step[okr] = np.linalg.solve(nmat[okr], rhs[okr][..., None])[..., 0]
+            x, y, psi = x + step[:, 0], y + step[:, 1], psi + step[:, 2]
+        return x, y, psi
+
+    # -- batches -----------------------------------------------------------------------------
+    def process(self, run, t, bearing, reflector=None):
+        """Process a batch of detections sorted by (run, time), rank by rank.
+
+        Parameters
+        ----------
+        run : ndarray of int (K,)
+            Run of each detection.
+        t : ndarray (K,)
+            Times [s], non-decreasing within a run.
+        bearing : ndarray (K,)
+            Readings ``count · Δ`` [rad].
+        reflector : ndarray of int (K,), optional
+            Ground-truth reflector index (``--use-ids``); −1 = spurious.
+
+        Returns
+        -------
+        DetectionResults
+            The estimate of the run right after each detection, in input order.
+        """
+        run = np.asarray(run, dtype=np.int64)
+        t = np.asarray(t, dtype=float)
+        bearing = np.asarray(bearing, dtype=float)
+        k = run.size
+        out = {
+            "x": np.empty(k),
+            "y": np.empty(k),
+            "psi": np.empty(k),
+            "status": np.empty(k, dtype=np.int8),
+            "n": np.empty(k, dtype=np.int16),
+            "refl": np.empty(k, dtype=np.int64),
+        }
+        if k:
+            if np.any(np.diff(run) < 0):
+                raise input_error("process", "run", "unsorted", "detections sorted by run")
+            first = np.searchsorted(run, run, side="left")
+            rank = np.arange(k) - first
+            tt = np.zeros(self.n)
+            bb = np.zeros(self.n)
+            rr = np.full(self.n, -1, dtype=np.int64)
+            for r in range(int(rank.max()) + 1):
+                sel = np.flatnonzero(rank == r)
+                runs = run[sel]
+                mask = np.zeros(self.n, dtype=bool)
+                mask[runs] = True
+                tt[runs], bb[runs] = t[sel], bearing[sel]
+                if reflector is not None:
+                    rr[runs] = np.asarray(reflector)[sel]
+                self.update(mask, tt, bb, None if reflector is None else rr)
+                out["x"][sel], out["y"][sel] = self.x[runs], self.y[runs]
+                out["psi"][sel] = self.psi[runs]
+                out["status"][sel] = self.status[runs]
+                out["n"][sel] = self.n_used[runs]
+                out["refl"][sel] = self.last_reflector[runs]
+        return DetectionResults(
+            run=run,
+            t=t,
+            x=out["x"],
+            y=out["y"],
+            psi=out["psi"],
+            status=out["status"],
+            n_reflectors=out["n"],
+            reflector=out["refl"],
+        )
