@@ -33,6 +33,7 @@ ENTRY_CRITERIA = (
 )
 SCHEDULE_CRITERIA = (
     "routh",
+    "wheelbase_routh",
     "damping",
     "decay",
     "discrete_stability",
@@ -116,6 +117,11 @@ def baseline_verdicts(table, robot, th, per_piece=20, n_tol=11):
             f = _ct_point(x, L, tau, T, a, b, c, th, distance)
             decay_applies = distance or kind != "toward zero"
             fwd["routh"] &= f["stable"]
+            for lp in np.linspace(
+                L * (1 - th.wheelbase_tolerance), L * (1 + th.wheelbase_tolerance), 5
+            ):
+                g = _ct_point(x, lp, tau, T, a, b, c, th, distance, ("cont",))
+                fwd["wheelbase_routh"] &= g["stable"]
             fwd["damping"] &= f["zeta"] >= th.min_damping
             if decay_applies:
                 fwd["decay"] &= f["stable"] and dec_ok(f["decay"])
@@ -184,8 +190,8 @@ def run(quick: bool) -> dict:
         "coarse_ours_s": c_ours,
         "coarse_baseline_s": c_base,
         "baseline": "dense sampling with python-control alone (ss/damp/sample_system/"
-        f"stability_margins; {per_piece} speeds per schedule piece, 11 speeds and 11 L′ per "
-        "entry)",
+        f"stability_margins; {per_piece} speeds per schedule piece (5 L′ each), 11 speeds and "
+        "11 L′ per entry)",
         "ratio": base_s / ours_s,
     }
 

@@ -30,6 +30,7 @@ plant's nominal L′.
 """
 
 import argparse
+import dataclasses
 import math
 import sys
 from dataclasses import asdict, dataclass, field, fields
@@ -223,37 +224,39 @@ class CheckReport:
         return "\n".join(lines) + "\n"
 
     def _entry_table(self, unit):
+        th = self.thresholds
+        dec = f">={th.min_decay:g}" if th.min_decay > 0 else ">0"
         cols = [
-            ("routh", "gm_low<1"),
-            ("speed_tolerance", "v-headroom"),
-            ("damping", "zeta"),
-            ("decay", f"decay[{unit}]"),
-            ("wheelbase_damping", "zeta(L')"),
-            ("wheelbase_decay", "decay(L')"),
-            ("discrete_stability", "|z|max"),
-            ("discrete_damping", "zeta_d"),
-            ("discrete_decay", "decay_d"),
+            ("routh", "gm<1"),
+            ("speed_tolerance", f"dv>{th.speed_tolerance:g}"),
+            ("damping", f"ζ>={th.min_damping:g}"),
+            ("decay", f"decay{dec}"),
+            ("wheelbase_damping", "ζ(L′)"),
+            ("wheelbase_decay", "decay(L′)"),
+            ("discrete_stability", "|z|<1"),
+            ("discrete_damping", "ζ(z)"),
+            ("discrete_decay", "decay(z)"),
             ("phase_margin", "PM[deg]"),
-            ("crossover", "wc[rad/s]"),
+            ("crossover", "ωc[rad/s]"),
             ("delay_margin", "DM[s]"),
-            ("delay_margin_pose", "DMpose[s]"),
+            ("delay_margin_pose", f"DMpose>={th.delay:g}"),
         ]
         rows = {}
         for res in self.results:
             if res.where.startswith("entry"):
                 rows.setdefault(res.speed, {})[res.criterion] = res
-        head = f"{'v[m/s]':>8} " + " ".join(f"{h:>10}" for _, h in cols) + "  result"
+        head = f"{'v[m/s]':>8} " + " ".join(f"{h:>11}" for _, h in cols) + "  result"
         out = [head, "-" * len(head)]
         for speed, row in rows.items():
             cells, ok = [], True
             for key, _ in cols:
                 res = row.get(key)
                 if res is None:
-                    cells.append(f"{'-':>10}")
+                    cells.append(f"{'-':>11}")
                     continue
                 bad = res.gated and not res.passed
                 ok &= not bad
-                cells.append(f"{_fmt(res.value) + ('*' if bad else ''):>10}")
+                cells.append(f"{_fmt(res.value) + ('*' if bad else ''):>11}")
             out.append(f"{speed:>8.3g} " + " ".join(cells) + f"  {'pass' if ok else 'FAIL'}")
         return out
 
@@ -708,6 +711,36 @@ def check_table(
                 gm_at,
                 f"{w} ({span}): scheduled gains {words}",
                 unstable_ranges_mps=[list(x) for x in bad],
+            )
+        )
+        # wheelbase mismatch: every Hurwitz condition is monotone in L′ (linear after
+        # multiplying by L′²), so stability on L(1 ± tol) is decided exactly at the two ends
+        wb_bad, wb_gm, wb_at, wb_lp = [], -np.inf, np.nan, lp0
+        for lp in (lo_l, hi_l):
+            m_lp = dataclasses.replace(model, wheelbase_plant=lp)
+            wb_bad += rb.schedule_unstable_ranges(m_lp, sched, pieces)
+            g = m_lp.metrics(aa, bb, cc, grid["v"], which=set())["gm_low"]
+            j = np.unravel_index(np.argmax(g), g.shape)
+            if g[j] > wb_gm:
+                wb_gm, wb_at, wb_lp = float(g[j]), float(grid["v"][j]), lp
+        wb_bad = rb.merge_ranges(wb_bad)
+        wb_words = "; ".join(
+            f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})"
+            for lo, hi in wb_bad
+        )
+        results.append(
+            _row(
+                w,
+                "wheelbase_routh",
+                wb_gm,
+                "< 1",
+                "-",
+                not wb_bad,
+                wb_at,
+                f"{w}: with plant wheelbase L′ = L(1 ± {th.wheelbase_tolerance:g}) the "
+                f"scheduled gains are {wb_words}",
+                unstable_ranges_mps=[list(x) for x in wb_bad],
+                worst_wheelbase_m=wb_lp,
             )
         )
         z_w, z_at = search("zeta", which={"poles"})

@@ -33,6 +33,7 @@ __all__ = [
     "envelope_pieces",
     "fixed_gain_interval",
     "fixed_gain_intervals",
+    "merge_ranges",
     "minimise_on_interval",
     "minimise_on_pieces",
     "piece_polynomials",
@@ -326,10 +327,11 @@ def schedule_unstable_ranges(model, schedule, pieces):
         for j in np.flatnonzero(bad_sub[i]):
             t0, t1 = edges[i, j], edges[i, j + 1]
             bad.append((v0 + t0 * (v1 - v0), v0 + t1 * (v1 - v0)))
-    return _merge(bad)
+    return merge_ranges(bad)
 
 
-def _merge(ranges, tol=1e-12):
+def merge_ranges(ranges, tol=1e-12):
+    """Sort and merge overlapping or touching (lo, hi) ranges."""
     out = []
     for lo, hi in sorted((min(r), max(r)) for r in ranges):
         if out and lo <= out[-1][1] + tol * max(1.0, abs(lo)):

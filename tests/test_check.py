@@ -246,7 +246,7 @@ def test_cli_pass_and_fail_exit_codes(tmp_path, good, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     path = _write(tmp_path, good.to_dict())
     code, out, _ = _run(["check", str(path)], capsys)
-    assert code == 0 and "PASS" in out and "DMpose[s]" in out
+    assert code == 0 and "PASS" in out and "DMpose>=0.02" in out
     code, out, _ = _run(["check", str(path), "--delay", "1.0"], capsys)
     assert code == 1 and "FAIL entry v=0.10 m/s" in out
 
@@ -388,3 +388,29 @@ def test_toml_config_file_and_errors(tmp_path, good, capsys, monkeypatch):
     assert code == 2 and "invalid TOML" in err
     code, _, err = _run(["check", str(path), "--min-damping", "2"], capsys)
     assert code == 2 and "min_damping" in err
+
+
+def test_schedule_wheelbase_stability_is_exact_at_the_tolerance_ends():
+    # Independent: numpy roots of τ s⁴ + s³ + c s² + b v/L′ s + a v²/L′ on a dense (v, L′) grid
+    # (L′ not only at the ends: this also checks the monotonicity that the exact test relies on).
+    t = tune("cruise", "general", None, [-0.3, -0.5, -0.5], [0.1, 1.5], 1.0)
+    tol, tau = 0.3, ROBOT.steer_lag
+    rep = check_table(t, ROBOT, Thresholds(wheelbase_tolerance=tol, min_damping=0.0))
+    row = next(r for r in rep.results if r.criterion == "wheelbase_routh")
+    ranges = row.detail["unstable_ranges_mps"]
+    v = np.linspace(0.01, 1.65, 1200)
+    a, b, c = t.schedule(v)
+    unstable = np.zeros(v.size, dtype=bool)
+    for lp in np.linspace(1 - tol, 1 + tol, 13):
+        for i in range(v.size):
+            poly = [tau, 1.0, c[i], b[i] * v[i] / lp, a[i] * v[i] ** 2 / lp]
+            unstable[i] |= np.roots(poly).real.max() >= 0
+    inside = np.zeros_like(unstable)
+    for lo, hi in ranges:
+        inside |= (v >= lo) & (v <= hi)
+    assert unstable.any() and not row.passed
+    assert np.array_equal(unstable, inside)
+    # the mismatch widens the nominal unstable range
+    nominal = next(r for r in rep.results if r.criterion == "routh" and r.where[0] == "s")
+    (n_lo, n_hi) = nominal.detail["unstable_ranges_mps"][0]
+    assert ranges[0][0] < n_lo and ranges[0][1] > n_hi
