@@ -170,3 +170,23 @@ def test_combine_legs_pools_and_takes_worst():
     np.testing.assert_allclose(c["localizer_mean_abs_lateral_error_m"], lat.mean(1))
     np.testing.assert_allclose(c["localizer_std_lateral_error_m"], lat.std(1), rtol=1e-9)
     np.testing.assert_allclose(c["final_lateral_error_m"], np.abs(e2[:, -1]))
+
+
+def test_stability_uses_the_end_window_not_a_corner():
+    t = np.arange(0.0, 10.0, 0.02)
+    e0 = 0.05
+    # crosses zero early, a 80 mm bump at t = 4 s (a corner), converged at the end
+    corner = e0 * np.exp(-3 * t) + 0.08 * np.exp(-((t - 4.0) ** 2))
+    # a growing oscillation: 50 mm -> 150 mm at the end
+    cycle = e0 * (1 + 0.2 * t) * np.cos(2 * t)
+    eps = np.stack([corner - corner[np.argmax(t > 1)], cycle])
+    eps[0, 0] = e0
+    m = M.leg_metrics(
+        eps=eps,
+        wheel_error=np.zeros_like(eps),
+        s=np.tile(t, (2, 1)),
+        loc_lat=np.zeros_like(eps),
+        active=np.ones_like(eps, bool),
+        t=t,
+    )
+    assert m["stable"].tolist() == [True, False]

@@ -225,6 +225,7 @@ class ClosedLoopResult:
                     s=tr.s,
                     loc_lat=tr.loc_lat,
                     active=tr.active,
+                    t=self.t,
                     ok=ok,
                 )
             )

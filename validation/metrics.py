@@ -23,9 +23,9 @@ Definitions
   point (its true direction of motion), of (estimated − true) position of that point. The
   paper's pair "mean |e_lat|, standard deviation" is reported as the mean and the standard
   deviation of ``|e_lat|`` over every control sample of the leg.
-- ``stable``: the transient ended, every sample is finite, the post-transient max ``|ε|``
-  does not exceed ``max(|ε0|, 50 mm)`` (no limit cycle or slow divergence after the first
-  crossing), and the harness's conditions hold (path completed, no fail-safe stop, no
+- ``stable``: the transient ended, every sample is finite, the max ``|ε|`` over the last 2 s
+  of the leg does not exceed ``max(|ε0|, 50 mm)`` (no limit cycle or slow divergence after
+  the first crossing; every embedded leg ends on a straight), and the harness's conditions hold (path completed, no fail-safe stop, no
   divergence, no time-out).
 - Multi-run distributions: every numeric metric becomes ``{"median", "p95", "max"}`` over runs
   (linear-interpolated percentiles); ``None`` values (never settled) count as +∞, so a
@@ -154,6 +154,8 @@ def leg_metrics(
     heading_error=None,
     zero_offset=1e-3,
     bound_floor=0.05,
+    t=None,
+    end_window=2.0,
     ok=None,
 ):
     """Metrics of one leg for N runs (vectorised).
@@ -175,9 +177,13 @@ def leg_metrics(
     zero_offset : float
         See :func:`transient_end_index` [m].
     bound_floor : float
-        ``stable`` also requires the post-transient max ``|ε|`` not to exceed
+        ``stable`` also requires the max ``|ε|`` over the end window not to exceed
         ``max(|ε0|, bound_floor)`` [m] (a limit cycle or a slow divergence after the first
-        crossing is not stable).
+        crossing is not stable; a bounded tracking error in a corner is).
+    t : ndarray (T,), optional
+        Sample times [s]; None = the end window is the whole post-transient window.
+    end_window : float
+        Length of the end window: the last ``end_window`` seconds of the leg [s].
     ok : ndarray of bool (N,), optional
         Extra per-run condition for ``stable`` (e.g. path completed, no fail-safe stop,
         no divergence). Defaults to all True.
@@ -219,7 +225,12 @@ def leg_metrics(
     lvar = np.where(lmask, (np.abs(loc_lat) - lmean[:, None]) ** 2, 0.0).sum(axis=1) / lcount
     lmax = _masked_max(loc_lat, lmask)
     eps0 = np.abs(eps[rows, first])
-    bounded = max_eps <= np.maximum(eps0, bound_floor)
+    if t is None:
+        window = after
+    else:
+        t_arr = np.asarray(t, float)[None, :]
+        window = after & (t_arr >= t_arr[0, last][:, None] - end_window)
+    bounded = _masked_max(eps, window) <= np.maximum(eps0, bound_floor)
     stable = settled & all_finite & has & bounded
     if ok is not None:
         stable = stable & np.asarray(ok, bool)
