@@ -35,6 +35,7 @@ Findings of the derivation (tests re-derive them independently):
 """
 
 import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,6 +46,7 @@ from plant.errors import input_error
 
 __all__ = [
     "ArcModel",
+    "ReferenceProfile",
     "arc_closed_loop",
     "arc_coefficients",
     "arc_law",
@@ -54,6 +56,8 @@ __all__ = [
     "frenet_rates",
     "gains_for_arc",
     "pole_shift",
+    "reference_profile",
+    "reference_rate_symbolic",
     "replace_poles",
     "simple_feedforward",
     "simple_feedforward_symbolic",
@@ -618,3 +622,128 @@ def simple_law_arc_equilibrium(kappa, a, v, wheelbase):
     lo, hi = sorted((0.0, float(np.sign(kappa)) * (np.pi / 2 - 1e-9)))
     g = brentq(resid, lo, hi) if resid(lo) * resid(hi) < 0 else g0
     return float(eps_of(g)), float(g)
+
+
+def reference_rate_symbolic(guide_point):
+    """Exact reference of a guide point on ANY path: ``dγ_ref/ds`` (sympy), derived.
+
+    Condition for the guided point to stay on the path (ε ≡ 0) with its lateral velocity
+    zero: for C, ξ_r ≡ 0, hence ``ξ̇ + γ̇ = 0`` with ξ = −γ; for O, ξ ≡ 0 hence
+    ``tan γ = κ L`` at every s. Dividing γ̇ by ṡ gives a law in arc length. The steady-arc
+    values of :func:`arc_reference_symbolic` are the fixed points (C) or the values (O) of
+    this reference; on clothoids and at curvature jumps they are not the reference: for C the
+    reference is the first-order filter ``dγ/ds = κ − sin γ / L`` of the curvature (distance
+    constant L, continuous through curvature jumps); for O it is ``atan(κ L)``, whose
+    derivative ``L κ' / (1 + κ² L²)`` is a Dirac at a curvature jump (SPEC §4.3).
+
+    Parameters
+    ----------
+    guide_point : {"C", "O"}
+
+    Returns
+    -------
+    sympy expression
+        ``dγ_ref/ds`` [rad/m]; for O in terms of the symbol ``kappa_s`` (dκ/ds).
+    """
+    sy = symbols()
+    eps, xi, gamma, u, kappa, _L = (sy[k] for k in ("eps", "xi", "gamma", "u", "kappa", "L"))
+    _, xi_dot, s_dot = frenet_rates(guide_point)
+    if guide_point == "C":
+        on_path = {eps: 0, xi: -gamma}
+        (u_ref,) = sp.solve(sp.Eq(xi_dot.subs(on_path) + u, 0), u)
+        return sp.simplify(u_ref / s_dot.subs(on_path))
+    if guide_point == "O":
+        kappa_s = sp.Symbol("kappa_s", real=True)
+        g_ref = arc_reference_symbolic("O")[0]
+        return sp.simplify(sp.diff(g_ref, kappa) * kappa_s)
+    raise input_error("reference_rate_symbolic", "guide_point", guide_point, '"C" or "O"')
+
+
+@dataclass(frozen=True)
+class ReferenceProfile:
+    """Exact steering/heading reference of a guide point along a path (grid in s).
+
+    Attributes
+    ----------
+    s : ndarray
+        Arc length in the direction of travel [m].
+    gamma_ref, xi_ref : ndarray
+        References [rad] at ``s``.
+    dgamma_ds : ndarray
+        ``dγ_ref/ds`` along the direction of travel [rad/m].
+    guide_point : str
+    """
+
+    s: np.ndarray
+    gamma_ref: np.ndarray
+    xi_ref: np.ndarray
+    dgamma_ds: np.ndarray
+    guide_point: str
+
+    def at(self, s):
+        """``(γ_ref, ξ_ref, dγ_ref/ds)`` interpolated at arc lengths ``s`` (held at the ends)."""
+        return (
+            np.interp(s, self.s, self.gamma_ref),
+            np.interp(s, self.s, self.xi_ref),
+            np.interp(s, self.s, self.dgamma_ds),
+        )
+
+
+def reference_profile(path, wheelbase, guide_point, ds=0.005):
+    """Integrate the exact reference of :func:`reference_rate_symbolic` along a path.
+
+    C (forward paths): RK4 on ``dγ/ds = κ − sin γ / L`` from the steady-arc value at the
+    start. O (either direction): ``γ_ref = atan(κ_fwd L)`` sampled, with its slope by finite
+    differences (a curvature jump becomes a one-cell steering-rate pulse). C on a reversed
+    path (the filter would run backwards, unstable) falls back to the steady-arc references.
+
+    Parameters
+    ----------
+    path : plant.paths.Path
+        Any object with ``length``, ``reverse`` and ``curvature(s)`` (direction of travel).
+    wheelbase : float
+        L [m].
+    guide_point : {"C", "O"}
+    ds : float
+        Grid step [m].
+
+    Returns
+    -------
+    ReferenceProfile
+    """
+    n = max(2, math.ceil(path.length / ds) + 1)
+    s = np.linspace(0.0, path.length, n)
+    sign = -1.0 if path.reverse else 1.0
+    k_fwd = sign * np.asarray(path.curvature(s), dtype=float)
+    L = float(wheelbase)
+    if guide_point == "O":
+        g = np.arctan(k_fwd * L)
+        return ReferenceProfile(s, g, np.zeros_like(g), np.gradient(g, s), "O")
+    if guide_point != "C":
+        raise input_error("reference_profile", "guide_point", guide_point, '"C" or "O"')
+    if path.reverse:
+        g, x = arc_reference(np.clip(k_fwd, -0.999 / L, 0.999 / L), L, "C")
+        return ReferenceProfile(s, g, x, np.gradient(g, s), "C")
+    # grid nodes on every curvature jump, so that no RK4 step straddles one
+    jumps = [j[0] for j in path.curvature_jumps()] if hasattr(path, "curvature_jumps") else []
+    s = np.unique(np.concatenate([s, np.asarray(jumps, dtype=float)]))
+    n = s.size
+    k_fwd = np.asarray(path.curvature(s), dtype=float)
+    h = np.diff(s)
+    tiny = 1e-9 * max(1.0, path.length)
+    k_lo = np.asarray(path.curvature(s[:-1] + tiny), dtype=float)  # just after the node
+    k_hi = np.asarray(path.curvature(s[1:] - tiny), dtype=float)  # just before the next
+    mid = np.asarray(path.curvature(s[:-1] + 0.5 * h), dtype=float)
+
+    def f(gam, k):
+        return k - np.sin(gam) / L
+
+    g = np.empty(n)
+    g[0] = math.asin(max(-0.999, min(0.999, k_fwd[0] * L)))
+    for i in range(n - 1):  # RK4 with curvature at the ends and midpoint of the step
+        k1 = f(g[i], k_lo[i])
+        k2 = f(g[i] + 0.5 * h[i] * k1, mid[i])
+        k3 = f(g[i] + 0.5 * h[i] * k2, mid[i])
+        k4 = f(g[i] + h[i] * k3, k_hi[i])
+        g[i + 1] = g[i] + h[i] / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ReferenceProfile(s, g, -g, f(g, k_fwd), "C")

@@ -322,3 +322,20 @@ def test_factory_errors():
         make_controller("law", _straight(False), ROBOT, gains=table, guide_point="O")
     with pytest.raises(TricycleInputError, match="v < 0"):  # cruise table on a reverse path
         make_controller("law", _straight(True), ROBOT, gains=table)
+
+
+def test_general_law_path_references_track_a_clothoid_at_low_speed():
+    # line, clothoid 0 -> 1/3 1/m, arc R = 3 m: C starts on the path at rest on the line
+    table = _table("cruise", "general", "12", [0.2, 0.5])
+    path = paths.chain((0.0, 0.0), 0.0, [paths.line(1.0), paths.clothoid(2.0, 0.0, 1 / 3),
+                                         paths.arc(3.0, 0.6)], guide_point="C")  # fmt: skip
+    st0 = vehicle.initial_state(-L, 0.0, 0.0, 0.0, v=0.2)
+    worst = {}
+    for refs in ("path", "arc"):
+        ctrl = make_controller("law", path, ROBOT, gains=table, params=LawParams(references=refs))
+        _, outs = _simulate(ctrl, st0, 0.2, 20.0)
+        worst[refs] = max(abs(o.lateral[0]) for o in outs)
+    assert worst["path"] < 1e-3
+    # the steady-arc references are not the reference on a clothoid: at 0.2 m/s the quasi-
+    # static offset is ≈ L (c − b + aL)/a · L κ' (≈ 0.1 m here), far beyond the exact one
+    assert worst["arc"] > 0.03

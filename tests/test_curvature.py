@@ -299,3 +299,34 @@ def test_gains_for_arc_restore_straight_line_polynomial():
         )
         jac = _fd_jacobian(np.array([0.0, -g0, g0]), L, -0.6, v[i], law)
         _close(np.linalg.eigvals(jac), [-lam, -sig + 1j * om, -sig - 1j * om], 1e-4)
+
+
+def test_exact_reference_rate_and_profile():
+    sy = cv.symbols()
+    rate_c = cv.reference_rate_symbolic("C")
+    assert sp.simplify(rate_c - (sy["kappa"] - sp.sin(sy["gamma"]) / sy["L"])) == 0
+    ks = sp.Symbol("kappa_s", real=True)
+    rate_o = cv.reference_rate_symbolic("O")
+    assert sp.simplify(rate_o - sy["L"] * ks / (1 + sy["L"] ** 2 * sy["kappa"] ** 2)) == 0
+
+    from scipy.integrate import solve_ivp
+
+    from plant import paths
+
+    path = paths.chain(
+        (0.0, 0.0), 0.0, [paths.line(1.0), paths.clothoid(1.5, 0.0, 0.6), paths.arc(1 / 0.6, 3.0),
+                          paths.line(2.0)],
+    )  # fmt: skip
+    prof = cv.reference_profile(path, L, "C")
+    sol = solve_ivp(
+        lambda s, g: path.curvature(np.array([s])) - np.sin(g) / L,
+        (0.0, path.length), [0.0], rtol=1e-10, atol=1e-12, dense_output=True, max_step=0.01,
+    )  # fmt: skip
+    grid = np.linspace(0.0, path.length, 97)
+    np.testing.assert_allclose(prof.at(grid)[0], sol.sol(grid)[0], atol=1e-5)
+    np.testing.assert_allclose(prof.xi_ref, -prof.gamma_ref)
+    # long on the arc the reference approaches the steady-arc value asin(κL) (SPEC §4.3)
+    s_end_arc = 2.5 + 3.0 / 0.6
+    assert prof.at(np.array([s_end_arc]))[0][0] == pytest.approx(math.asin(0.6 * L), abs=0.02)
+    o_prof = cv.reference_profile(path, L, "O")
+    np.testing.assert_allclose(o_prof.gamma_ref, np.arctan(path.curvature(o_prof.s) * L))

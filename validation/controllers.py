@@ -24,8 +24,11 @@ nearest entry is held (the schedule rule); in the distance domain gains vanish a
 the law holds the steering.
 
 Curved paths (SPEC §4.3, derived in :mod:`design.curvature`). General law:
-``γ̇ = −a ε − b' (ξ − ξ_ref) − c' (γ − γ_ref)`` with the arc references of the guide point at
-the projection's curvature (``LawParams.references``), optionally with the gains re-placed
+``γ̇ = γ̇_ref − a ε − b' (ξ − ξ_ref) − c' (γ − γ_ref)`` with the exact reference of the guide
+point along the path (``LawParams.references="path"``: for C the filter dγ/ds = κ − sin γ/L,
+continuous through curvature jumps, which converges to SPEC's steady-arc values on long
+arcs; for O atan(κL)) or SPEC's steady-arc references at the projection's curvature
+(``"arc"``, exact on constant arcs only), optionally with the gains re-placed
 for the curvature so that the straight-line poles hold on the arc
 (``LawParams.curvature_compensation``, via :func:`design.curvature.gains_for_arc`).
 Simple law (20)/(21): the feedforward ``+κ v cos ξ_r / (1 − κ ε_C)``
@@ -215,8 +218,12 @@ class LawParams:
         Simple law: compensation (v/L) sin γ (exact variant) instead of (v/L) γ.
     feedforward : bool
         Simple law (20)/(21): curvature feedforward κ v cos ξ_r / (1 − κ ε_C).
-    references : bool
-        General law and (22): steady-arc references γ_ref, ξ_ref at the projection's κ.
+    references : {"path", "arc", "none"}
+        General law and (22). ``"path"`` (default): the exact reference of the guide point
+        along the path (:func:`design.curvature.reference_profile`: for C the filter
+        dγ/ds = κ − sin γ/L, for O atan(κL)) with its feedforward γ̇_ref = (dγ_ref/ds) ṡ;
+        ``"arc"``: the steady-arc references of SPEC §4.3 at the projection's κ (exact on
+        constant arcs only: on clothoids at low speed they leave a large offset); ``"none"``.
     curvature_compensation : bool
         General law: re-place the gains on arcs so the straight-line poles hold
         (:func:`design.curvature.gains_for_arc`).
@@ -230,7 +237,7 @@ class LawParams:
 
     exact: bool = True
     feedforward: bool = True
-    references: bool = True
+    references: str = "path"
     curvature_compensation: bool = False
     end_tolerance: float = 0.005
     reverse_speed_tolerance: float = 0.01
@@ -284,12 +291,41 @@ class LawController:
             raise input_error(
                 _SOURCE, "guide_offset", self.offset, f"ℓ = L = {self.wheelbase} for variant 20/21"
             )
+        if self.params.references not in ("path", "arc", "none"):
+            raise input_error(
+                _SOURCE, "references", self.params.references, '"path", "arc" or "none"'
+            )
+        self._profile = None
+        if (
+            self.params.references == "path"
+            and self.variant in ("11", "12", "13", "22")
+            and self.guide_point in ("C", "O")
+            and math.isclose(self.offset, guide_offset_of(self.guide_point, self.wheelbase))
+        ):
+            self._profile = curvature.reference_profile(path, self.wheelbase, self.guide_point)
         self._hint = None
 
     def reset(self, n):
         """Forget projection hints (a new batch of ``n`` runs)."""
         self._hint = None
         self._n = int(n)
+
+    def _references(self, e, g, v):
+        """(γ_ref, ξ_ref, γ̇_ref feedforward) at the projections."""
+        if self._profile is not None:
+            g_ref, xi_ref, dgds = self._profile.at(e.s)
+            L, ell = self.wheelbase, self.offset
+            ux, uy = v * np.cos(g), ell * v / L * np.sin(g)
+            s_dot = (ux * np.cos(e.xi) - uy * np.sin(e.xi)) / (1.0 - e.kappa * e.lateral)
+            return g_ref, xi_ref, dgds * self.direction * s_dot
+        zero = np.zeros_like(e.lateral)
+        if self.params.references == "none":
+            return zero, zero, zero
+        g_ref, xi_ref = curvature.arc_reference(
+            _feasible(e.kappa, self.offset), self.wheelbase, self.guide_point,
+            guide_offset=self.offset,
+        )  # fmt: skip
+        return g_ref, xi_ref, zero
 
     def gains(self, v_meas):
         """Scheduled gains at the measured speeds -> ``(a, b, c or None)``."""
@@ -343,12 +379,7 @@ class LawController:
         eps, xi = e.lateral, e.xi
         kappa = e.kappa
         if self.variant in ("11", "12", "13", "22"):
-            if p.references:
-                g_ref, xi_ref = curvature.arc_reference(
-                    _feasible(kappa, self.offset), L, self.guide_point, guide_offset=self.offset
-                )
-            else:
-                g_ref = xi_ref = np.zeros_like(eps)
+            g_ref, xi_ref, ff_ref = self._references(e, g, v)
         if self.law == "general":
             if p.curvature_compensation:
                 nz = v != 0
@@ -368,11 +399,13 @@ class LawController:
                 u = -a * eps - (b - a * self.offset) * (dxi + dg) - (c - b + a * self.offset) * dg
             else:
                 u = -a * eps - (b - a * self.offset) * dxi - c * dg
+            u = u + ff_ref
         else:
             comp = np.sin if p.exact else (lambda x: x)
             if self.variant == "22":
                 u = (
-                    -a * eps
+                    ff_ref
+                    - a * eps
                     - (b + a * L) * (xi - xi_ref)
                     - b * (g - g_ref)
                     - v / L * (comp(g) - comp(g_ref))
