@@ -1,17 +1,123 @@
-"""Command line of `tricycle localize` (placeholder until its issue lands)."""
+"""Command line of ``tricycle localize``: the laser localizer on logged data (SPEC §10).
+
+Reads a detection log (``t_s,bearing_rad[,reflector_id]``) and an odometry log
+(``t_s,v_mps,gamma_rad``), runs the dynamic localizer from ``--initial`` (the pose of O at
+the first logged instant) and writes one row per detection,
+``t_s,x_m,y_m,psi_rad,n_reflectors,status``: the pose of O right after processing that
+detection, the number of reflectors of the fix (or of fresh bearings when there was none)
+and ``fix``, ``critical-circle``, ``dead-reckoning`` or ``rejected``. A ``reflector_id``
+column is simulation ground truth: it is ignored unless ``--use-ids``. Heavy modules are
+imported inside the handler.
+"""
+
+import argparse
+import math
 
 __all__ = ["register"]
 
+_METHODS = ("hybrid", "absolute", "relative", "total", "ekf")
+
 
 def register(subparsers):
-    """Add the `localize` sub-command to ``subparsers``."""
+    """Add the ``localize`` sub-command to ``subparsers``."""
     p = subparsers.add_parser(
         "localize",
-        help="run the laser localizer on logged detections and odometry (not implemented yet)",
+        help="run the laser localizer on logged detections and odometry",
+        description=(
+            "Run the dynamic (consistent) laser localizer on a detection log and an odometry "
+            "log; write one pose of O per detection with its status (fix, critical-circle, "
+            "dead-reckoning, rejected). Bad logs exit with code 2 naming file, line and "
+            "column."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.set_defaults(func=_not_yet)
+    p.add_argument("--detections", required=True, metavar="F", help="detection log CSV")
+    p.add_argument("--odometry", required=True, metavar="F", help="odometry log CSV")
+    p.add_argument("--map", required=True, metavar="F", help="reflector map (tricycle-map/1)")
+    p.add_argument(
+        "--initial",
+        required=True,
+        metavar="X,Y,PSI",
+        help="pose of O at the first logged instant [m, m, rad]",
+    )
+    p.add_argument("--robot", metavar="F", default=None, help="robot file (default: embedded)")
+    p.add_argument(
+        "--method",
+        choices=_METHODS,
+        default="hybrid",
+        help="triangulation method, or an EKF fusing each bearing",
+    )
+    p.add_argument(
+        "--no-compensation",
+        action="store_true",
+        help="inconsistent baseline: triangulate the raw bearings of the last sweep",
+    )
+    p.add_argument(
+        "--use-ids",
+        action="store_true",
+        help="use the log's reflector_id column instead of data association",
+    )
+    p.add_argument(
+        "--solver",
+        choices=("triple", "lsq"),
+        default="triple",
+        help="best triple by predicted error, or least squares over all fresh bearings",
+    )
+    p.add_argument(
+        "--hold",
+        choices=("linear", "zoh"),
+        default="linear",
+        help="odometry between samples: linear interpolation or zero-order hold",
+    )
+    p.add_argument("-o", "--output", required=True, metavar="OUT.csv", help="output poses")
+    p.set_defaults(func=handler)
 
 
-def _not_yet(args):
-    print(f"tricycle {args.command}: not implemented yet")
-    return 2
+def _parse_initial(text):
+    from plant.errors import input_error
+
+    parts = text.split(",")
+    try:
+        vals = [float(s) for s in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise input_error("--initial", None, text, "X,Y,PSI: three finite numbers [m, m, rad]")
+    return tuple(vals)
+
+
+def handler(args):
+    """Run ``tricycle localize``; returns the exit code."""
+    import numpy as np
+
+    from plant.errors import input_error
+    from plant.maps import load_map
+    from plant.robot import load_robot
+    from validation.localizer.dynamic import EST_NAMES, LocalizerConfig, localize_sequence
+    from validation.localizer.logs import read_detections, read_odometry, write_poses
+
+    initial = _parse_initial(args.initial)
+    if args.no_compensation and args.method == "ekf":
+        raise input_error("--no-compensation", None, True, "a triangulation --method, not ekf")
+    robot = load_robot(args.robot)
+    rmap = load_map(args.map)
+    det = read_detections(args.detections, rmap.ids if args.use_ids else None)
+    odo = read_odometry(args.odometry)
+    refl = None
+    if args.use_ids:
+        if det.reflector_id is None:
+            raise input_error(args.detections, "reflector_id", None, "a column (--use-ids)")
+        refl = np.array([rmap.ids.index(r) if r else -1 for r in det.reflector_id])
+    cfg = LocalizerConfig(
+        method=args.method, solver=args.solver, compensate=not args.no_compensation
+    )
+    res = localize_sequence(
+        robot, rmap, det.t, det.bearing, odo.t, odo.v, odo.gamma, initial, cfg,
+        det_reflector=refl, interpolate=args.hold == "linear",
+    )  # fmt: skip
+    names = [EST_NAMES[int(s)] for s in res.status]
+    write_poses(args.output, res.t, res.x, res.y, res.psi, res.n_reflectors, names)
+    counts = {n: names.count(n) for n in EST_NAMES.values()}
+    summary = ", ".join(f"{v} {k}" for k, v in counts.items())
+    print(f"tricycle localize: {len(names)} detections ({summary}) -> {args.output}")
+    return 0
