@@ -165,7 +165,7 @@ def _compare(table, robot, th, per_piece):
 
 
 def run(quick: bool) -> dict:
-    n = 150 if quick else 1000
+    n = 100 if quick else 1000
     per_piece = 6 if quick else 8
     robot = default_robot()
     poles = [-1.0, -0.8 + 0.6j, -0.8 - 0.6j]

@@ -641,8 +641,12 @@ def check_table(
                 "s",
                 dmp >= th.delay,
                 vk,
-                f"{w}: with only the pose terms (ε, ξ) delayed the loop tolerates "
-                f"{dmp:.3g} s < {th.delay:g} s of latency",
+                f"{w}: with only the pose terms (ε, ξ) delayed the loop "
+                + (
+                    "is unstable even without delay"
+                    if dmp <= 0
+                    else f"tolerates {dmp:.3g} s < {th.delay:g} s of latency"
+                ),
                 pm_pose_deg=float(met["pm_pose_deg"][k]),
                 wc_pose=float(met["wc_pose"][k]),
             )
@@ -841,8 +845,12 @@ def check_table(
                 "s",
                 dm_w >= th.delay,
                 dm_at,
-                f"{w}: scheduled gains at v = {dm_at:.4g} m/s ({ctx(dm_at)}) tolerate only "
-                f"{dm_w:.3g} s < {th.delay:g} s of pose latency",
+                f"{w}: scheduled gains at v = {dm_at:.4g} m/s ({ctx(dm_at)}) "
+                + (
+                    "are unstable (no pose latency is tolerated)"
+                    if dm_w <= 0
+                    else f"tolerate only {dm_w:.3g} s < {th.delay:g} s of pose latency"
+                ),
             )
         )
     if domain == "time":
