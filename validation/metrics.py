@@ -25,8 +25,8 @@ Definitions
   deviation of ``|e_lat|`` over every control sample of the leg.
 - ``stable``: the transient ended, every sample is finite, the max ``|ε|`` over the last 2 s
   of the leg does not exceed ``max(|ε0|, 50 mm)`` (no limit cycle or slow divergence after
-  the first crossing; every embedded leg ends on a straight), and the harness's conditions hold (path completed, no fail-safe stop, no
-  divergence, no time-out).
+  the first crossing; every embedded leg ends on a straight), and the harness's conditions
+  hold (path completed, no fail-safe stop, no divergence, no time-out).
 - Multi-run distributions: every numeric metric becomes ``{"median", "p95", "max"}`` over runs
   (linear-interpolated percentiles); ``None`` values (never settled) count as +∞, so a
   percentile that reaches them is ``None``. ``stable`` becomes ``True`` only if every run is
