@@ -393,6 +393,7 @@ def check_table(
     source=None,
     allow_wheelbase_mismatch=False,
     samples=16,
+    margins="closed-form",
 ):
     """Check a gain table on every criterion of SPEC §4.4.
 
@@ -412,6 +413,11 @@ def check_table(
         plant's nominal L′); otherwise such a robot raises.
     samples : int
         Sweep points per schedule piece before refinement.
+    margins : {"closed-form", "python-control"}
+        Engine of the per-entry loop margins: the vectorised closed forms of
+        :func:`design.margins.loop_margins`, or python-control's ``stability_margins`` entry by
+        entry (:func:`design.margins.loop_margins_control`; the two agree to 1e-6 in the tests).
+        The schedule's worst-point search always uses the closed forms.
 
     Returns
     -------
@@ -474,6 +480,16 @@ def check_table(
     iv = np.flatnonzero(moving)
     v, a, b, c = speeds[iv], A[iv], B[iv], C[iv]
     met = model.metrics(a, b, c, v) if iv.size else {}
+    if margins not in ("closed-form", "python-control"):
+        raise input_error(None, "margins", margins, "'closed-form' or 'python-control'")
+    if margins == "python-control" and iv.size:
+        from design.margins import loop_margins_control
+
+        pc = [loop_margins_control(pk, tau) for pk in model.coefficients(a, b, c, v)]
+        for key in pc[0]:
+            met[key] = np.array([row[key] for row in pc], dtype=float)
+        met["delay_margin"] = np.where(met["stable"], met["delay_margin"], 0.0)
+        met["delay_margin_pose"] = np.where(met["stable"], met["delay_margin_pose"], 0.0)
     p = model.coefficients(a, b, c, v) if iv.size else np.zeros((0, 4))
     lo_l, hi_l = lp0 * (1 - th.wheelbase_tolerance), lp0 * (1 + th.wheelbase_tolerance)
     if iv.size:
@@ -876,7 +892,9 @@ def check_table(
     )
 
 
-def check_file(path, robot_path=None, thresholds=None, *, allow_wheelbase_mismatch=False):
+def check_file(
+    path, robot_path=None, thresholds=None, *, allow_wheelbase_mismatch=False, margins="closed-form"
+):
     """Load a gain table (and a robot file) and :func:`check_table` it.
 
     Parameters
@@ -887,6 +905,8 @@ def check_file(path, robot_path=None, thresholds=None, *, allow_wheelbase_mismat
         ``tricycle-robot/1`` file; ``None`` = default robot dynamics, table's wheelbase.
     thresholds : Thresholds, optional
     allow_wheelbase_mismatch : bool
+    margins : {"closed-form", "python-control"}
+        As in :func:`check_table`.
 
     Returns
     -------
@@ -908,6 +928,7 @@ def check_file(path, robot_path=None, thresholds=None, *, allow_wheelbase_mismat
         thresholds,
         source=str(path),
         allow_wheelbase_mismatch=allow_wheelbase_mismatch,
+        margins=margins,
     )
 
 
@@ -1056,6 +1077,13 @@ def register(subparsers):
         help="accept a robot whose wheelbase differs from the table's (default: refuse, exit 2)",
     )
     p.add_argument(
+        "--margins",
+        choices=("closed-form", "python-control"),
+        default="closed-form",
+        help="engine of the per-entry loop margins: vectorised closed forms, or python-control "
+        "stability_margins entry by entry (default: closed-form)",
+    )
+    p.add_argument(
         "--format",
         choices=("text", "json"),
         default="text",
@@ -1086,6 +1114,7 @@ def _handler(args):
         args.robot,
         th,
         allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
+        margins=args.margins,
     )
     if args.format == "json":
         sys.stdout.write(dumps_json(report.to_dict()))

@@ -414,3 +414,24 @@ def test_schedule_wheelbase_stability_is_exact_at_the_tolerance_ends():
     nominal = next(r for r in rep.results if r.criterion == "routh" and r.where[0] == "s")
     (n_lo, n_hi) = nominal.detail["unstable_ranges_mps"][0]
     assert ranges[0][0] < n_lo and ranges[0][1] > n_hi
+
+
+@pytest.mark.parametrize(
+    "poles, speeds, delay",
+    [
+        (POLES, SPEEDS, 0.02),
+        (POLES, SPEEDS, 0.6),  # between the whole-loop and the pose-only margins
+        ([-0.3, -0.5, -0.5], [0.1, 1.5], 0.02),
+        ([-3.0, -2.0 + 3.0j, -2.0 - 3.0j], [0.2, 0.6, 1.0], 0.02),
+    ],
+)
+def test_python_control_engine_gives_the_same_report(poles, speeds, delay):
+    t = tune("cruise", "general", None, poles, speeds, 1.0)
+    th = Thresholds(delay=delay)
+    ours = check_table(t, ROBOT, th)
+    ref = check_table(t, ROBOT, th, margins="python-control")
+    assert [r.passed for r in ours.results] == [r.passed for r in ref.results]
+    for r1, r2 in zip(ours.results, ref.results, strict=True):
+        assert r1.criterion == r2.criterion
+        if np.isfinite(r1.value):
+            assert r1.value == pytest.approx(r2.value, rel=1e-6, abs=1e-9), r1.criterion
