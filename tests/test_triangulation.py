@@ -303,6 +303,31 @@ def test_scalar_wrapper_and_chunking_match_batch():
             assert one.x == pytest.approx(big[0][k], abs=1e-9)
 
 
+def test_scalar_path_matches_batch_including_degenerate():
+    """The pure-Python scalar ToTal/hybrid give the batch statuses and poses (noisy random
+    configurations, near-critical ones, aligned, collinear, NaN)."""
+    rng = np.random.default_rng(8)
+    n = 3000
+    refl, p, psi = random_configs(rng, n)
+    b = true_bearings(refl, p, psi) + rng.normal(0.0, 1e-3, (n, 3))
+    refl[0] = [[0, 0], [5, 1], [10, 2]]  # collinear
+    b[1] = [0.4, 0.4, 0.4]  # all coincident
+    b[2, 1] = np.nan
+    heading = psi + rng.normal(0.0, HEADING_SIGMA, n)
+    for m in ("total", "hybrid"):
+        h = heading if m == "hybrid" else None
+        xb, yb, pb, sb = triangulate(m, refl, b, h)
+        for k in range(n):
+            one = triangulate_one(m, refl[k], b[k], None if h is None else heading[k])
+            assert one.status == sb[k], (m, k)
+            if is_fix(sb[k]):
+                scale = max(1.0, np.hypot(xb[k], yb[k]))
+                assert abs(one.x - xb[k]) <= 1e-9 * scale and abs(one.y - yb[k]) <= 1e-9 * scale
+                assert abs(wrap_angle(one.psi - pb[k])) <= 1e-9
+            else:
+                assert math.isnan(one.x)
+
+
 def test_near_critical_circle_claim():
     """With an odometric heading error σ = 0.2° and quantised bearings, along a line through
     the critical circle: relative and ToTal diverge at the circle, absolute and hybrid stay

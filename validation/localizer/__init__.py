@@ -121,7 +121,10 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
 
 
 def triangulate_one(method, reflectors, bearings, heading=None, **options):
-    """One configuration: the scalar convenience wrapper of :func:`triangulate`.
+    """One configuration: the scalar path of :func:`triangulate`.
+
+    ``total`` and ``hybrid`` (outside the critical-circle screen) run in pure Python
+    (:mod:`validation.localizer.scalar`, a few µs); the other cases call the batch path.
 
     Parameters
     ----------
@@ -139,6 +142,14 @@ def triangulate_one(method, reflectors, bearings, heading=None, **options):
     Fix
         ``(x, y, psi, status)`` as Python floats and int.
     """
+    from validation.localizer import scalar
+
+    if method == "total":
+        return Fix(*scalar.total_one(reflectors, bearings))
+    if method == "hybrid" and heading is not None:
+        res = scalar.hybrid_one(reflectors, bearings, heading, **options)
+        if res is not None:
+            return Fix(*res)
     h = None if heading is None else [float(heading)]
     x, y, p, s = triangulate(
         method, np.asarray(reflectors, float)[None], np.asarray(bearings, float)[None], h, **options

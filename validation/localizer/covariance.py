@@ -74,7 +74,7 @@ def bearing_gradients(reflectors, p):
     """
     dx = reflectors[..., 0] - p[:, None, 0]
     dy = reflectors[..., 1] - p[:, None, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
         inv = 1.0 / (dx * dx + dy * dy)
         return dy * inv, -dx * inv
 

@@ -34,6 +34,7 @@ from plant.errors import input_error
 
 __all__ = [
     "ALIGN_TOL",
+    "COLLINEAR_TOL",
     "COT_MAX",
     "FIX_STATUSES",
     "STATUS_ALIGNED",
@@ -76,7 +77,8 @@ FIX_STATUSES = (STATUS_OK, STATUS_ALIGNED, STATUS_CRITICAL)
 COT_MAX = 1e8
 #: |sin α_ij| below which P counts as aligned with reflectors i and j.
 ALIGN_TOL = 1e-7
-_COLLINEAR_TOL = 1e-9  # |cross| / (max side)^2 below which the reflectors are collinear
+#: |cross| / (longest side)² below which three reflectors count as collinear.
+COLLINEAR_TOL = 1e-9
 
 
 def is_fix(status):
@@ -160,7 +162,7 @@ def collinear_rows(reflectors):
     cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     scale = np.maximum(np.maximum((d1 * d1).sum(1), (d2 * d2).sum(1)), (d3 * d3).sum(1))
     with np.errstate(invalid="ignore"):
-        return ~(np.abs(cross) > _COLLINEAR_TOL * scale)
+        return ~(np.abs(cross) > COLLINEAR_TOL * scale)
 
 
 def inconsistent_rows(reflectors, x, y, sin01, sin02):
