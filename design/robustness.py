@@ -45,6 +45,8 @@ __all__ = [
 _GOLD = (np.sqrt(5.0) - 1.0) / 2.0
 _NODES = np.array([0.1, 0.3, 0.5, 0.7, 0.9])  # interior fit nodes: exact for degree <= 4
 _VANDER_INV = np.linalg.inv(np.vander(_NODES, 5))
+_U_NODES = np.array([-1.6, -0.8, 0.0, 0.8, 1.6])  # fixed gains: u = v / |v_entry|, 0 at v = 0
+_U_VANDER_INV = np.linalg.inv(np.vander(_U_NODES, 5))
 
 
 @cache
@@ -161,12 +163,12 @@ class LoopModel:
         return out
 
 
-def _p_polys_in(model, gains_at, x_of_t, lp=None):
+def _p_polys_in(model, gains_at, x_of_t, lp=None, nodes=_NODES, vander_inv=_VANDER_INV):
     """Fit p2, p1, p0 as exact degree-4 polynomials in t from values at interior nodes."""
-    v = x_of_t(_NODES)  # (..., 5)
+    v = x_of_t(nodes)  # (..., 5)
     a, b, c = gains_at(v)
     p = model.coefficients(a, b, 0.0 if c is None else c, v, lp)  # (..., 5, 4)
-    coef = np.einsum("ij,...jk->...ik", _VANDER_INV, p)  # (..., 5 powers, 4)
+    coef = np.einsum("ij,...jk->...ik", vander_inv, p)  # (..., 5 powers, 4)
     # rounding of the fit leaves ~1e-16 where a coefficient is exactly zero (e.g. the gains
     # vanish at v = 0 in the distance domain): clean it so that such roots stay exact
     size = np.max(np.abs(coef), axis=-2, keepdims=True)
@@ -202,19 +204,26 @@ def fixed_gain_intervals(model, a, b, c, v, wheelbase_plant=None):
     bb = np.broadcast_to(np.asarray(b, dtype=float), (m,))[:, None]
     cc = np.broadcast_to(np.asarray(0.0 if c is None else c, dtype=float), (m,))[:, None]
 
-    def x_of_t(t):
-        return scale[:, None] * (4.0 * t - 2.0)  # nodes at −1.6 … +1.6 |v|
+    def x_of_t(u):
+        return scale[:, None] * u  # nodes at −1.6 … +1.6 |v|, one at v = 0
 
     def gains_at(vv):
         return (np.broadcast_to(g, vv.shape) for g in (aa, bb, cc))
 
-    p2, p1, p0 = _p_polys_in(model, lambda vv: tuple(gains_at(vv)), x_of_t, wheelbase_plant)
+    p2, p1, p0 = _p_polys_in(
+        model,
+        lambda vv: tuple(gains_at(vv)),
+        x_of_t,
+        wheelbase_plant,
+        _U_NODES,
+        _U_VANDER_INV,
+    )
     edges, ok = mg.stable_subintervals_batch((p2, p1, p0), model.steer_lag)
     lo, hi = np.full(m, np.nan), np.full(m, np.nan)
     for i in range(m):
         found = []
         for t0, t1 in mg.intervals_of(edges[i], ok[i]):
-            v0, v1 = (scale[i] * (4.0 * t - 2.0) if np.isfinite(t) else t for t in (t0, t1))
+            v0, v1 = (scale[i] * t if np.isfinite(t) else t for t in (t0, t1))
             v0, v1 = (0.0 if abs(x) < 1e-9 * scale[i] else float(x) for x in (v0, v1))
             if v0 < v[i] < v1:
                 found = [(-1.0, v0, v1)]
@@ -300,11 +309,19 @@ def piece_polynomials(model, schedule, pieces):
     Returns
     -------
     tuple of ndarray (m, 5)
-        Coefficients (highest power first) of p2(t), p1(t), p0(t) with v = v_lo + t (v_hi − v_lo).
+        Coefficients (highest power first) of p2(t), p1(t), p0(t) with v = s + t (e − s), where
+        (s, e) = (v_lo, v_hi), or (v_hi, v_lo) for a piece that ends at v = 0, so that t = 0 is
+        always the zero-speed end (roots there stay exact).
     """
-    v0 = np.array([p[0] for p in pieces])[:, None]
-    v1 = np.array([p[1] for p in pieces])[:, None]
-    return _p_polys_in(model, schedule, lambda t: v0 + t * (v1 - v0))
+    s, e = _oriented(pieces)
+    return _p_polys_in(model, schedule, lambda t: s[:, None] + t * (e - s)[:, None])
+
+
+def _oriented(pieces):
+    v0 = np.array([p[0] for p in pieces], dtype=float)
+    v1 = np.array([p[1] for p in pieces], dtype=float)
+    at_zero = v1 == 0.0
+    return np.where(at_zero, v1, v0), np.where(at_zero, v0, v1)
 
 
 def schedule_unstable_ranges(model, schedule, pieces):
@@ -322,11 +339,12 @@ def schedule_unstable_ranges(model, schedule, pieces):
     edges, ok = mg.stable_subintervals_batch((p2, p1, p0), model.steer_lag, 0.0, 1.0)
     bad_sub = ~ok & (edges[:, 1:] > edges[:, :-1])
     bad = []
+    s, e = _oriented(pieces)
     for i in np.flatnonzero(bad_sub.any(axis=1)):
-        v0, v1 = pieces[i][0], pieces[i][1]
         for j in np.flatnonzero(bad_sub[i]):
             t0, t1 = edges[i, j], edges[i, j + 1]
-            bad.append((v0 + t0 * (v1 - v0), v0 + t1 * (v1 - v0)))
+            x0, x1 = s[i] + t0 * (e[i] - s[i]), s[i] + t1 * (e[i] - s[i])
+            bad.append((float(min(x0, x1)), float(max(x0, x1))))
     return merge_ranges(bad)
 
 
@@ -381,11 +399,7 @@ def sweep_grid(pieces, samples=16, t_min=1e-3):
         ``t`` (m, samples) fractions from the piece's start, ``v`` (m, samples) speeds [m/s],
         ``start``, ``end`` (m,) the piece's ends oriented so that t = 0 is at zero speed, if any.
     """
-    v0 = np.array([p[0] for p in pieces], dtype=float)
-    v1 = np.array([p[1] for p in pieces], dtype=float)
-    at_zero = v1 == 0.0
-    start = np.where(at_zero, v1, v0)
-    end = np.where(at_zero, v0, v1)
+    start, end = _oriented(pieces)
     lo_t = np.where(start == 0.0, t_min, 0.0)
     t = np.linspace(0.0, 1.0, samples)
     tt = lo_t[:, None] + t[None, :] * (1.0 - lo_t[:, None])

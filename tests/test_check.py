@@ -435,3 +435,26 @@ def test_python_control_engine_gives_the_same_report(poles, speeds, delay):
         assert r1.criterion == r2.criterion
         if np.isfinite(r1.value):
             assert r1.value == pytest.approx(r2.value, rel=1e-6, abs=1e-9), r1.criterion
+
+
+def test_distance_domain_manoeuvre_with_standstill_entry():
+    # Gains vanish at v = 0 (distance domain): the Routh boundaries at standstill must stay
+    # exact in both directions (no spurious unstable sliver next to v = 0).
+    poles = [-2.0, -1.6 + 1.2j, -1.6 - 1.2j]
+    t = tune("manoeuvre", "general", None, poles, [-0.5, -0.25, 0.0, 0.25, 0.5], 1.0, "distance")
+    rep = check_table(t, ROBOT)
+    assert rep.passed, rep.to_text(verbose=False)
+    for r in rep.results:
+        if r.criterion in ("routh", "wheelbase_routh") and r.where.startswith("schedule"):
+            assert r.detail["unstable_ranges_mps"] == []
+    # independent: numpy roots of the lagged quartic at scheduled gains, close to and far from 0
+    tau = ROBOT.steer_lag
+    v = np.concatenate([-np.geomspace(1e-7, 0.55, 300), np.geomspace(1e-7, 0.55, 300)])
+    a, b, c = t.schedule(v)
+    worst = max(
+        np.roots([tau, 1.0, c[i], b[i] * v[i], a[i] * v[i] ** 2]).real.max() for i in range(v.size)
+    )
+    assert worst < 0
+    # decay per metre tends to a positive limit at standstill instead of 0
+    dec = next(r for r in rep.results if r.criterion == "decay" and r.where == "schedule reverse")
+    assert dec.value > 1.0
