@@ -696,7 +696,8 @@ def check_table(
         span = f"{min(pc[0] for pc in pieces):.3g}…{max(pc[1] for pc in pieces):.3g} m/s"
 
         def ctx(speed, pieces=pieces):
-            for v0, v1, kind in pieces:
+            rank = {"between entries": 0, "beyond": 1, "toward zero": 2}
+            for v0, v1, kind in sorted(pieces, key=lambda item: rank[item[2]]):
                 if min(v0, v1) <= speed <= max(v0, v1):
                     if kind == "between entries":
                         return f"between entries {v0:.3g} and {v1:.3g} m/s"
