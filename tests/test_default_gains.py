@@ -22,13 +22,11 @@ overshoots: time-domain −1.2, −0.96 ± 0.72j gave 79 mm / 54 mm max errors o
 
 ``gains_manoeuvre.json`` — general law (11), guide O, distance domain, poles −2.5 and
 −2 ± 1.5j 1/m (ζ = 0.8, μ_n = 2.5 1/m: 2 % settling in ≈ 1.6 m of the 4.5 m dock), speeds
-±0.05, ±0.1 … ±0.5 m/s. Distance domain because manoeuvres stop and reverse: gains ∝ |v|
-fade towards standstill instead of a ∝ 1/v² exploding, and the docking geometry (settling
-distance) is the same at every speed. With exact pose feedback ``reverse-docking`` ends
-0.3 mm / 0.001° off. There is no v = 0 entry only because ``tricycle check`` currently flags
-the reverse schedule piece that ends exactly at v = 0 (unstable for −2.5e-6 < v < 0, a
-boundary artefact: the forward piece starting at 0 passes); below 0.05 m/s the 0.05 m/s gains
-are held (a = 0.78, b = ±0.81, c = 0.33).
+−0.5 … 0.5 m/s in 0.1 m/s steps including v = 0. Distance domain because manoeuvres stop and
+reverse: the gains are ∝ |v| (b ∝ v) and vanish at standstill, so the law holds the steering
+at a stop instead of a ∝ 1/v² exploding, the schedule is exact between entries (linear in v),
+and the docking geometry (settling distance) is the same at every speed. With exact pose
+feedback ``reverse-docking`` ends 0.3 mm / 0.001° off the bay axis.
 """
 
 import json
@@ -55,7 +53,7 @@ COMMANDS = {
     ),
     "gains_manoeuvre.json": (
         "tune --mode manoeuvre --law general --variant 11 --poles=-2.5,-2+1.5j,-2-1.5j "
-        "--speeds=-0.5,-0.4,-0.3,-0.2,-0.1,-0.05,0.05,0.1,0.2,0.3,0.4,0.5 --domain distance"
+        "--speeds=-0.5:0.5:0.1 --domain distance"
     ),
 }
 
