@@ -171,3 +171,22 @@ def test_runs_are_vectorised_and_common_random_numbers_reproduce():
     )
     np.testing.assert_array_equal(a.x, b.x)
     assert not np.allclose(a.x[0], a.x[1])  # two different randomised runs
+
+
+def test_fast_truth_projection_equals_plant_projection():
+    sc = named_scenario("lab-tour")
+    (path,) = build_paths(sc, ROBOT)
+    rng = np.random.default_rng(5)
+    s_true = rng.uniform(0.0, path.length, 400)
+    px, py = path.point(s_true)
+    th = path.heading(s_true)
+    off = rng.uniform(-0.2, 0.2, 400)
+    x, y = px - off * np.sin(th), py + off * np.cos(th)
+    psi = th + rng.normal(0, 0.1, 400)
+    hint = np.clip(s_true + rng.normal(0, 0.01, 400), 0, path.length)
+    got = CL._project_near(path, x, y, hint, psi)
+    ref = path.project(x, y, s_hint=hint, psi=psi)
+    np.testing.assert_allclose(got.s, ref.s, atol=1e-9)
+    np.testing.assert_allclose(got.lateral, ref.lateral, atol=1e-9)
+    np.testing.assert_allclose(got.xi, ref.xi, atol=1e-9)
+    np.testing.assert_allclose(got.lateral, off, atol=1e-6)  # the offsets put there

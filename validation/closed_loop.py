@@ -168,7 +168,13 @@ class ClosedLoopResult:
         return self.x.shape[0]
 
     def truth(self, k):
-        """Ground-truth error signals of leg ``k`` (:class:`LegTruth`)."""
+        """Ground-truth error signals of leg ``k`` (:class:`LegTruth`, cached)."""
+        cache = self.__dict__.setdefault("_truth_cache", {})
+        if k not in cache:
+            cache[k] = self._truth(k)
+        return cache[k]
+
+    def _truth(self, k):
         leg = self.scenario.legs[k]
         path = self.paths[k]
         L = self.robot.wheelbase
@@ -185,11 +191,8 @@ class ClosedLoopResult:
         if flat.any():
             hint = self.ctrl_s.reshape(-1)[flat]
             hint = np.where(np.isfinite(hint), hint, 0.0)
-            proj = path.project(
-                gx.reshape(-1)[flat],
-                gy.reshape(-1)[flat],
-                s_hint=hint,
-                psi=self.psi.reshape(-1)[flat],
+            proj = _project_near(
+                path, gx.reshape(-1)[flat], gy.reshape(-1)[flat], hint, self.psi.reshape(-1)[flat]
             )
             kappa = np.clip(proj.kappa, -0.999 / max(off, 1e-9), 0.999 / max(off, 1e-9))
             from design.curvature import arc_reference
@@ -256,6 +259,44 @@ class ClosedLoopResult:
                 vals.append(r)
             per_leg[leg.name] = vals
         return runs, per_leg
+
+
+def _project_near(path, x, y, s0, psi):
+    """Projection of points known to lie near arc length ``s0`` (the controller's own
+    projection of its estimate, within millimetres of the truth): Newton iterations on
+    (P(s) − X)·T(s) = 0 started at ``s0``, with :meth:`plant.paths.Path.project` (windowed
+    search) as the fallback wherever they do not converge. Same result as ``path.project``,
+    without its 51-candidate search on every sample."""
+    from plant.angles import wrap_angle
+    from plant.paths import Projection
+
+    s = np.clip(np.asarray(s0, float), 0.0, path.length)
+    for _ in range(4):
+        qx, qy = path.point(s)
+        th = path.heading(s)
+        kap = path.curvature(s)
+        c, sn = np.cos(th), np.sin(th)
+        dx, dy = x - qx, y - qy
+        g = dx * c + dy * sn
+        gp = 1.0 - kap * (-dx * sn + dy * c)
+        s = np.clip(s + g / np.where(gp > 0.2, gp, 0.2), 0.0, path.length)
+    qx, qy = path.point(s)
+    th = path.heading(s)
+    kap = path.curvature(s)
+    resid = (x - qx) * np.cos(th) + (y - qy) * np.sin(th)
+    interior = (s > 0.0) & (s < path.length)
+    bad = interior & ~(np.abs(resid) < 1e-9)
+    lat = np.cos(th) * (y - qy) - np.sin(th) * (x - qx)
+    if path.reverse:
+        theta_p, kappa, lat = wrap_angle(th + np.pi), -kap, -lat
+    else:
+        theta_p, kappa = th, kap
+    out = Projection(s, qx, qy, th, kap, theta_p, kappa, lat, wrap_angle(psi - theta_p))
+    if np.any(bad):
+        fb = path.project(x[bad], y[bad], s_hint=s0[bad], psi=psi[bad])
+        for name in ("s", "x", "y", "heading", "curvature", "theta_p", "kappa", "lateral", "xi"):
+            getattr(out, name)[bad] = getattr(fb, name)
+    return out
 
 
 def run_rng(seed, batch=0):
