@@ -9,7 +9,9 @@ general law), and a first-order steering-servo lag τ:
 - closed-loop poles, minimum damping ratio and minimum decay rate (1/s, or 1/m with s = |v| μ);
 - the exactly (zero-order-hold) discretised loop at a control period T: eigenvalues, and the
   damping and decay seen through s = ln(z) / T;
-- the loop broken at the steering-rate input, K(s)G(s) = (p2 s² + p1 s + p0) / (s³ (τ s + 1)):
+- the loop broken at the steering-rate input, K(s)G(s) = (p2 s² + p1 s + p0) / (s³ (τ s + 1))
+  — general law (c s² + (b v/L′) s + a v²/L′) / s³, simple law
+  ((b + v/L) s² + (aL + b)(v/L′) s + a v²/L′) / s³ (its γ feedback carries the v/L term) —
   gain-reduction margin (closed form), phase margin, gain crossover, delay margin
   min PM / ω_c; and the loop with only the pose-derived terms (ε, ξ) delayed,
   (p1 s + p0) / (s² (τ s² + s + p2)), with its own delay margin;

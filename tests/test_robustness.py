@@ -184,3 +184,15 @@ def test_minimise_on_interval_matches_brute_force():
         x = np.linspace(lo[i], hi[i], 100001)
         assert best[i] == pytest.approx(f(x).min(), abs=1e-8)
         assert xb[i] == pytest.approx(x[np.argmin(f(x))], abs=1e-4)
+
+
+@pytest.mark.parametrize("variant", ["20", "21", "22"])
+def test_simple_law_loop_by_hand(variant):
+    # Hand derivation (SPEC §4.2 laws linearised in (ε_O, ξ, γ), plant with L′): K = (a, aL + b,
+    # b + v/L), so K(s)G(s) = ((b + v/L) s² + (aL + b) v/L′ s + a v²/L′) / s³, and with L′ = L
+    # the cubic factors as (s² + b s + a v)(s + v/L) (SPEC (23), (24)).
+    a, b, v, L, lp = 0.7, 1.3, 0.6, 1.1, 1.05
+    p = rb.coefficient_function(variant)(a, b, None, v, L, lp)
+    assert np.allclose(p, [1.0, b + v / L, (a * L + b) * v / lp, a * v**2 / lp])
+    p_nom = rb.coefficient_function(variant)(a, b, None, v, L, L)
+    assert np.allclose(p_nom, np.polymul([1, b, a * v], [1, v / L]))
