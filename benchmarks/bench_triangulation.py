@@ -4,8 +4,8 @@ Side by side in one process, on the same 10⁶ configurations (``--quick``: 10�
 and head centre uniform in a 40 m × 40 m square, heading uniform, bearings quantised to the
 65535-count encoder (+Δ/2), odometric heading with a 0.2° error. Measured: configurations per
 second of ``absolute`` (both δ recipes), ``relative``, ``total`` and ``hybrid`` through the
-public batch API (best of a few repeats); PyGeodesy's ``pierlot`` called per configuration
-on a sample; the single-pose latency of :func:`validation.localizer.triangulate_one`.
+public batch API (best of five interleaved repeats); PyGeodesy's ``pierlot`` called per
+configuration on a sample; the single-pose latency of :func:`validation.localizer.triangulate_one`.
 ``ratio`` = hybrid / ToTal throughput (target ≥ 0.8). Also: absolute / ToTal slowdown (target
 ≤ 2.5×; the published C benchmark has the paper's method 3.98× slower than ToTal) and hybrid
 vs PyGeodesy (target ≥ 1000×).
@@ -32,46 +32,36 @@ def _configs(n, seed=0):
     return refl, bearings, heading, p
 
 
-def _best(func, repeats):
-    best = math.inf
-    out = None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = func()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def run(quick=False):
     """Measure the triangulation methods; returns the figures (see the module docstring)."""
     from pygeodesy import Vector3d
     from pygeodesy.resections import ResectionError, pierlot
 
     n = 100_000 if quick else 1_000_000
-    repeats = 3
+    repeats = 5
     refl, bearings, heading, p = _configs(n)
     triangulate("hybrid", refl[:1000], bearings[:1000], heading[:1000])  # warm-up
     res = {"configurations": n}
-    times = {}
-    errors = {}
-    for name, kwargs in (
-        ("total", {}),
-        ("relative", {}),
-        ("absolute", {}),
-        ("absolute_area", {"delta_method": "area"}),
-        ("hybrid", {}),
-    ):
-        method = "absolute" if name == "absolute_area" else name
-        h = heading if method in ("absolute", "hybrid") else None
-        dt, out = _best(
-            lambda m=method, h=h, kw=kwargs: triangulate(m, refl, bearings, h, **kw), repeats
-        )
-        times[name] = dt
-        res[f"{name}_per_s"] = n / dt
-        x, y, _, s = out
-        e = np.hypot(x - p[:, 0], y - p[:, 1])
-        errors[name] = float(np.nanmedian(e))
-        res[f"{name}_median_error_m"] = errors[name]
+    variants = {
+        "total": ("total", {}),
+        "relative": ("relative", {}),
+        "absolute": ("absolute", {}),
+        "absolute_area": ("absolute", {"delta_method": "area"}),
+        "hybrid": ("hybrid", {}),
+    }
+    times = dict.fromkeys(variants, math.inf)
+    outs = {}
+    # interleaved repeats: on a shared machine a load change hits every method alike
+    for _ in range(repeats):
+        for name, (method, kwargs) in variants.items():
+            h = heading if method in ("absolute", "hybrid") else None
+            t0 = time.perf_counter()
+            outs[name] = triangulate(method, refl, bearings, h, **kwargs)
+            times[name] = min(times[name], time.perf_counter() - t0)
+    for name in variants:
+        res[f"{name}_per_s"] = n / times[name]
+        x, y, _, s = outs[name]
+        res[f"{name}_median_error_m"] = float(np.nanmedian(np.hypot(x - p[:, 0], y - p[:, 1])))
         res[f"{name}_fix_fraction"] = float(np.mean(s <= 2))
     # PyGeodesy, one call per configuration, on a sample
     m = 500 if quick else 3000

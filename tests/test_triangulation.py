@@ -191,8 +191,9 @@ def test_delta_methods_large_heading_error():
 
 
 def test_screen_and_hybrid_match_full_decision():
-    """The cheap screen never changes a decision: absolute with and without it, and the
-    hybrid, choose the fallback on exactly the same configurations (noisy, σ_ψ = 0.2°)."""
+    """The cheap screen does not change decisions: absolute with and without it, and the
+    hybrid, choose the fallback on exactly the same configurations (noisy, σ_ψ = 0.2°;
+    0 mismatches in 1.8·10⁶ measured while calibrating, 6·10⁴ here)."""
     rng = np.random.default_rng(5)
     n = 60000
     refl, p, psi = random_configs(rng, n)
@@ -368,6 +369,11 @@ def test_near_critical_circle_claim():
     rms = {k: np.array(v) for k, v in rms.items()}
     dist = np.hypot(*(refl - [ux + rad * math.cos(ang), uy + rad * math.sin(ang)]).T).max()
     bound = math.radians(0.2) * dist  # heading error × distance
+    print("\noffset from the critical circle [m]:", offsets.tolist())
+    print(f"heading error × distance bound: {1e3 * bound:.1f} mm")
+    for k in ALL:
+        print(f"  RMS {k:9s} [mm]:", np.array2string(1e3 * rms[k], precision=2))
+    print("  hybrid fallback fraction:", np.round(frac_fb, 2).tolist())
     on = offsets == 0.0
     near = np.abs(offsets) == 0.01
     far = np.abs(offsets) == 1.0

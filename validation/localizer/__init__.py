@@ -6,6 +6,17 @@ paper's absolute-angle method), ``"relative"`` (intersection of arcs), ``"total"
 Pierlot & Van Droogenbroeck 2014) and ``"hybrid"`` (ToTal off the critical-circle band, the
 absolute-angle method with the odometric heading inside it; the default). Statuses are
 defined in :mod:`validation.localizer.geometry`.
+
+Modules: :mod:`~validation.localizer.geometry` (statuses, shared kernels),
+:mod:`~validation.localizer.absolute`, :mod:`~validation.localizer.relative`,
+:mod:`~validation.localizer.total`, :mod:`~validation.localizer.hybrid` (one method each),
+:mod:`~validation.localizer.scalar` (pure-Python single-pose path),
+:mod:`~validation.localizer.covariance` (linearised accuracy floor, best triple),
+:mod:`~validation.localizer.dynamic` (the vectorised dynamic localizer of N runs: consistent
+triangulation, association, health, least squares, inconsistent baseline; its docstring
+documents the ``reset / set_odometry / propagate / update / process / estimate`` API),
+:mod:`~validation.localizer.ekf` (EKF variant), :mod:`~validation.localizer.logs` (CSV logs),
+:mod:`~validation.localizer.cli` (``tricycle localize``).
 """
 
 from collections import namedtuple

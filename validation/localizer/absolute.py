@@ -31,7 +31,9 @@ undetermined. The method then keeps ψ̂ (δ = 0) and averages the error-triangl
 the weights (7), status ``STATUS_CRITICAL``. "Near" is decided by predicted error
 (:func:`validation.localizer.covariance.prefer_fallback`): the fallback is taken where its
 predicted DRMS with an odometric heading error ``sigma_heading`` is below that of an exact
-fix with bearing noise ``sigma_bearing``. A cheap screen (|C_a − C_b| against the circle
+fix with bearing noise ``sigma_bearing``, evaluated both at the odometric-heading point and
+at the exact fix (on the critical circle the exact fix errs along the circle, so both points
+are in the band; far from it a badly wrong ψ̂ can throw the first point into the band). A cheap screen (|C_a − C_b| against the circle
 radius) limits that covariance evaluation to the configurations that can be in the band.
 """
 
@@ -159,7 +161,10 @@ def absolute(
             x0, y0 = sub.corrected_position(np.ones(sub.n), np.zeros(sub.n))
             sh = np.asarray(sigma_heading, dtype=float)
             sh = sh[cand] if sh.ndim else sh
+            # both at the odometric-heading point and at the exact fix: when the
+            # odometric heading is far off (a large error triangle) the former alone misleads
             use = prefer_fallback(r[cand], np.stack([x0, y0], -1), sigma_bearing, sh)
+            use &= prefer_fallback(r[cand], np.stack([px[cand], py[cand]], -1), sigma_bearing, sh)
             fb[cand] = use
             px[fb] = x0[use]
             py[fb] = y0[use]
