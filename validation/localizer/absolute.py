@@ -33,8 +33,9 @@ the weights (7), status ``STATUS_CRITICAL``. "Near" is decided by predicted erro
 predicted DRMS with an odometric heading error ``sigma_heading`` is below that of an exact
 fix with bearing noise ``sigma_bearing``, evaluated both at the odometric-heading point and
 at the exact fix (on the critical circle the exact fix errs along the circle, so both points
-are in the band; far from it a badly wrong ψ̂ can throw the first point into the band). A cheap screen (|C_a − C_b| against the circle
-radius) limits that covariance evaluation to the configurations that can be in the band.
+are in the band; far from it a badly wrong ψ̂ can throw the first point into the band). A
+cheap screen (:func:`critical_screen`) limits that covariance evaluation to the
+configurations that can be in the band.
 """
 
 import numpy as np
