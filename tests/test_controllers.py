@@ -339,3 +339,12 @@ def test_general_law_path_references_track_a_clothoid_at_low_speed():
     # the steady-arc references are not the reference on a clothoid: at 0.2 m/s the quasi-
     # static offset is ≈ L (c − b + aL)/a · L κ' (≈ 0.1 m here), far beyond the exact one
     assert worst["arc"] > 0.03
+
+
+def test_distance_domain_law_holds_the_steering_at_standstill():
+    table = tune("manoeuvre", "general", "11", GEN_POLES, [-0.5, 0.0, 0.5], ROBOT, "distance")
+    for rev in (False, True):
+        ctrl = make_controller("law", _straight(rev), ROBOT, gains=table)
+        out = ctrl.command(0.0, np.array([12.0]), np.array([0.1]), np.array([0.05]),
+                           np.array([0.2]), np.zeros(1))  # fmt: skip
+        assert abs(out.u_cmd[0]) < 1e-9  # SPEC §4.1: every gain vanishes at v = 0
