@@ -384,6 +384,18 @@ def test_near_critical_circle_claim():
         assert rms[k][near].min() > 1.5 * rms["hybrid"][near].max()  # worse 1 cm away
         assert rms[k][far].max() < 0.1 * bound  # exact, a few mm, 1 m from it
         np.testing.assert_allclose(rms[k][far], rms["hybrid"][far], rtol=1e-6)
+    # ToTal's reliability figure 1/|D| peaks at the circle
+    from validation.localizer.total import reliability
+
+    pts = np.array(
+        [[ux + (rad + o) * math.cos(ang), uy + (rad + o) * math.sin(ang)] for o in offsets]
+    )
+    rel = reliability(
+        np.tile(refl, (len(offsets), 1, 1)),
+        true_bearings(np.tile(refl, (len(offsets), 1, 1)), pts, np.zeros(len(offsets))),
+    )
+    assert np.argmax(rel) == np.flatnonzero(offsets == 0.0)[0]
+    assert rel[offsets == 0.0][0] > 1e6 * rel[far].max()
     # the band: hybrid falls back at the circle, never 1 m away from it
     frac_fb = np.array(frac_fb)
     assert frac_fb[offsets == 0.0][0] > 0.9

@@ -263,6 +263,10 @@ class DynamicLocalizer:
         self.n = int(n)
         self.config = LocalizerConfig() if config is None else config
         cfg = self.config
+        if cfg.method == "ekf" and type(self) is DynamicLocalizer:
+            raise input_error(
+                "DynamicLocalizer", "method", "ekf", "a triangulation method (use make_localizer)"
+            )
         self.delta = robot.encoder_resolution
         self.max_age = cfg.max_age if cfg.max_age is not None else 1.05 / robot.laser_rate
         if cfg.sigma_bearing is None:

@@ -26,7 +26,7 @@ from validation.localizer.geometry import (
     inconsistent_rows,
 )
 
-__all__ = ["SINGULAR_TOL", "total", "total_core"]
+__all__ = ["SINGULAR_TOL", "reliability", "total", "total_core"]
 
 #: |D| / (|R₁ − R₂|² + |R₃ − R₂|²) below which ToTal reports ``STATUS_SINGULAR`` (on the
 #: critical circle to about 1e-5 of the reflector spacing).
@@ -137,3 +137,22 @@ def _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned=None):
     status[collinear_rows(r)] = STATUS_COLLINEAR
     status[bad] = STATUS_INVALID
     return finalize(x, y, psi, status)
+
+
+@np.errstate(all="ignore")
+def reliability(reflectors, bearings):
+    """ToTal's reliability figure 1/|D| [1/m²] (large near the critical circle, inf on it).
+
+    Parameters
+    ----------
+    reflectors : array_like, shape (N, 3, 2)
+        Reflector positions [m].
+    bearings : array_like, shape (N, 3)
+        Bearings [rad].
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    r, b, _, _ = check_inputs(reflectors, bearings)
+    return 1.0 / np.abs(total_core(r, b)[3])
