@@ -6,7 +6,8 @@ the cheapest exact method (measured in ``benchmarks/bench_triangulation.py``). A
 built from ToTal's own intermediates — the side of the triangle of centres opposite the pair
 with the largest |cot α| (half the modified-centre side of ToTal), the second-smallest |sin α|
 and an upper bound of the largest reflector distance from ToTal's P — flags the
-configurations that may lie in the critical-circle band; only those are re-solved with
+configurations that may lie in the critical-circle band; of those, the ones where the
+fallback is also predicted better at ToTal's own fix are re-solved with
 :func:`validation.localizer.absolute.absolute`,
 whose decision by predicted error (:func:`validation.localizer.covariance.prefer_fallback`)
 picks either the exact fix or the odometric-heading fallback (``STATUS_CRITICAL``). Off the
@@ -17,7 +18,7 @@ close to ToTal's cost.
 import numpy as np
 
 from validation.localizer.absolute import SCREEN_FACTOR, absolute
-from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA
+from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA, prefer_fallback
 from validation.localizer.geometry import ALIGN_TOL, check_inputs
 from validation.localizer.total import SINGULAR_TOL, _status_and_finish, total_core
 
@@ -76,6 +77,14 @@ def hybrid(
     singular = np.zeros(r.shape[0], dtype=bool)
     x, y, psi, status = _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
     sh = np.asarray(sigma_heading, dtype=float)
+    if cand.any():
+        # the band needs the fallback preferred at the exact fix too (absolute's rule): test
+        # that first at ToTal's fix (NaN where ToTal failed: kept), re-solve only the rest
+        ic = np.flatnonzero(cand)
+        keep = prefer_fallback(
+            r[ic], np.stack([x[ic], y[ic]], -1), sigma_bearing, sh[ic] if sh.ndim else sh
+        )
+        cand[ic[~keep]] = False
     if cand.any():
         xa, ya, pa, sa = absolute(
             r[cand],
