@@ -190,3 +190,19 @@ def test_fast_truth_projection_equals_plant_projection():
     np.testing.assert_allclose(got.lateral, ref.lateral, atol=1e-9)
     np.testing.assert_allclose(got.xi, ref.xi, atol=1e-9)
     np.testing.assert_allclose(got.lateral, off, atol=1e-6)  # the offsets put there
+
+
+def test_continuous_loop_small_offset_matches_closed_form():
+    # straight line, law (20) exact: ε'' + b ε' + a v ε = 0 for small ε (poles -σ ± jω)
+    sigma, omega, v = 0.8, 0.6, 0.5
+    table = tune(
+        "cruise", "simple", "20", [complex(-sigma, omega), complex(-sigma, -omega)], SPEEDS, 1.0
+    )
+    sc = _line_scenario(v, 0.0, length=20.0)
+    (path,) = build_paths(sc, ROBOT)
+    e0 = 1e-4
+    t, q = CL.continuous_closed_loop(table, path, v, [e0, 0.0, 0.0, 0.0], 8.0, dt=0.01)
+    # ξ_r(0) = 0 -> ε'(0) = 0
+    closed = e0 * np.exp(-sigma * t) * (np.cos(omega * t) + sigma / omega * np.sin(omega * t))
+    np.testing.assert_allclose(q[:, 0], closed, atol=1e-9)
+    assert q[-1, 3] == pytest.approx(v * 8.0, rel=1e-6)  # s advances at v (ξ ≈ 0)

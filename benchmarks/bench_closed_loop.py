@@ -1,0 +1,184 @@
+"""Benchmark ``closed_loop``: the localizer-in-the-loop harness and the continuous-time loop.
+
+Three measurements, side by side in this process:
+
+1. one ``paper-track`` run (our law, default gains, SPEC §9 errors, dynamic localizer in the
+   loop): seconds of simulated time per wall second;
+2. the same path's continuous-time closed loop (law (20) evaluated continuously, exact pose
+   feedback, no localizer, no sampling, in Frenet coordinates from ``design.curvature``)
+   integrated by our code (:class:`validation.closed_loop.ContinuousLoop`: fixed-step RK4
+   compiled as one CasADi ``mapaccum``, built once like python-control's ``nlsys``; its build
+   time is reported too) and by python-control (``nlsys`` +
+   ``input_output_response``, RK45) with the loosest tolerance of a ladder whose ε(t) agrees
+   with ours within 1e-6 m; symmetrically, our RK4 step is the largest of a ladder whose
+   ε(t) stays within 1e-7 m of a 1 ms RK4 solution. Both right-hand sides are lambdified
+   from the same sympy expressions and built outside the timed region; ``ratio`` =
+   python-control time / ours (``ratio_including_build`` adds our CasADi build time);
+3. a ``paper-track`` Monte Carlo campaign on 2 local worker processes (1,000 runs; 100 in
+   quick mode): runs per second.
+"""
+
+import math
+import time
+
+import numpy as np
+
+_STEPS = (0.08, 0.05, 0.04, 0.025, 0.02, 0.01)  # RK4 steps tried, largest first [s]
+_LADDER = ((1e-6, 1e-9), (1e-7, 1e-10), (1e-8, 1e-11), (1e-9, 1e-12), (1e-10, 1e-12))
+
+
+def _paper_inputs():
+    from validation import campaign as C
+    from validation.scenarios import build_paths
+
+    inputs = C.load_inputs(C.CampaignSpec(scenario="paper-track"))
+    (path,) = build_paths(inputs["scenario"], inputs["robot"])
+    return inputs, path
+
+
+def _one_run(inputs):
+    from validation.closed_loop import run_rng, simulate
+
+    t0 = time.perf_counter()
+    res = simulate(
+        inputs["scenario"],
+        inputs["robot"],
+        inputs["gains"],
+        "law",
+        n=1,
+        rng=run_rng(0, 0),
+        reflector_map=inputs["map"],
+        errors=inputs["errors"],
+    )
+    wall = time.perf_counter() - t0
+    m = res.metrics()[0][0]
+    return {
+        "simulated_s": float(res.t[-1]),
+        "wall_s": wall,
+        "sim_s_per_wall_s": float(res.t[-1]) / wall,
+        "max_lateral_error_after_transient_mm": 1e3 * m["max_lateral_error_after_transient_m"],
+    }
+
+
+def _continuous(inputs, path, repeats):
+    import control as ct
+
+    from validation.closed_loop import ContinuousLoop, frenet_closed_loop
+
+    table = inputs["gains"]["cruise"]
+    speed = 0.2
+    g = math.asin(inputs["robot"].wheelbase / 1.24)
+    q0 = [0.11, -g, g, 0.0]  # 110 mm offset, on the arc's steady reference
+    t_end = 24.0
+    rhs_ca = frenet_closed_loop(table, path, speed, backend="casadi")
+    rhs_py = frenet_closed_loop(table, path, speed, backend="math")
+    ref_loop = ContinuousLoop(table, path, speed, t_end, dt=1e-3, rhs=rhs_ca)
+    ref = ref_loop.run(q0)
+    # our step: the largest of a ladder whose ε(t) is within 1e-7 m of a 1 ms RK4 solution
+    for dt in _STEPS:
+        t0 = time.perf_counter()
+        loop = ContinuousLoop(table, path, speed, t_end, dt=dt, rhs=rhs_ca)
+        build = time.perf_counter() - t0
+        q = loop.run(q0)
+        self_err = float(np.max(np.abs(q[:, 0] - ref[:: round(dt / 1e-3), 0])))
+        if self_err <= 1e-7:
+            break
+    t = loop.t
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        q = loop.run(q0)
+        best = min(best, time.perf_counter() - t0)
+
+    sys = ct.nlsys(
+        lambda _t, x, _u, _p: rhs_py(x[0], x[1], x[2], x[3]),
+        None,
+        states=4,
+        inputs=0,
+        outputs=4,
+        name="frenet_closed_loop",
+    )
+    chosen = None
+    for rtol, atol in _LADDER:
+        t0 = time.perf_counter()
+        resp = ct.input_output_response(
+            sys,
+            t,
+            0.0,
+            q0,
+            solve_ivp_method="RK45",
+            solve_ivp_kwargs={"rtol": rtol, "atol": atol},
+        )
+        pc = time.perf_counter() - t0
+        diff = float(np.max(np.abs(resp.states[0] - q[:, 0])))
+        if diff <= 1e-6:
+            chosen = (rtol, atol, pc, diff)
+            break
+    if chosen is None:
+        return {"ours_s": best, "agreement": "python-control never within 1e-6 m"}
+    rtol, atol, pc, diff = chosen
+    pcs = [pc]
+    for _ in range(repeats - 1):
+        t0 = time.perf_counter()
+        ct.input_output_response(
+            sys, t, 0.0, q0, solve_ivp_method="RK45",
+            solve_ivp_kwargs={"rtol": rtol, "atol": atol},
+        )  # fmt: skip
+        pcs.append(time.perf_counter() - t0)
+    return {
+        "ours_s": best,
+        "ours_build_s": build,
+        "python_control_s": min(pcs),
+        "python_control_rtol": rtol,
+        "max_abs_eps_difference_m": diff,
+        "ours_vs_1ms_rk4_m": self_err,
+        "rk4_step_s": dt,
+        "ratio": min(pcs) / best,
+        "ratio_including_build": min(pcs) / (best + build),
+    }
+
+
+def _campaign(runs):
+    import tempfile
+
+    from validation import campaign as C
+
+    spec = C.CampaignSpec(scenario="paper-track", runs=runs, seed=1, batch_size=runs // 2)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = C.run_campaign(spec, tmp, workers=2, progress=False)
+        wall = time.perf_counter() - t0
+    per = res.per_run_metrics("law")
+    mx = [r["max_lateral_error_after_transient_m"] for r in per]
+    return {
+        "runs": runs,
+        "workers": 2,
+        "wall_s": wall,
+        "runs_per_s": runs / wall,
+        "stable_runs": sum(1 for r in per if r["stable"]),
+        "p95_max_lateral_error_mm": 1e3 * float(np.percentile(mx, 95)),
+    }
+
+
+def run(quick=False):
+    """Measure; see the module docstring."""
+    inputs, path = _paper_inputs()
+    one = _one_run(inputs)
+    cont = _continuous(inputs, path, repeats=3 if quick else 5)
+    camp = _campaign(100 if quick else 1000)
+    return {
+        "paper_track_run": one,
+        "continuous_time": cont,
+        "campaign": camp,
+        "baseline": (
+            "python-control nlsys + input_output_response (RK45, loosest tolerance agreeing "
+            "within 1e-6 m) on the same continuous-time closed loop"
+        ),
+        "ratio": cont.get("ratio"),
+    }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(quick=True), indent=2))
