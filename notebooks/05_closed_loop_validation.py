@@ -1,0 +1,148 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 5 · Closed-loop validation
+#
+# The gains of notebooks 2–3 are validated on a **nonlinear, localizer-in-the-loop**
+# simulation (`validation.closed_loop.simulate`): the exact tricycle kinematics with the
+# steering servo, rate and angle limits and the acceleration limit; the rotating laser
+# goniometer (crossings found by root finding, encoder quantisation); odometry with the
+# SPEC §9 error model; the dynamic localizer; and the guidance controller running at the
+# 20 ms control period with zero-order hold. Ground truth is used only for the metrics.
+#
+# This notebook re-runs the paper's experiment (SPEC §8: simple law (20), cruise, C guided
+# at 0.2 m/s on an arc of radius 1.24 m then 3 m straight, 110 mm initial lateral offset),
+# reproduces the analogues of the paper's Fig. 7, 8, 10 and 11, compares our law with pure
+# pursuit and Stanley (fairly tuned against our gain table) on the same plant, localizer
+# and random numbers, and shows the error budget. The robot, lab and error model are the
+# illustrative defaults of SPEC §9: the paper gives no wheelbase, gains or map.
+
+# %%
+import importlib.util
+
+from IPython import get_ipython
+
+get_ipython().run_line_magic(
+    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
+)
+
+import dataclasses
+
+from validation import budget, campaign, closed_loop, plots
+from validation import metrics as M
+from validation.scenarios import SpeedProfile
+from validation.validate_cli import format_table
+
+spec = campaign.CampaignSpec(scenario="paper-track", controllers=("law", "pure-pursuit", "stanley"))
+inputs = campaign.load_inputs(spec)
+scenario, robot = inputs["scenario"], inputs["robot"]
+print(scenario.description)
+print("cruise gain table:", inputs["gains"]["cruise"], "poles", inputs["gains"]["cruise"].design)
+
+# %% [markdown]
+# ## The paper's experiment, re-run
+#
+# One run per controller, with common random numbers (the same seed for the plant, the
+# sensors and the initial condition of every controller).
+
+# %%
+results = {
+    kind: closed_loop.simulate(
+        scenario,
+        robot,
+        inputs["gains"],
+        kind,
+        n=1,
+        rng=closed_loop.run_rng(spec.seed, 0),
+        reflector_map=inputs["map"],
+        errors=inputs["errors"],
+    )
+    for kind in spec.controllers
+}
+metrics = {kind: res.metrics()[0][0] for kind, res in results.items()}
+report = {
+    "scenario": scenario.name,
+    "runs": 1,
+    "seed": spec.seed,
+    "metrics": metrics["law"],
+    "peers": {kind: metrics[kind] for kind in ("pure-pursuit", "stanley")},
+    "paper": {k: v for k, v in M.PAPER_FIGURES.items() if v is not None},
+}
+print(format_table(report))
+
+# %% [markdown]
+# The paper measured, after the transient, max |ε_C| = 16.5 mm and |ξ_r| < 3.8°, and a
+# localizer lateral error below 23 mm (mean 9.7 mm, std 6.6 mm) on its real vehicle. Two
+# remarks on reading the table:
+#
+# - "max |ε| after transient" cannot be much below 11 mm: the transient ends when |ε| first
+#   falls below 10 % of the 110 mm initial offset (`validation.metrics`). For our law the
+#   maximum is that threshold itself (the error never grows again); the peers' maxima come
+#   from the arc–line junction. The RMS after the transient separates them better.
+# - The simulated localizer is far more accurate than the paper's (the SPEC §9 error model
+#   is illustrative, and the dynamic localizer propagates the bearings consistently), so the
+#   guidance error here is the controller's, not the sensor's.
+#
+# ## Fig. 7 analogue — true versus localized path of the guided point C
+
+# %%
+plots.fig_localizer_path(results["law"])
+
+# %% [markdown]
+# ## Fig. 8 analogue — the localizer's lateral error
+
+# %%
+plots.fig_localizer_histogram(results["law"])
+
+# %% [markdown]
+# ## Fig. 10 analogue — planned versus real path in the lab
+
+# %%
+plots.fig_planned_vs_real(results["law"])
+
+# %% [markdown]
+# ## Fig. 11 analogue — lateral error ε_C and wheel-orientation error ξ_r versus time
+#
+# The 110 mm initial offset decays with the placed poles (the design's poles −0.8 and
+# −1.6 1/s). The arc–line junction at t ≈ 10 s (1.95 m along the path) hardly disturbs our
+# law: with its curvature feedforward the simple law's error dynamics do not depend on κ
+# (SPEC §4.3). The peers below have no feedforward and deviate by 15–20 mm there.
+
+# %%
+plots.fig_errors_time(results["law"])
+
+# %% [markdown]
+# ## Our law against pure pursuit and Stanley
+#
+# Same plant, localizer, path and random numbers; the peers are tuned to the same
+# closed-loop bandwidth as our table (`validation.peers.fair_params`).
+
+# %%
+plots.fig_overlay(results)
+
+# %% [markdown]
+# ## The error budget
+#
+# Which error source costs how much lateral error after the transient? `validation.budget`
+# runs the scenario with every source off (the floor), then one source at a time, then all
+# of them, with common random numbers. To keep this notebook fast the budget uses the same
+# track driven at 0.5 m/s and one run per row (the command line, `tricycle validate
+# --budget --budget-runs N`, runs the scenario as given).
+
+# %%
+fast = dataclasses.replace(
+    scenario,
+    legs=(dataclasses.replace(scenario.legs[0], speed=SpeedProfile(s=(0.0,), v=(0.5,))),),
+)
+table = budget.budget(
+    fast, robot, inputs["gains"], inputs["errors"], runs=1, reflector_map=inputs["map"]
+)
+print(budget.format_budget(table))
