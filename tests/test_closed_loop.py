@@ -206,3 +206,36 @@ def test_continuous_loop_small_offset_matches_closed_form():
     closed = e0 * np.exp(-sigma * t) * (np.cos(omega * t) + sigma / omega * np.sin(omega * t))
     np.testing.assert_allclose(q[:, 0], closed, atol=1e-9)
     assert q[-1, 3] == pytest.approx(v * 8.0, rel=1e-6)  # s advances at v (ξ ≈ 0)
+
+
+def test_error_budget_floor_single_sources_and_all():
+    from validation.budget import _only, budget, sources_of
+
+    model = load_error_model("default")
+    assert sources_of(model) == [
+        "quantisation",
+        "survey",
+        "bearing_jitter",
+        "traction_scale",
+        "traction_noise",
+        "steer_bias",
+        "steer_noise",
+    ]  # fmt: skip  (SPEC §9's list)
+    only, robot = _only(model, ROBOT, "survey")
+    assert only.laser.survey_sigma == 0.001 and only.laser.bearing_jitter == 0.0
+    assert only.odometry == ideal_error_model().odometry and robot.encoder_counts == 2**31
+    sc = _line_scenario(0.5, 0.02, length=1.0)
+    table = tune("cruise", "simple", "20", [complex(-0.8, 0.6), complex(-0.8, -0.6)], SPEEDS, ROBOT)
+    res = budget(sc, ROBOT, {"cruise": table}, model, runs=1, seed=3)
+    rows = {r["source"]: r for r in res["rows"]}
+    assert [r["source"] for r in res["rows"]][::8] == ["none", "all"] and len(rows) == 9
+    # with every source off the localizer is exact to well below a millimetre
+    assert rows["none"]["localizer_max_lateral_error_m"] < 1e-4
+    # the 'all' row is the scenario's model itself: same seeds, same numbers as a direct run
+    direct = CL.simulate(sc, ROBOT, {"cruise": table}, n=1, rng=CL.run_rng(3, 0), errors=model)
+    per, _ = direct.metrics()
+    med = float(np.median([p["rms_lateral_error_after_transient_m"] for p in per]))
+    assert rows["all"]["rms_lateral_error_after_transient_m"] == pytest.approx(med, rel=1e-12)
+    assert (
+        rows["all"]["localizer_max_lateral_error_m"] > rows["none"]["localizer_max_lateral_error_m"]
+    )
