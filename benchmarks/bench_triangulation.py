@@ -4,7 +4,7 @@ Side by side in one process, on the same 10⁶ configurations (``--quick``: 10�
 and head centre uniform in a 40 m × 40 m square, heading uniform, bearings quantised to the
 65535-count encoder (+Δ/2), odometric heading with a 0.2° error. Measured: configurations per
 second of ``absolute`` (both δ recipes), ``relative``, ``total`` and ``hybrid`` through the
-public batch API (best of five interleaved repeats); PyGeodesy's ``pierlot`` called per
+public batch API (best of 5 (quick: 9) interleaved repeats); PyGeodesy's ``pierlot`` called per
 configuration on a sample; the single-pose latency of :func:`validation.localizer.triangulate_one`.
 ``ratio`` = hybrid / ToTal throughput (target ≥ 0.8). Also: absolute / ToTal slowdown (target
 ≤ 2.5×; the published C benchmark has the paper's method 3.98× slower than ToTal) and hybrid
@@ -38,7 +38,7 @@ def run(quick=False):
     from pygeodesy.resections import ResectionError, pierlot
 
     n = 100_000 if quick else 1_000_000
-    repeats = 5
+    repeats = 9 if quick else 5
     refl, bearings, heading, p = _configs(n)
     triangulate("hybrid", refl[:1000], bearings[:1000], heading[:1000])  # warm-up
     res = {"configurations": n}

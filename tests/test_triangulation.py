@@ -165,6 +165,10 @@ def test_noisy_bearings_all_exact_methods_same_pose():
             xo, yo, po, _ = res[other]
             assert np.max(np.hypot(x - xo, y - yo)) < 1e-8
             assert np.max(np.abs(wrap_angle(ps - po))) < 1e-9
+    # the paper's weighted mean (7) of the three corrected intersections: the same point
+    xw, yw, _, sw = absolute(refl, b, heading, average="weighted")
+    assert (sw == STATUS_OK).all()
+    assert np.max(np.hypot(xw - res["absolute"][0], yw - res["absolute"][1])) < 1e-8
     # the paper's area-ratio variant gives the same pose
     xa, ya, _pa, _sa = absolute(refl, b, heading, delta_method="area")
     assert np.max(np.hypot(xa - res["total"][0], ya - res["total"][1])) < 1e-7

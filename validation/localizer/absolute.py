@@ -109,6 +109,7 @@ def absolute(
     sigma_bearing=QUANTISATION_SIGMA,
     sigma_heading=HEADING_SIGMA,
     delta_method="complex",
+    average="best",
     screen=True,
 ):
     """Absolute-angle (error-triangle) resection for N configurations.
@@ -127,6 +128,11 @@ def absolute(
         Odometric heading error used by the critical-circle decision [rad].
     delta_method : {"complex", "area"}
         How δ is obtained (see the module docstring).
+    average : {"best", "weighted"}
+        Position of an exact fix: the intersection of the best-conditioned pair of corrected
+        lines (default), or the paper's weighted mean (7) of the three. With δ exact the
+        corrected lines are concurrent and both give the same point (SPEC §7.1; the tests
+        check it); the weights matter, and are always used, in the critical-circle fallback.
     screen : bool
         Use the cheap screen before the predicted-error decision (False evaluates the
         covariances everywhere; same result, slower — used by the tests).
@@ -141,6 +147,8 @@ def absolute(
     """
     if delta_method not in ("complex", "area"):
         raise ValueError(f"delta_method: got {delta_method!r}, expected 'complex' or 'area'")
+    if average not in ("best", "weighted"):
+        raise ValueError(f"average: got {average!r}, expected 'best' or 'weighted'")
     r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         g = _Geometry(r, b, h)
@@ -148,7 +156,10 @@ def absolute(
             c2, s2 = g.delta_complex()
         else:
             c2, s2 = g.delta_area()
-        px, py = g.corrected_position(c2, s2)
+        if average == "best":
+            px, py = g.best_pair_position(c2, s2)
+        else:
+            px, py = g.corrected_position(c2, s2)
         psi = h - 0.5 * np.arctan2(s2, c2)
         n = r.shape[0]
         if screen:
@@ -172,9 +183,9 @@ def absolute(
             psi[fb] = h[fb]
     status = np.full(n, STATUS_OK, dtype=np.int8)
     n_aligned = (
-        (np.abs(g.sin[0]) < ALIGN_TOL).astype(np.int8)
-        + (np.abs(g.sin[1]) < ALIGN_TOL)
-        + (np.abs(g.sin[2]) < ALIGN_TOL)
+        (g.abs_sin[0] < ALIGN_TOL).astype(np.int8)
+        + (g.abs_sin[1] < ALIGN_TOL)
+        + (g.abs_sin[2] < ALIGN_TOL)
     )
     status[n_aligned == 1] = STATUS_ALIGNED
     status[inconsistent_rows(r, px, py, g.sin[0], g.sin[1]) & ~fb] = STATUS_DEGENERATE
@@ -201,7 +212,7 @@ class _Geometry:
         cb, sb = ux, uy  # α_ij = Φ̂_j − Φ̂_i: its sine and cosine from the same unit vectors
         self.rx, self.ry = rx, ry
         self.sin, self.tx, self.ty, self.cx, self.cy = [], [], [], [], []
-        self.mx, self.my, self.len = [], [], []
+        self.mx, self.my, self.dx, self.dy = [], [], [], []
         for i, j in zip(_I, _J, strict=True):
             sin_a = cb[i] * sb[j] - sb[i] * cb[j]
             cos_a = cb[i] * cb[j] + sb[i] * sb[j]
@@ -217,8 +228,9 @@ class _Geometry:
             self.sin.append(sin_a)
             self.mx.append(mx)
             self.my.append(my)
-            self.len.append(np.hypot(dx, dy))
-        a0, a1, a2 = (np.abs(s) for s in self.sin)
+            self.dx.append(dx)
+            self.dy.append(dy)
+        a0, a1, a2 = self.abs_sin = [np.abs(s) for s in self.sin]
         # side opposite the worst pair: worst=2 -> pairs (0, 1); worst=1 -> (0, 2); else (1, 2)
         w2 = (a2 <= a0) & (a2 <= a1)
         w1 = ~w2 & (a1 <= a0)
@@ -234,6 +246,9 @@ class _Geometry:
             w2, np.minimum(a0, a1), np.where(w1, np.minimum(a0, a2), np.minimum(a1, a2))
         )
         self._w12 = w1 | w2
+        # best pair (largest |sin α|): 0 if a0 largest, 1 if a1, else 2
+        self._b0 = (a0 >= a1) & (a0 >= a2)
+        self._b1 = ~self._b0 & (a1 >= a2)
 
     def subset(self, mask):
         """The same geometry restricted to the rows where ``mask`` is true."""
@@ -279,6 +294,17 @@ class _Geometry:
         delta = np.sign(self.dtx * self.dcy - self.dty * self.dcx) * mag
         return np.cos(2.0 * delta), np.sin(2.0 * delta)
 
+    def best_pair_position(self, c2, s2):
+        """P_ij = C_ij + e^{−2iδ}(T_ij − C_ij) of the pair with the largest |sin α|."""
+        b0, b1 = self._b0, self._b1
+
+        def pick(v):
+            return np.where(b0, v[0], np.where(b1, v[1], v[2]))
+
+        cx, cy, tx, ty = pick(self.cx), pick(self.cy), pick(self.tx), pick(self.ty)
+        dx, dy = tx - cx, ty - cy
+        return cx + c2 * dx + s2 * dy, cy - s2 * dx + c2 * dy
+
     def corrected_position(self, c2, s2):
         """Weighted mean (7) of P_ij = C_ij + e^{−2iδ}(T_ij − C_ij)."""
         px, py = [], []
@@ -298,7 +324,8 @@ class _Geometry:
         sw = sx = sy = 0.0
         for k in range(3):
             rho = np.hypot(self.mx[k] - ax, self.my[k] - ay)
-            w = np.where(finite[k], np.abs(self.sin[k]) / np.maximum(self.len[k], 2.0 * rho), 0.0)
+            lij = np.hypot(self.dx[k], self.dy[k])
+            w = np.where(finite[k], self.abs_sin[k] / np.maximum(lij, 2.0 * rho), 0.0)
             sw = sw + w
             sx = sx + w * px[k]
             sy = sy + w * py[k]

@@ -128,7 +128,9 @@ def check_inputs(reflectors, bearings, heading=None, need_heading=False):
     n = r.shape[0]
     if b.shape != (n, 3):
         raise input_error("triangulate", "bearings", b.shape, f"an array of shape ({n}, 3)")
-    bad = ~(np.isfinite(r).all(axis=(1, 2)) & np.isfinite(b).all(axis=1))
+    # a NaN or ±inf anywhere in a row makes the row sum non-finite (one BLAS product)
+    with np.errstate(all="ignore"):
+        bad = ~np.isfinite(r.reshape(n, 6) @ np.ones(6) + b @ np.ones(3))
     h = None
     if heading is not None:
         h = (
@@ -156,12 +158,13 @@ def collinear_rows(reflectors):
     -------
     ndarray of bool, shape (N,)
     """
-    d1 = reflectors[:, 1] - reflectors[:, 0]
-    d2 = reflectors[:, 2] - reflectors[:, 0]
-    d3 = reflectors[:, 2] - reflectors[:, 1]
-    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    scale = np.maximum(np.maximum((d1 * d1).sum(1), (d2 * d2).sum(1)), (d3 * d3).sum(1))
-    with np.errstate(invalid="ignore"):
+    x0, y0 = reflectors[:, 0, 0], reflectors[:, 0, 1]
+    ax, ay = reflectors[:, 1, 0] - x0, reflectors[:, 1, 1] - y0
+    bx, by = reflectors[:, 2, 0] - x0, reflectors[:, 2, 1] - y0
+    cross = ax * by - ay * bx
+    cx, cy = bx - ax, by - ay
+    scale = np.maximum(np.maximum(ax * ax + ay * ay, bx * bx + by * by), cx * cx + cy * cy)
+    with np.errstate(invalid="ignore", over="ignore"):
         return ~(np.abs(cross) > COLLINEAR_TOL * scale)
 
 
