@@ -69,7 +69,8 @@ def fig_localizer_path(result, run=0):
     x, y, xh, yh = _guided(result, run)
     for a, adj in ((ax, "datalim"), (axd, "box")):
         a.plot(x, y, color="k", lw=1.2, label="true (simulation)")
-        a.plot(xh, yh, color="tab:red", lw=0.8, ls="--", label="localized (laser + odometry)")
+        a.plot(xh, yh, color="tab:red", lw=0.8, ls="--", marker="." if a is axd else None,
+               ms=3, label="localized (laser + odometry)")  # fmt: skip
         a.set_aspect("equal", adjustable=adj)
         a.set_xlabel("x [m]")
         a.set_ylabel("y [m]")
@@ -79,9 +80,9 @@ def fig_localizer_path(result, run=0):
     finite = np.flatnonzero(np.isfinite(x))
     if finite.size:
         i = finite[finite.size // 2]
-        axd.set_xlim(x[i] - 0.15, x[i] + 0.15)
-        axd.set_ylim(y[i] - 0.15, y[i] + 0.15)
-    axd.set_title("detail (0.3 m window)")
+        axd.set_xlim(x[i] - 0.02, x[i] + 0.02)
+        axd.set_ylim(y[i] - 0.02, y[i] + 0.02)
+    axd.set_title("detail (40 mm window, mid-run)")
     return fig
 
 
