@@ -278,3 +278,15 @@ def test_lsq_reduces_to_triple_with_three_reflectors():
     out, _ = simulate({"t": make("triple"), "l": make("lsq")}, [0.5], per_speed=2,
                       duration=1.0, lab=lab3)  # fmt: skip
     np.testing.assert_allclose(out["t"]["err"], out["l"]["err"], atol=1e-12)
+
+
+def test_reverse_and_turning():
+    """Reverse at −0.5 m/s on an arc (γ = 0.3 rad) and forward on a tight arc: the
+    consistent localizer keeps its static accuracy."""
+    static, _ = simulate({"c": _consistent}, [0.0], per_speed=4, duration=1.0, gamma=0.3)
+    rev, _ = simulate({"c": _consistent}, [-0.5], per_speed=4, duration=1.5, gamma=0.3)
+    turn, _ = simulate({"c": _consistent}, [1.0], per_speed=4, duration=1.5, gamma=0.5)
+    ref = rms(static["c"]["err"])
+    for out in (rev, turn):
+        assert (out["c"]["status"] == EST_FIX).all()
+        assert rms(out["c"]["err"]) <= 1.5 * ref
