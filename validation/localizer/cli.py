@@ -10,7 +10,6 @@ column is simulation ground truth: it is ignored unless ``--use-ids``. Heavy mod
 imported inside the handler.
 """
 
-import argparse
 import math
 
 __all__ = ["register"]
@@ -29,7 +28,6 @@ def register(subparsers):
             "dead-reckoning, rejected). Bad logs exit with code 2 naming file, line and "
             "column."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--detections", required=True, metavar="F", help="detection log CSV")
     p.add_argument("--odometry", required=True, metavar="F", help="odometry log CSV")
@@ -38,36 +36,44 @@ def register(subparsers):
         "--initial",
         required=True,
         metavar="X,Y,PSI",
-        help="pose of O at the first logged instant [m, m, rad]",
+        help="pose of O at the first logged instant [m, m, rad]; write --initial=-1,2,0 "
+        "when X is negative",
     )
-    p.add_argument("--robot", metavar="F", default=None, help="robot file (default: embedded)")
+    p.add_argument(
+        "--robot",
+        metavar="F",
+        default=None,
+        help="tricycle-robot/1 file (default: the embedded illustrative robot)",
+    )
     p.add_argument(
         "--method",
         choices=_METHODS,
         default="hybrid",
-        help="triangulation method, or an EKF fusing each bearing",
+        help="triangulation method, or an EKF fusing each bearing (default: hybrid)",
     )
     p.add_argument(
         "--no-compensation",
         action="store_true",
-        help="inconsistent baseline: triangulate the raw bearings of the last sweep",
+        help="inconsistent baseline: triangulate the raw bearings of the last sweep "
+        "(default: off, bearings propagated with odometry)",
     )
     p.add_argument(
         "--use-ids",
         action="store_true",
-        help="use the log's reflector_id column instead of data association",
+        help="use the log's reflector_id column instead of data association (default: off)",
     )
     p.add_argument(
         "--solver",
         choices=("triple", "lsq"),
         default="triple",
-        help="best triple by predicted error, or least squares over all fresh bearings",
+        help="best triple by predicted error, or least squares over all fresh bearings "
+        "(default: triple)",
     )
     p.add_argument(
         "--hold",
         choices=("linear", "zoh"),
         default="linear",
-        help="odometry between samples: linear interpolation or zero-order hold",
+        help="odometry between samples: linear interpolation or zero-order hold (default: linear)",
     )
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv", help="output poses")
     p.set_defaults(func=handler)
