@@ -61,13 +61,19 @@ def test_closed_form_matches_inverse_of_numeric_jacobian(coords, psi):
         return
     ref = QUANTISATION_SIGMA**2 * np.linalg.inv(info)
     ours = fix_covariance(refl[None], p[None])[0]
-    np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-16)
+    # finite differences: relative 1e-5, absolute 1e-6 of the largest entry
+    np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-6 * np.abs(ref).max())
     # fallback: heading known, position by least squares of the bearings
     hp = h[:, :2]
     g = np.linalg.solve(hp.T @ hp, hp.T @ np.ones(3))
     sp = math.radians(0.2)
     ref_fb = QUANTISATION_SIGMA**2 * np.linalg.inv(hp.T @ hp) + sp**2 * np.outer(g, g)
-    np.testing.assert_allclose(fallback_covariance(refl[None], p[None])[0], ref_fb, rtol=1e-5)
+    np.testing.assert_allclose(
+        fallback_covariance(refl[None], p[None])[0],
+        ref_fb,
+        rtol=1e-5,
+        atol=1e-6 * np.abs(ref_fb).max(),
+    )
     assert prefer_fallback(refl[None], p[None])[0] == (np.trace(ref_fb) < np.trace(ref[:2, :2]))
     a, b = bearing_gradients(refl[None], p[None])
     assert math.isclose(triple_drms(a, b)[0], math.sqrt(np.trace(ref[:2, :2])), rel_tol=1e-5)
