@@ -76,6 +76,8 @@ class SimulationOptions:
     standstill_revolutions : float
         The vehicle stands still (localizing) for this many head revolutions before it
         starts, as a real AGV does after power-up; these samples are not in the metrics.
+        Two revolutions: with one, a few runs in a hundred start with a fix tens of mm off
+        (the localizer's first revolution after its reset, reported upstream).
     pose_feedback : str
         ``"localizer"`` (default: the dynamic localizer's estimate, the product's loop) or
         ``"exact"`` (the true pose of O is fed back and the goniometer is not simulated; for
@@ -90,7 +92,7 @@ class SimulationOptions:
     divergence_limit: float = 1.0
     record: bool = True
     randomise: bool = False
-    standstill_revolutions: float = 1.0
+    standstill_revolutions: float = 2.0
     pose_feedback: str = "localizer"
     localizer_options: dict = field(default_factory=dict)
     controller_params: dict = field(default_factory=dict)
