@@ -112,7 +112,7 @@ def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
         circle, fewer than three reflectors, collinear).
     """
     a, b, n = _sums(reflectors, np.asarray(p, dtype=float), mask)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
         am = a.sum(1) / n
         bm = b.sum(1) / n
         if mask is None:
@@ -137,7 +137,7 @@ def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
         ],
         -2,
     )
-    with np.errstate(invalid="ignore", over="ignore"):
+    with np.errstate(all="ignore"):
         singular = ~(det > 1e-12 * (sxx + syy) ** 2) | (n < 3)
     out[singular] = np.inf
     return out
@@ -184,7 +184,7 @@ def fallback_covariance(
     a, b, _ = _sums(reflectors, np.asarray(p, dtype=float), mask)
     saa, sab, sbb = (a * a).sum(1), (a * b).sum(1), (b * b).sum(1)
     sa, sb = a.sum(1), b.sum(1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):
         det = saa * sbb - sab * sab
         ixx, ixy, iyy = sbb / det, -sab / det, saa / det
         gx = ixx * sa + ixy * sb
@@ -221,7 +221,7 @@ def prefer_fallback(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, sigma_headi
     dx = rt[0] - p[:, 0]
     dy = rt[1] - p[:, 1]
     m = dx.shape[0]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(all="ignore"):
         inv = 1.0 / (dx * dx + dy * dy)
         a = dy * inv
         b = -dx * inv
@@ -258,7 +258,7 @@ def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
     ndarray, shape (...)
         DRMS [m]; ``inf`` where singular.
     """
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(all="ignore"):
         saa, sab, sbb = (a * a).sum(-1), (a * b).sum(-1), (b * b).sum(-1)
         sa, sb = a.sum(-1), b.sum(-1)
         cxx, cxy, cyy = saa - sa * sa / 3, sab - sa * sb / 3, sbb - sb * sb / 3
