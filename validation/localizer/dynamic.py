@@ -40,7 +40,10 @@ where a boolean ``mask`` (N,) is true; time may differ between runs::
     out = loc.process(run, t, bearing)        # a batch of detections sorted by (run, t):
                                               # processed rank by rank, one row per detection
 
-``update`` propagates the masked runs from their own time to ``t`` first. Typical loop of the
+``update`` propagates the masked runs from their own time to ``t`` first.
+:func:`make_localizer` returns this class or the EKF (``config.method == "ekf"``), with the
+same interface; :func:`localize_sequence` is the sequential wrapper of one vehicle's logs
+(the path of ``tricycle localize``). Typical loop of the
 harness: at every control instant ``set_odometry`` with the new sample, ``process`` the
 detections of the next control period, ``propagate`` to the next instant, read ``estimate``.
 
