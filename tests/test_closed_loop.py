@@ -239,3 +239,27 @@ def test_error_budget_floor_single_sources_and_all():
     assert (
         rows["all"]["localizer_max_lateral_error_m"] > rows["none"]["localizer_max_lateral_error_m"]
     )
+
+
+def test_reverse_docking_converges_with_the_localizer_in_the_loop():
+    from validation import campaign
+
+    inputs = campaign.load_inputs(campaign.CampaignSpec(scenario="reverse-docking"))
+    res = CL.simulate(
+        inputs["scenario"],
+        inputs["robot"],
+        inputs["gains"],
+        n=2,
+        rng=CL.run_rng(11, 0),
+        errors=inputs["errors"],
+        options=CL.SimulationOptions(randomise=True),
+    )
+    runs, _ = res.metrics()
+    assert res.n_detections > 100 * 2  # the goniometer really fed the localizer
+    for r in runs:
+        assert r["stable"] and not r["failsafe_stop"]
+        assert r["final_lateral_error_m"] < 0.01 and r["final_heading_error_deg"] < 1.0
+        assert 0.0 < r["localizer_max_lateral_error_m"] < 0.023  # the paper's bound
+    # the truth, independently: O ends at the bay (14, 1.5) with the chassis pointing north
+    assert np.all(np.hypot(res.x[:, -1] - 14.0, res.y[:, -1] - 1.5) < 0.02)
+    assert np.all(np.abs(np.degrees(res.psi[:, -1]) - 90.0) < 1.0)
