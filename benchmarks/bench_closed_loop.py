@@ -15,7 +15,7 @@ Three measurements, side by side in this process:
    from the same sympy expressions and built outside the timed region; ``ratio`` =
    python-control time / ours (``ratio_including_build`` adds our CasADi build time);
 3. a ``paper-track`` Monte Carlo campaign on 2 local worker processes (1,000 runs; 100 in
-   quick mode): runs per second.
+   quick mode: 60): runs per second.
 """
 
 import math
@@ -165,7 +165,7 @@ def run(quick=False):
     inputs, path = _paper_inputs()
     one = _one_run(inputs)
     cont = _continuous(inputs, path, repeats=3 if quick else 5)
-    camp = _campaign(100 if quick else 1000)
+    camp = _campaign(60 if quick else 1000)
     return {
         "paper_track_run": one,
         "continuous_time": cont,
