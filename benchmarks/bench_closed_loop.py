@@ -14,8 +14,8 @@ Three measurements, side by side in this process:
    ε(t) stays within 1e-7 m of a 1 ms RK4 solution. Both right-hand sides are lambdified
    from the same sympy expressions and built outside the timed region; ``ratio`` =
    python-control time / ours (``ratio_including_build`` adds our CasADi build time);
-3. a ``paper-track`` Monte Carlo campaign on 2 local worker processes (1,000 runs; 100 in
-   quick mode: 60): runs per second.
+3. a ``paper-track`` Monte Carlo campaign on 2 local worker processes (1,000 runs; 60 in
+   quick mode): runs per second.
 """
 
 import math
