@@ -290,3 +290,17 @@ def test_reverse_and_turning():
     for out in (rev, turn):
         assert (out["c"]["status"] == EST_FIX).all()
         assert rms(out["c"]["err"]) <= 1.5 * ref
+
+
+def test_start_up_fixes_guarded_by_predicted_error():
+    """Standstill start, first two revolutions of 150 runs: the first triples seen can be
+    poor; fixes are only taken from triples predicted within max_fix_drms (5 mm), so no
+    start-up fix is tens of mm off (ideal sensors: quantisation-limited)."""
+    em = default_error_model()
+    for odo, laser, bound in ((None, None, 3e-3), (em.odometry, em.laser, 15e-3)):
+        out, _ = simulate({"c": _consistent}, [0.0], per_speed=150, duration=0.25,
+                          warmup=0.0, odo=odo, laser=laser, seed=5)  # fmt: skip
+        o = out["c"]
+        fix = o["status"] == EST_FIX
+        assert fix.mean() > 0.7
+        assert o["err"][fix].max() < bound

@@ -239,7 +239,7 @@ def prefer_fallback(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, sigma_headi
         return ~(st2 * e2 <= f2) | (e2 < 0)
 
 
-def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
+def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, weights=None):
     """Predicted DRMS of fixes from triples of bearings, from their gradient rows.
 
     Parameters
@@ -248,10 +248,13 @@ def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
         Position part of the bearing gradients of the three reflectors (see
         :func:`bearing_gradients`) [1/m].
     sigma_bearing : float
-        σ_θ [rad].
-    sigma_heading : float, optional
+        σ_θ [rad] (used when ``weights`` is None).
+    sigma_heading : float or ndarray broadcasting against (...), optional
         If given, the smaller of the exact-fix DRMS and the odometric-heading fallback's
         (the hybrid method's predicted error) [rad].
+    weights : ndarray, shape (..., 3), optional
+        Per-bearing information 1/σ_i² [1/rad²] (e.g. quantisation plus survey error σ_s/d_i);
+        replaces ``sigma_bearing``.
 
     Returns
     -------
@@ -259,23 +262,27 @@ def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
         DRMS [m]; ``inf`` where singular.
     """
     with np.errstate(all="ignore"):
-        saa, sab, sbb = (a * a).sum(-1), (a * b).sum(-1), (b * b).sum(-1)
-        sa, sb = a.sum(-1), b.sum(-1)
-        cxx, cxy, cyy = saa - sa * sa / 3, sab - sa * sb / 3, sbb - sb * sb / 3
+        w = np.full(a.shape, 1.0 / sigma_bearing**2) if weights is None else weights
+        wa, wb = w * a, w * b
+        saa, sab, sbb = (wa * a).sum(-1), (wa * b).sum(-1), (wb * b).sum(-1)
+        sa, sb, sw = wa.sum(-1), wb.sum(-1), w.sum(-1)
+        cxx, cxy, cyy = saa - sa * sa / sw, sab - sa * sb / sw, sbb - sb * sb / sw
         det_s = cxx * cyy - cxy * cxy
-        e2 = sigma_bearing**2 * (cxx + cyy) / det_s
+        e2 = (cxx + cyy) / det_s
         e2 = np.where((det_s > 1e-12 * (cxx + cyy) ** 2) & (e2 >= 0), e2, np.inf)
         if sigma_heading is not None:
             det = saa * sbb - sab * sab
             gx = (sbb * sa - sab * sb) / det
             gy = (saa * sb - sab * sa) / det
-            f2 = sigma_bearing**2 * (saa + sbb) / det + sigma_heading**2 * (gx * gx + gy * gy)
+            f2 = (saa + sbb) / det + np.asarray(sigma_heading) ** 2 * (gx * gx + gy * gy)
             f2 = np.where(det > 0, f2, np.inf)
             e2 = np.minimum(e2, f2)
         return np.sqrt(e2)
 
 
-def best_triples(xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None):
+def best_triples(
+    xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, sigma_survey=0.0
+):
     """The triple of reflectors with the smallest predicted DRMS, for N positions at once.
 
     Parameters
@@ -290,6 +297,9 @@ def best_triples(xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_he
         As :func:`triple_drms`.
     sigma_heading : float or ndarray (N,), optional
         As :func:`triple_drms`, per row.
+    sigma_survey : float
+        Reflector survey error per axis [m]: bearing i then has σ_i² = σ_θ² + (σ_s/d_i)²,
+        which favours distant reflectors over close ones.
 
     Returns
     -------
@@ -309,7 +319,11 @@ def best_triples(xy, p, visible=None, sigma_bearing=QUANTISATION_SIGMA, sigma_he
     sh = sigma_heading
     if sh is not None and np.ndim(sh):
         sh = np.asarray(sh, dtype=float)[:, None]  # one value per row
-    d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh)  # (N, T)
+    w = None
+    if sigma_survey > 0.0:
+        d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
+        w = (1.0 / (sigma_bearing**2 + sigma_survey**2 / d2))[:, combos]
+    d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh, weights=w)  # (N, T)
     from validation.localizer.geometry import collinear_rows
 
     d = np.where(collinear_rows(xy[combos]), np.inf, d)  # the methods refuse collinear triples

@@ -129,7 +129,7 @@ class LocalizerConfig:
         the SPEC §9 jitter 0.05 mrad.
     sigma_survey : float
         Reflector survey error per axis [m] (SPEC §9: 1 mm), added as σ/d to the predicted
-        bearing spread of the association gate.
+        bearing spread of the association gate and of the triple selection.
     speed_sigma_rel : float
         Relative speed error of the odometry, per sample [-] (SPEC §9: 0.5 % noise and a
         0.3 % scale error, combined).
@@ -144,6 +144,9 @@ class LocalizerConfig:
         triple selection [rad] (the larger of this and the dead-reckoning σ_ψ is used): right
         after a fix the heading is known to the bearings' accuracy, and keeping it would
         otherwise be "predicted" better than a new exact fix everywhere.
+    max_fix_drms : float
+        Largest predicted DRMS of the best triple for a fix [m]; above it (poor geometry,
+        e.g. the first three reflectors seen at start-up) the localizer keeps dead reckoning.
     """
 
     method: str = "hybrid"
@@ -162,6 +165,7 @@ class LocalizerConfig:
     initial_sigma_psi: float = math.radians(1.0)
     failsafe_distance: float = 0.5
     band_sigma_heading: float = math.radians(0.2)
+    max_fix_drms: float = 0.005
 
     def __post_init__(self):
         src = "LocalizerConfig"
@@ -177,6 +181,7 @@ class LocalizerConfig:
             "initial_sigma_psi",
             "failsafe_distance",
             "band_sigma_heading",
+            "max_fix_drms",
         ):
             if not (getattr(self, name) > 0.0):
                 raise input_error(src, name, getattr(self, name), "a number > 0")
@@ -534,8 +539,12 @@ class DynamicLocalizer:
         px, py = self._head(ic)
         p_hat = np.stack([px, py], -1)
         sig_psi = np.sqrt(np.maximum(self.cov[ic, 2, 2], cfg.band_sigma_heading**2))
-        tri, _ = best_triples(self.xy, p_hat, fr, self.sigma_bearing, sig_psi)
-        ok = tri[:, 0] >= 0
+        tri, pred = best_triples(
+            self.xy, p_hat, fr, self.sigma_bearing, sig_psi, sigma_survey=cfg.sigma_survey
+        )
+        # no fix from a triple whose predicted error is too large (e.g. the first three
+        # reflectors seen at start-up in a poor geometry): keep dead reckoning instead
+        ok = (tri[:, 0] >= 0) & (pred <= cfg.max_fix_drms)
         ic, tri, fr, p_hat, sig_psi = ic[ok], tri[ok], fr[ok], p_hat[ok], sig_psi[ok]
         if ic.size == 0:
             return
