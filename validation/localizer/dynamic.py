@@ -616,16 +616,18 @@ class DynamicLocalizer:
         self.range[ig] = np.where(known, np.hypot(rx, ry), np.nan)
 
     def _lsq(self, ic, fresh, x, y, psi, iterations=3):
-        """Gauss–Newton on all fresh bearings for (x_P, y_P, ψ), from the triple fix."""
+        """Weighted Gauss–Newton on all fresh bearings for (x_P, y_P, ψ), from the triple fix."""
         refl = np.broadcast_to(self.xy, (ic.size, *self.xy.shape))
         meas = self.theta[ic]
-        w = fresh.astype(float)
         for _ in range(iterations):
             p = np.stack([x, y], -1)
             a, b = bearing_gradients(refl, p)
+            # weights 1/σ_i with σ_i² = σ_θ² + (σ_s/d_i)² (a² + b² = 1/d²)
+            var = self.sigma_bearing**2 + self.config.sigma_survey**2 * (a * a + b * b)
+            w = np.where(fresh, 1.0 / np.sqrt(var), 0.0)
             pred = np.arctan2(refl[..., 1] - y[:, None], refl[..., 0] - x[:, None]) - psi[:, None]
-            r = np.where(fresh, wrap_angle(meas - pred), 0.0)
-            hm = np.stack([a, b, -np.ones_like(a)], -1) * w[..., None]
+            r = np.where(fresh, wrap_angle(meas - pred), 0.0) * w  # whitened residuals
+            hm = np.stack([a, b, -np.ones_like(a)], -1) * w[..., None]  # whitened rows
             nmat = np.einsum("nmi,nmj->nij", hm, hm)
             rhs = np.einsum("nmi,nm->ni", hm, r)
             det = np.linalg.det(nmat)
