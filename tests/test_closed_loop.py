@@ -229,8 +229,10 @@ def test_error_budget_floor_single_sources_and_all():
     res = budget(sc, ROBOT, {"cruise": table}, model, runs=1, seed=3)
     rows = {r["source"]: r for r in res["rows"]}
     assert [r["source"] for r in res["rows"]][::8] == ["none", "all"] and len(rows) == 9
-    # with every source off the localizer is exact to well below a millimetre
-    assert rows["none"]["localizer_max_lateral_error_m"] < 1e-4
+    # with every source off the localizer is exact to below a millimetre (what is left is
+    # the odometry sample held over each 20 ms period)
+    assert rows["none"]["localizer_max_lateral_error_m"] < 1e-3
+    assert rows["none"]["contribution_rms_m"] == 0.0 and rows["all"]["contribution_rms_m"] > 0
     # the 'all' row is the scenario's model itself: same seeds, same numbers as a direct run
     direct = CL.simulate(sc, ROBOT, {"cruise": table}, n=1, rng=CL.run_rng(3, 0), errors=model)
     per, _ = direct.metrics()

@@ -8,10 +8,12 @@ group of fields of :class:`plant.error_model.ErrorModel` that differ from the id
 (mean and per-run spread of one quantity together); the head-encoder quantisation of SPEC §5
 is the source ``"quantisation"``.
 
-Reading the budget: sources that act independently and small add roughly in quadrature
-(``rss`` of the single-source RMS errors above the floor versus the all-sources RMS); a large
-difference means the sources interact (e.g. odometric heading errors amplified by the
-absolute-angle method near the critical circle).
+The contribution of a source is the difference it makes to the true lateral error: ε(t) with
+the source on minus ε(t) with every source off, on the same seeds and initial conditions, over
+the post-transient samples (the deterministic decay of the initial offset cancels). Sources
+that act independently and small add in quadrature (``rss`` of the single-source
+contributions versus the ``all`` row's contribution); a large difference means that they
+interact.
 """
 
 import dataclasses
@@ -101,12 +103,16 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
     Returns
     -------
     dict
-        ``{"runs", "seed", "rows": [{"source", <metric>: median over runs, ...}], "rss"}``
-        with rows ``none``, each source, ``all``; metrics in metres / degrees.
+        ``{"runs", "seed", "rows": [{"source", <metric>: median over runs, ...,
+        "contribution_rms_m", "contribution_max_m"}], "rss_contribution_rms_m"}`` with rows
+        ``none``, each source, ``all``; metrics in metres / degrees. The contribution of a
+        row is ε(t) of that row minus ε(t) of the ``none`` row (same seeds, same initial
+        conditions) on the common post-transient samples: rms and max, median over runs.
     """
     from validation.closed_loop import SimulationOptions, run_rng, simulate
 
     rows = []
+    base = None
     configs = [("none", None)] + [(s, s) for s in sources_of(model)] + [("all", "all")]
     for label, name in configs:
         if name == "all":
@@ -130,23 +136,49 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
             vals = [p[key] for p in per_run if p[key] is not None]
             row[key] = float(np.median(vals)) if vals else None
         row["stable_runs"] = sum(1 for p in per_run if p["stable"])
+        eps, window = _eps_after(res)
+        if base is None:
+            base = (eps, window)
+        d_rms, d_max = _contribution(eps, window, *base)
+        row["contribution_rms_m"] = d_rms
+        row["contribution_max_m"] = d_max
         rows.append(row)
-    floor = rows[0]["rms_lateral_error_after_transient_m"] or 0.0
-    singles = [r for r in rows[1:-1]]
-    rss = math.sqrt(
-        sum(
-            max((r["rms_lateral_error_after_transient_m"] or 0.0) ** 2 - floor**2, 0.0)
-            for r in singles
-        )
-        + floor**2
-    )
+    singles = rows[1:-1]
+    rss = math.sqrt(sum((r["contribution_rms_m"] or 0.0) ** 2 for r in singles))
     return {
         "runs": runs,
         "seed": seed,
         "controller": controller,
         "rows": rows,
-        "rss_rms_lateral_error_m": rss,
+        "rss_contribution_rms_m": rss,
     }
+
+
+def _eps_after(res):
+    """True ε of the guided point over every leg (N, T) and the post-transient window mask."""
+    from validation.metrics import transient_end_index
+
+    n, t_len = res.x.shape
+    eps = np.full((n, t_len), np.nan)
+    window = np.zeros((n, t_len), bool)
+    for k in range(len(res.scenario.legs)):
+        tr = res.truth(k)
+        eps = np.where(tr.active, tr.eps, eps)
+        idx, _ = transient_end_index(tr.eps, tr.active & np.isfinite(tr.eps))
+        window |= tr.active & (np.arange(t_len)[None, :] >= idx[:, None])
+    return eps, window
+
+
+def _contribution(eps, window, eps0, window0):
+    """Median over runs of the rms and max of ε − ε_floor on the common post-transient samples
+    (same seeds and initial conditions: the difference is the source's contribution)."""
+    t_len = min(eps.shape[1], eps0.shape[1])
+    both = window[:, :t_len] & window0[:, :t_len]
+    d = np.where(both, eps[:, :t_len] - eps0[:, :t_len], 0.0)
+    cnt = np.maximum(both.sum(axis=1), 1)
+    rms = np.sqrt((d**2).sum(axis=1) / cnt)
+    mx = np.abs(d).max(axis=1)
+    return float(np.median(rms)), float(np.median(mx))
 
 
 def format_budget(result):
@@ -155,38 +187,30 @@ def format_budget(result):
         f"error budget ({result['runs']} run(s) per row, seed {result['seed']}; medians over runs; "
         "one source on at a time)"
     )
-    cols = (
-        "source",
-        "max|ε| mm",
-        "rms ε mm",
-        "max|ξ_r| deg",
-        "loc mean mm",
-        "loc max mm",
-        "stable",
-    )
-    lines = [head, "  ".join(f"{c:>13}" for c in cols)]
+    cols = ("source", "contrib rms", "contrib max", "max|ε|", "max|ξ_r|", "loc mean", "loc max",
+            "stable")  # fmt: skip
+    units = ("", "mm", "mm", "mm", "deg", "mm", "mm", "")
+    lines = [head, "  ".join(f"{c:>14}" for c in cols), "  ".join(f"{u:>14}" for u in units)]
     for r in result["rows"]:
 
         def f(key, scale, r=r):
             v = r[key]
             return "n/a" if v is None else f"{v * scale:.3f}"
 
-        lines.append(
-            "  ".join(
-                f"{c:>13}"
-                for c in (
-                    r["source"],
-                    f("max_lateral_error_after_transient_m", 1e3),
-                    f("rms_lateral_error_after_transient_m", 1e3),
-                    f("max_wheel_orientation_error_after_transient_deg", 1.0),
-                    f("localizer_mean_abs_lateral_error_m", 1e3),
-                    f("localizer_max_lateral_error_m", 1e3),
-                    f"{r['stable_runs']}/{result['runs']}",
-                )
-            )
+        cells = (
+            r["source"],
+            f("contribution_rms_m", 1e3),
+            f("contribution_max_m", 1e3),
+            f("max_lateral_error_after_transient_m", 1e3),
+            f("max_wheel_orientation_error_after_transient_deg", 1.0),
+            f("localizer_mean_abs_lateral_error_m", 1e3),
+            f("localizer_max_lateral_error_m", 1e3),
+            f"{r['stable_runs']}/{result['runs']}",
         )
-    rss = 1e3 * result["rss_rms_lateral_error_m"]
+        lines.append("  ".join(f"{c:>14}" for c in cells))
+    rss = 1e3 * result["rss_contribution_rms_m"]
     lines.append(
-        f"root-sum-square of the single-source rms errors: {rss:.3f} mm (compare with 'all')"
+        f"root-sum-square of the single-source contributions (rms): {rss:.3f} mm "
+        "(compare with the 'all' row)"
     )
     return "\n".join(lines)
