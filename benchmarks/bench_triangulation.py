@@ -1,6 +1,6 @@
 """Benchmark ``triangulation``: throughput of the four methods on the same random configurations.
 
-Side by side in one process, on the same 10⁶ configurations (``--quick``: 10⁵): reflectors
+Side by side in one process, on the same 10⁶ configurations (``--quick``: 2·10⁵): reflectors
 and head centre uniform in a 40 m × 40 m square, heading uniform, bearings quantised to the
 65535-count encoder (+Δ/2), odometric heading with a 0.2° error. Measured: configurations per
 second of ``absolute`` (both δ recipes), ``relative``, ``total`` and ``hybrid`` through the
@@ -37,7 +37,7 @@ def run(quick=False):
     from pygeodesy import Vector3d
     from pygeodesy.resections import ResectionError, pierlot
 
-    n = 100_000 if quick else 1_000_000
+    n = 200_000 if quick else 1_000_000
     repeats = 9 if quick else 5
     refl, bearings, heading, p = _configs(n)
     triangulate("hybrid", refl[:1000], bearings[:1000], heading[:1000])  # warm-up
