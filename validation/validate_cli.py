@@ -72,7 +72,9 @@ def register(subparsers):
     )
     p.add_argument("--runs", type=int, default=1, help="number of runs (>1: Monte Carlo)")
     p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--batch-size", type=int, default=50, help="runs simulated together")
+    p.add_argument(
+        "--batch-size", type=int, default=100, help="runs simulated together (vectorised)"
+    )
     p.add_argument("--workers", type=int, default=1, help="local worker processes")
     p.add_argument(
         "--scheduler", default=None, help="Dask scheduler address (optional extra 'cluster')"
