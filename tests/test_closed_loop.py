@@ -265,3 +265,22 @@ def test_reverse_docking_converges_with_the_localizer_in_the_loop():
     # the truth, independently: O ends at the bay (14, 1.5) with the chassis pointing north
     assert np.all(np.hypot(res.x[:, -1] - 14.0, res.y[:, -1] - 1.5) < 0.02)
     assert np.all(np.abs(np.degrees(res.psi[:, -1]) - 90.0) < 1.0)
+
+
+def test_failsafe_stops_the_vehicle_when_localization_is_lost():
+    from plant.maps import ReflectorMap
+
+    # every reflector beyond the laser's 30 m range: no fix ever, dead reckoning only
+    far = ReflectorMap(("A", "B", "C"), np.array([[60.0, 0.0], [-40.0, 45.0], [-40.0, -45.0]]))
+    table = tune("cruise", "simple", "20", [complex(-0.8, 0.6), complex(-0.8, -0.6)], SPEEDS, ROBOT)
+    sc = _line_scenario(0.5, 0.0, length=3.0)
+    res = CL.simulate(
+        sc, ROBOT, {"cruise": table}, n=1, reflector_map=far, errors=ideal_error_model()
+    )
+    runs, _ = res.metrics()
+    assert res.n_detections == 0
+    assert runs[0]["failsafe_stop"] and not runs[0]["stable"]
+    # the truth: the vehicle stopped after ~0.5 m of travel (plus braking), well short of 3 m
+    travelled = np.hypot(res.x[0, -1] - res.x[0, 0], res.y[0, -1] - res.y[0, 0])
+    assert 0.5 <= travelled < 0.5 + 0.5**2 / (2 * ROBOT.accel_max) + 0.05
+    assert abs(res.v[0, -1]) < 1e-9

@@ -510,8 +510,8 @@ def simulate(
             record(leg_idx, out, est)
             arrived = at_rest & ~stopped_flag
             leg_done[:, k] |= arrived
-            if np.all(leg_done[:, k] | stopped_flag):
-                break
+            if np.all(leg_done[:, k] | (stopped_flag & (np.abs(v_meas) < _STOPPED))):
+                break  # every run arrived, or was flagged and has come to a stop
             if state.t >= t_leg_end:
                 timed_out |= ~(leg_done[:, k] | stopped_flag)
                 break
