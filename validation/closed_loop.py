@@ -135,7 +135,8 @@ class ClosedLoopResult:
     to the sample time), ``gamma_meas, v_meas`` (encoders), ``u_cmd, v_cmd`` (demands),
     ``ctrl_lateral, ctrl_xi_r, ctrl_s`` (the controller's own view); ``leg`` (index of the
     leg being driven, −1 waiting/stopped); ``fix_age_distance`` (dead reckoning since the last
-    fix [m]). Per-run flags (N,): ``failsafe``, ``diverged``, ``timed_out``; per-leg lists.
+    fix [m]). Per-run flags (N,): ``failsafe``, ``diverged``, ``timed_out``; ``leg_done``
+    (N, legs); ``reflector_xy`` (M, 2) the map used.
     """
 
     scenario: object
@@ -166,6 +167,7 @@ class ClosedLoopResult:
     leg_done: np.ndarray
     n_detections: int = 0
     wall_time: float = 0.0
+    reflector_xy: np.ndarray | None = None
 
     @property
     def n(self):
@@ -563,6 +565,7 @@ def simulate(
         leg_done=leg_done,
         n_detections=n_det,
         wall_time=time.perf_counter() - t_wall,
+        reflector_xy=np.asarray(reflector_map.xy, float),
         **arrays,
     )
 

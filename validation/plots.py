@@ -123,7 +123,7 @@ def fig_planned_vs_real(result, run=0):
     _planned(ax, result)
     x, y, _, _ = _guided(result, run)
     ax.plot(x, y, color="k", lw=1.0, label="real (true guided point)")
-    refl = getattr(result, "reflector_xy", None)
+    refl = result.reflector_xy
     if refl is not None:
         ax.plot(refl[:, 0], refl[:, 1], "^", color="tab:orange", label="reflectors")
     ax.set_aspect("equal", adjustable="datalim")

@@ -368,5 +368,4 @@ def _single_runs(spec, inputs, kinds):
             errors=inputs["errors"],
             options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
         )
-        out[k].reflector_xy = inputs["map"].xy
     return out
