@@ -36,6 +36,15 @@ WARNINGS_CELL = (
 #: Per-cell time limit [s]; each notebook is designed to run in well under a minute.
 CELL_TIMEOUT = 60
 
+#: Time limit of a cell that builds ipywidgets [s]. nbclient sometimes misses the execute
+#: reply of such a cell and only sees it when the wait times out (jupyter/nbclient#312), then
+#: carries on normally; a short limit bounds that stall (each widget cell here takes < 3 s).
+WIDGET_CELL_TIMEOUT = 15
+
+
+def _cell_timeout(cell):
+    return WIDGET_CELL_TIMEOUT if "widgets.interact" in cell.source else CELL_TIMEOUT
+
 
 def _cells(nb):
     return [(c.cell_type, c.source.strip()) for c in nb.cells]
@@ -78,6 +87,7 @@ def test_notebook_executes(name, tmp_path):
     client = NotebookClient(
         nb,
         timeout=CELL_TIMEOUT,
+        timeout_func=_cell_timeout,
         kernel_name="python3",
         resources={"metadata": {"path": str(NOTEBOOK_DIR)}},
     )
