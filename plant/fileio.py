@@ -1,24 +1,34 @@
 """Safe file input and output shared by every package.
 
-Owns atomic writes (temporary file in the destination folder, then ``os.replace``) and the
+Owns atomic writes (temporary file in the destination folder, then ``os.replace``), the
 strict JSON loader (no NaN or infinity literals, a top-level object, a matching ``schema``
-field). Nothing here uses pickle, eval or unsafe YAML.
+field) and the strict CSV reader used by every log and command file (header with known
+columns, rows of the header's width, finite numbers, sorted times; every error names the
+file, the line, the column and the value). Nothing here uses pickle, eval or unsafe YAML.
 """
 
+import csv
+import io
 import json
 import math
 import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from plant.errors import TricycleInputError, input_error
 
 __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
+    "check_csv_times",
     "check_fields",
+    "csv_error",
+    "csv_numbers",
     "dumps_json",
     "load_json",
+    "read_csv_table",
     "require_number",
 ]
 
@@ -64,6 +74,16 @@ def _reject_constant(name):
     raise ValueError(f"non-finite number {name} is not allowed")
 
 
+def _read_text(path, encoding="utf-8"):
+    src = str(path)
+    try:
+        return Path(path).read_text(encoding=encoding)
+    except FileNotFoundError:
+        raise TricycleInputError(f"{src}: file not found", source=src) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
+
+
 def load_json(path, schema=None, *, text=None):
     """Load a JSON object from a file, strictly.
 
@@ -89,12 +109,7 @@ def load_json(path, schema=None, *, text=None):
     """
     src = str(path)
     if text is None:
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise TricycleInputError(f"{src}: file not found", source=src) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
+        text = _read_text(path)
     try:
         obj = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as exc:
@@ -178,3 +193,134 @@ def require_number(value, source, field, *, lo=None, hi=None, lo_open=False, all
             source, field, value, " ".join(parts) + (" or null" if allow_none else "")
         )
     return float(value)
+
+
+def csv_error(src, line, col, name, value, expected):
+    """A :class:`TricycleInputError` for a CSV cell: file, line (1 = header), column, value.
+
+    Parameters
+    ----------
+    src : str
+        File name.
+    line : int
+        1-based line number.
+    col : int or None
+        1-based column number (``None`` for a whole-row problem).
+    name : str or None
+        Column name.
+    value : object
+        The offending value.
+    expected : str
+        What was expected, in words.
+    """
+    where = f"{src}: line {line}"
+    if col is not None:
+        where += f", column {col} ('{name}')"
+    return TricycleInputError(
+        f"{where}: got {value!r}, expected {expected}", source=src, field=name, value=value
+    )
+
+
+def read_csv_table(path, required, optional=()):
+    """Header and rows of a strict CSV file.
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV file (UTF-8, an optional BOM is accepted).
+    required, optional : sequence of str
+        Columns that must / may appear, in any order, each once.
+
+    Returns
+    -------
+    src : str
+        The file name, for messages.
+    header : list of str
+        Column names as in the file.
+    body : list of (int, list of str)
+        Data rows with their 1-based line numbers (trailing blank lines dropped).
+
+    Raises
+    ------
+    TricycleInputError
+        Unreadable or empty file, unknown, repeated or missing column, a blank line inside
+        the data, a row whose width differs from the header's.
+    """
+    src = str(path)
+    rows = list(csv.reader(io.StringIO(_read_text(path, "utf-8-sig"))))
+    while rows and not rows[-1]:
+        rows.pop()
+    if not rows:
+        raise TricycleInputError(
+            f"{src}: line 1: empty file, expected a header {','.join(required)}", source=src
+        )
+    header = [h.strip() for h in rows[0]]
+    known = set(required) | set(optional)
+    for c, name in enumerate(header, 1):
+        if name not in known:
+            raise csv_error(src, 1, c, name, name, f"one of the columns {', '.join(sorted(known))}")
+        if header.index(name) != c - 1:
+            raise csv_error(src, 1, c, name, name, "each column once")
+    for name in required:
+        if name not in header:
+            raise csv_error(src, 1, None, name, ",".join(header), f"a column '{name}' (missing)")
+    body = []
+    for ln, row in enumerate(rows[1:], 2):
+        if not row:
+            raise csv_error(src, ln, None, None, "", "a data row (blank line)")
+        if len(row) != len(header):
+            raise csv_error(src, ln, None, None, ",".join(row), f"{len(header)} fields")
+        body.append((ln, row))
+    return src, header, body
+
+
+def csv_numbers(src, header, body, names):
+    """Parse columns of :func:`read_csv_table` rows as finite floats.
+
+    Returns
+    -------
+    values : dict of str to ndarray
+        One float array per name.
+    cols : dict of str to int
+        0-based column index of each name.
+    """
+    out = {n: np.empty(len(body)) for n in names}
+    cols = {n: header.index(n) for n in names}
+    for k, (ln, row) in enumerate(body):
+        for n in names:
+            c = cols[n]
+            raw = row[c].strip()
+            try:
+                val = float(raw)
+            except ValueError:
+                raise csv_error(src, ln, c + 1, n, raw, "a number") from None
+            if not math.isfinite(val):
+                raise csv_error(src, ln, c + 1, n, raw, "a finite number")
+            out[n][k] = val
+    return out, cols
+
+
+def check_csv_times(src, body, t, col, strict):
+    """Refuse times that go backwards (``strict``: also repeated) in CSV rows.
+
+    Parameters
+    ----------
+    src : str
+        File name.
+    body : list of (int, list of str)
+        Rows from :func:`read_csv_table`.
+    t : ndarray
+        Parsed times [s].
+    col : int
+        0-based column of the times.
+    strict : bool
+        Require strictly increasing times (else non-decreasing).
+    """
+    d = np.diff(t)
+    bad = np.flatnonzero(d <= 0 if strict else d < 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        expected = "times strictly increasing" if strict else "times in non-decreasing order"
+        raise csv_error(
+            src, body[k][0], col + 1, "t_s", body[k][1][col].strip(), f"{expected} (unsorted)"
+        )

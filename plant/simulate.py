@@ -14,7 +14,6 @@ until the next row's ``t_s``); the first row must be at ``t_s = 0`` and the run 
 last row's ``t_s``. The vehicle starts at rest (v = 0) at ``--initial``.
 """
 
-import csv
 import io
 import math
 from dataclasses import dataclass
@@ -23,8 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from plant.error_model import ideal_error_model
-from plant.errors import TricycleInputError, input_error
-from plant.fileio import atomic_write_text, dumps_json
+from plant.errors import input_error
+from plant.fileio import (
+    atomic_write_text,
+    check_csv_times,
+    csv_error,
+    csv_numbers,
+    dumps_json,
+    read_csv_table,
+)
 from plant.goniometer import Detections, Goniometer
 from plant.odometry import sample_odometry
 from plant.vehicle import initial_state, step
@@ -71,57 +77,24 @@ class CommandSeries:
 
 
 def read_inputs_csv(path):
-    """Read a command CSV with the header ``t_s,v_mps,gamma_rate_radps``.
+    """Read a command CSV with the columns ``t_s,v_mps,gamma_rate_radps``.
 
     Raises
     ------
     TricycleInputError
-        Unreadable file, wrong header, a value that is not a finite number, times not
-        strictly increasing or not starting at 0, fewer than two rows; the message names
-        the file, the line and the column.
+        Unreadable file, missing or unknown column, a value that is not a finite number,
+        times not strictly increasing or not starting at 0, fewer than two rows; the message
+        names the file, the line and the column (:func:`plant.fileio.read_csv_table`).
     """
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise TricycleInputError(f"{src}: file not found", source=src) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
-    rows = list(csv.reader(io.StringIO(text)))
-    header = [h.strip() for h in rows[0]] if rows else []
-    if tuple(header) != INPUT_COLUMNS:
-        raise input_error(f"{src}: line 1", "header", ",".join(header), ",".join(INPUT_COLUMNS))
-    data = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(INPUT_COLUMNS):
-            raise input_error(
-                f"{src}: line {lineno}", None, ",".join(row), f"{len(INPUT_COLUMNS)} columns"
-            )
-        vals = []
-        for col, cell in zip(INPUT_COLUMNS, row, strict=True):
-            try:
-                val = float(cell)
-            except ValueError:
-                val = math.nan
-            if not math.isfinite(val):
-                raise input_error(f"{src}: line {lineno}", col, cell.strip(), "a finite number")
-            vals.append(val)
-        if data and vals[0] <= data[-1][0][0]:
-            raise input_error(
-                f"{src}: line {lineno}",
-                "t_s",
-                vals[0],
-                f"a time > {data[-1][0][0]} (strictly increasing)",
-            )
-        if not data and vals[0] != 0.0:
-            raise input_error(f"{src}: line {lineno}", "t_s", vals[0], "0 in the first row")
-        data.append((vals, lineno))
-    if len(data) < 2:
-        raise input_error(src, None, f"{len(data)} data rows", "at least 2 (the last ends the run)")
-    arr = np.array([d[0] for d in data])
-    return CommandSeries(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy())
+    src, header, body = read_csv_table(path, INPUT_COLUMNS)
+    if len(body) < 2:
+        raise input_error(src, None, f"{len(body)} data rows", "at least 2 (the last ends the run)")
+    vals, cols = csv_numbers(src, header, body, INPUT_COLUMNS)
+    t = vals["t_s"]
+    if t[0] != 0.0:
+        raise csv_error(src, body[0][0], cols["t_s"] + 1, "t_s", t[0], "0 in the first row")
+    check_csv_times(src, body, t, cols["t_s"], strict=True)
+    return CommandSeries(t, vals["v_mps"], vals["gamma_rate_radps"])
 
 
 @dataclass(frozen=True)

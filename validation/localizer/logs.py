@@ -10,16 +10,11 @@ non-finite value, times that go backwards (detections: non-decreasing; odometry:
 increasing), a ``reflector_id`` that is not in the map (only checked when ids are used).
 """
 
-import csv
-import io
-import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from plant.errors import TricycleInputError
-from plant.fileio import atomic_write_text
+from plant.fileio import atomic_write_text, check_csv_times, csv_error, csv_numbers, read_csv_table
 
 __all__ = [
     "DETECTION_COLUMNS",
@@ -86,78 +81,6 @@ class PoseLog:
     source: str = ""
 
 
-def _err(src, line, col, name, value, expected):
-    where = f"{src}: line {line}"
-    if col is not None:
-        where += f", column {col} ('{name}')"
-    return TricycleInputError(
-        f"{where}: got {value!r}, expected {expected}", source=src, field=name, value=value
-    )
-
-
-def _read_table(path, required, optional=()):
-    """Header and rows of a strict CSV file; returns (src, columns, rows with line numbers)."""
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise TricycleInputError(f"{src}: file not found", source=src) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
-    rows = list(csv.reader(io.StringIO(text)))
-    while rows and not rows[-1]:
-        rows.pop()  # trailing blank lines
-    if not rows:
-        raise TricycleInputError(
-            f"{src}: line 1: empty file, expected a header {','.join(required)}", source=src
-        )
-    header = [h.strip() for h in rows[0]]
-    known = set(required) | set(optional)
-    for c, name in enumerate(header, 1):
-        if name not in known:
-            raise _err(src, 1, c, name, name, f"one of the columns {', '.join(sorted(known))}")
-        if header.index(name) != c - 1:
-            raise _err(src, 1, c, name, name, "each column once")
-    for name in required:
-        if name not in header:
-            raise _err(src, 1, None, name, ",".join(header), f"a column '{name}' (missing)")
-    body = []
-    for ln, row in enumerate(rows[1:], 2):
-        if not row:
-            raise _err(src, ln, None, None, "", "a data row (blank line)")
-        if len(row) != len(header):
-            raise _err(src, ln, None, None, ",".join(row), f"{len(header)} fields")
-        body.append((ln, row))
-    return src, header, body
-
-
-def _numbers(src, header, body, names):
-    out = {n: np.empty(len(body)) for n in names}
-    cols = {n: header.index(n) for n in names}
-    for k, (ln, row) in enumerate(body):
-        for n in names:
-            c = cols[n]
-            raw = row[c].strip()
-            try:
-                val = float(raw)
-            except ValueError:
-                raise _err(src, ln, c + 1, n, raw, "a number") from None
-            if not math.isfinite(val):
-                raise _err(src, ln, c + 1, n, raw, "a finite number")
-            out[n][k] = val
-    return out, cols
-
-
-def _check_times(src, body, t, col, strict):
-    d = np.diff(t)
-    bad = np.flatnonzero(d <= 0 if strict else d < 0)
-    if bad.size:
-        k = int(bad[0]) + 1
-        ln = body[k][0]
-        expected = "times strictly increasing" if strict else "times in non-decreasing order"
-        raise _err(src, ln, col + 1, "t_s", body[k][1][col].strip(), f"{expected} (unsorted)")
-
-
 def read_detections(path, reflector_ids=None):
     """Read a detection log ``t_s,bearing_rad[,reflector_id]``.
 
@@ -178,9 +101,9 @@ def read_detections(path, reflector_ids=None):
     TricycleInputError
         See the module docstring.
     """
-    src, header, body = _read_table(path, DETECTION_COLUMNS, DETECTION_OPTIONAL)
-    vals, cols = _numbers(src, header, body, DETECTION_COLUMNS)
-    _check_times(src, body, vals["t_s"], cols["t_s"], strict=False)
+    src, header, body = read_csv_table(path, DETECTION_COLUMNS, DETECTION_OPTIONAL)
+    vals, cols = csv_numbers(src, header, body, DETECTION_COLUMNS)
+    check_csv_times(src, body, vals["t_s"], cols["t_s"], strict=False)
     ids = None
     if "reflector_id" in header:
         c = header.index("reflector_id")
@@ -189,7 +112,7 @@ def read_detections(path, reflector_ids=None):
             known = set(reflector_ids)
             for (ln, _), rid in zip(body, ids, strict=True):
                 if rid and rid not in known:
-                    raise _err(src, ln, c + 1, "reflector_id", rid, "an id of the map or ''")
+                    raise csv_error(src, ln, c + 1, "reflector_id", rid, "an id of the map or ''")
     return DetectionLog(vals["t_s"], vals["bearing_rad"], ids, src)
 
 
@@ -210,11 +133,11 @@ def read_odometry(path):
     TricycleInputError
         See the module docstring.
     """
-    src, header, body = _read_table(path, ODOMETRY_COLUMNS)
+    src, header, body = read_csv_table(path, ODOMETRY_COLUMNS)
     if not body:
-        raise _err(src, 2, None, None, "", "at least one odometry sample (no data rows)")
-    vals, cols = _numbers(src, header, body, ODOMETRY_COLUMNS)
-    _check_times(src, body, vals["t_s"], cols["t_s"], strict=True)
+        raise csv_error(src, 2, None, None, "", "at least one odometry sample (no data rows)")
+    vals, cols = csv_numbers(src, header, body, ODOMETRY_COLUMNS)
+    check_csv_times(src, body, vals["t_s"], cols["t_s"], strict=True)
     return OdometryLog(vals["t_s"], vals["v_mps"], vals["gamma_rad"], src)
 
 
@@ -253,14 +176,14 @@ def read_poses(path):
     -------
     PoseLog
     """
-    src, header, body = _read_table(path, POSE_COLUMNS)
+    src, header, body = read_csv_table(path, POSE_COLUMNS)
     names = ("t_s", "x_m", "y_m", "psi_rad", "n_reflectors")
-    vals, _ = _numbers(src, header, body, names)
+    vals, _ = csv_numbers(src, header, body, names)
     c = header.index("status")
     status = tuple(row[c].strip() for _, row in body)
     for (ln, _), s in zip(body, status, strict=True):
         if s not in POSE_STATUSES:
-            raise _err(src, ln, c + 1, "status", s, " | ".join(POSE_STATUSES))
+            raise csv_error(src, ln, c + 1, "status", s, " | ".join(POSE_STATUSES))
     return PoseLog(
         vals["t_s"], vals["x_m"], vals["y_m"], vals["psi_rad"],
         vals["n_reflectors"].astype(int), status, src,
