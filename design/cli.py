@@ -278,7 +278,7 @@ def _derive_report(variant, exact, guide_offset, mismatch):
             conds = []
             for f in factors:
                 c = sp.Poly(f, s).all_coeffs()
-                sign = 1 if sp.sympify(c[0]).subs(v, sym).is_positive else -1
+                sign = 1 if sp.sympify(c[0], strict=True).subs(v, sym).is_positive else -1
                 fc = hurwitz_conditions([sign * x for x in c], {v: sym})
                 if fc == [sp.false]:
                     conds = [f"never: the factor {f} has a root in the right half plane"]

@@ -79,10 +79,10 @@ def routh_array(coeffs, eps=None, *, tol=1e-12):
     if len(coeffs) < 2:
         raise ValueError("routh_array: need a polynomial of degree >= 1")
     if _is_symbolic(coeffs):
-        coeffs = [sp.sympify(c) for c in coeffs]
+        coeffs = [sp.sympify(c, strict=True) for c in coeffs]
         if sp.simplify(coeffs[0]) == 0:
             raise ValueError("routh_array: leading coefficient is zero")
-        eps = EPSILON if eps is None else sp.sympify(eps)
+        eps = EPSILON if eps is None else sp.sympify(eps, strict=True)
         rows = _routh_rows(coeffs, eps, lambda x: sp.simplify(x) == 0, sp.cancel)
         return sp.Matrix(rows)
     values = np.asarray(coeffs, dtype=float)
@@ -209,7 +209,7 @@ def hurwitz_conditions(coeffs, assumptions=None):
     -------
     list of sympy relations
     """
-    coeffs = [sp.sympify(c) for c in coeffs]
+    coeffs = [sp.sympify(c, strict=True) for c in coeffs]
     if assumptions:
         coeffs = [c.subs(assumptions) for c in coeffs]
     if not coeffs[0].is_positive:
@@ -222,7 +222,7 @@ def hurwitz_conditions(coeffs, assumptions=None):
     # Simple sign conditions first, so that later ones can use them.
     candidates.sort(key=lambda e: sp.count_ops(e))
     for expr in candidates:
-        if EPSILON in sp.sympify(expr).free_symbols:
+        if EPSILON in sp.sympify(expr, strict=True).free_symbols:
             expr = sp.limit(expr, EPSILON, 0, "+")
         rel = _simplify_relation(expr, known, signs)
         if rel is sp.true:
