@@ -15,10 +15,16 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/tricycle tune --mode cruise --law simple --zeta 0.8 --wn 1.0 --speeds 0.1:1.5:0.1
+	$(BIN)/tricycle validate --scenario paper-track --out $(OUT)/paper-track
 
 test: $(STAMP)
 	$(BIN)/ruff check .
+	@# the project passes its own gate: every committed gain table
+	@for f in validation/data/gains_*.json; do \
+	  out=$$($(BIN)/tricycle check $$f --failures-only); rc=$$?; \
+	  echo "tricycle check $$f: $$(echo "$$out" | tail -n 1)"; \
+	  [ $$rc -eq 0 ] || { echo "$$out"; exit 1; }; \
+	done
 	$(BIN)/python -m pytest -q -n 2
 
 lint: $(STAMP)

@@ -4,3 +4,5 @@
 nonlinear kinematics (written once, for numpy and sympy alike), actuators, odometry, the
 rotating laser goniometer, reflector maps and reference paths.
 """
+
+__all__ = []
