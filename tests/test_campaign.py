@@ -128,7 +128,7 @@ def test_dask_local_cluster_on_loopback(spec_of):
     ref = C.run_campaign(spec, None, progress=False)
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
-        dashboard_address=None,
+        dashboard_address=":0", worker_dashboard_address=":0",
     ) as cluster:  # fmt: skip
         res = C.run_campaign(spec, None, scheduler=cluster.scheduler_address, progress=False)
     assert res.results == ref.results
