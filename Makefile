@@ -10,9 +10,11 @@ OUT    ?= out
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
-	touch $(STAMP)
+	@echo "installing tricycle-workbench and its test tools into $(VENV) (log: $(VENV)/install.log)"
+	@$(BIN)/python -m pip install --upgrade pip > $(VENV)/install.log 2>&1 \
+	  && $(BIN)/python -m pip install -e '.[test]' >> $(VENV)/install.log 2>&1 \
+	  || { tail -n 40 $(VENV)/install.log; exit 1; }
+	@touch $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/tricycle validate --scenario paper-track --out $(OUT)/paper-track
@@ -34,7 +36,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py --quick
 
 lab: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[test,notebooks]'
+	$(BIN)/python -m pip install --quiet -e '.[test,notebooks]' > $(VENV)/install-lab.log 2>&1 \
+	  || { tail -n 40 $(VENV)/install-lab.log; exit 1; }
 	$(BIN)/jupyter lab notebooks/
 
 clean:
