@@ -76,9 +76,9 @@ print("exit code:", report.exit_code)
 # In manoeuvre mode the vehicle guides O, forward and backwards (−0.5 … 0.5 m/s). The
 # pole placement gives b the sign of v, so reverse is just the other half of the table
 # (Routh–Hurwitz (19)). Here with **distance-domain** poles (per metre travelled): the
-# gains scale with |v| (b with v), so the vehicle draws the same path at every speed and the
-# gains fade towards standstill; between −0.1 and 0.1 m/s the schedule holds the nearest
-# entry (never interpolating across v = 0).
+# gains scale with |v| (b with v), so the vehicle draws the same path at every speed, and an
+# entry at v = 0 is allowed, where every gain vanishes (the law holds the steering at
+# standstill). The schedule never interpolates across v = 0.
 
 # %%
 manoeuvre = gains.tune(
@@ -86,7 +86,7 @@ manoeuvre = gains.tune(
     "general",
     None,
     placement.poles_from_spec("general", 0.8, 2.0),
-    [-0.5, -0.4, -0.3, -0.2, -0.1, 0.1, 0.2, 0.3, 0.4, 0.5],
+    np.linspace(-0.5, 0.5, 11),
     robot,
     domain="distance",
 )
