@@ -38,6 +38,7 @@ get_ipython().run_line_magic(
 import ipywidgets as widgets
 import numpy as np
 
+from plant.error_model import default_error_model
 from plant.maps import default_lab_map
 from plant.robot import default_robot
 from validation import localizer_plots as lp
@@ -123,16 +124,46 @@ lp.fig_critical_circle(profile)
 # %% [markdown]
 # ## 4. Dynamic consistency versus speed (SPEC §7.3)
 #
-# The vehicle drives straight for 6 s at each speed (open loop, `plant.simulate`, ideal
-# sensors apart from quantisation, 4 runs with random head phases). The dynamic localizer
-# propagates every reflector's last bearing and range with odometry to the moment of the
-# new detection (consistent); the baseline triangulates the raw bearings of the last sweep
-# as if they had been taken at one pose (inconsistent). The consistent error stays at the
-# quantisation floor; the inconsistent one is tens of millimetres and grows with the motion
-# during a revolution.
+# The vehicle drives straight for 6 s at each speed (open loop, `plant.simulate`, 4 runs with
+# random head phases). The dynamic localizer propagates every reflector's last bearing and
+# range with odometry to the moment of the new detection (consistent); the baseline
+# triangulates the raw bearings of the last sweep as if they had been taken at one pose
+# (inconsistent). The dotted line is the extended Kalman filter (`validation.localizer.ekf`,
+# one bearing update per detection), the paper's future work (b).
+#
+# First with ideal sensors apart from the encoder quantisation, so that the difference is the
+# motion itself: the consistent error stays at the quantisation floor (tenths of a
+# millimetre), the inconsistent one is tens of millimetres and grows with speed.
 
 # %%
-study = lp.dynamic_consistency(robot, lab, [0.25, 0.5, 1.0, 1.5], duration=6.0, runs=4)
-for key in ("hybrid/consistent", "hybrid/inconsistent"):
-    print(f"{key:20s} RMS [mm]:", np.round(study[key]["rms"] * 1e3, 2))
-lp.fig_dynamic_consistency(study)
+ideal = lp.dynamic_consistency(robot, lab, [0.25, 0.5, 1.0, 1.5], duration=6.0, runs=4, ekf=True)
+for key in ("hybrid/consistent", "hybrid/inconsistent", "ekf"):
+    print(f"{key:20s} RMS [mm]:", np.round(ideal[key]["rms"] * 1e3, 2))
+lp.fig_dynamic_consistency(ideal)
+
+# %% [markdown]
+# Then with the SPEC §9 error model (reflector survey error, bearing jitter, odometry scale
+# error, noise and steering bias): every figure grows, and the comparison between the
+# consistent triangulation and the EKF — which the paper doubted because these errors are
+# not Gaussian — is measured rather than argued. With the seeds used here the two have a
+# similar RMS error (about 1–2 mm) and the EKF the smaller maximum; the inconsistent baseline
+# stays one to two orders of magnitude worse.
+
+# %%
+realistic = lp.dynamic_consistency(
+    robot,
+    lab,
+    [0.25, 0.5, 1.0, 1.5],
+    duration=6.0,
+    runs=4,
+    ekf=True,
+    errors=default_error_model(),
+)
+for key in ("hybrid/consistent", "hybrid/inconsistent", "ekf"):
+    print(
+        f"{key:20s} RMS [mm]:",
+        np.round(realistic[key]["rms"] * 1e3, 2),
+        " max [mm]:",
+        np.round(realistic[key]["max"] * 1e3, 2),
+    )
+lp.fig_dynamic_consistency(realistic)

@@ -65,8 +65,11 @@ def test_absolute_method_stays_bounded_on_the_critical_circle():
 
 
 def test_consistent_beats_inconsistent_triangulation():
-    study = lp.dynamic_consistency(default_robot(), default_lab_map(), [1.0], duration=2.5, runs=2)
+    study = lp.dynamic_consistency(
+        default_robot(), default_lab_map(), [1.0], duration=2.5, runs=2, ekf=True
+    )
     assert study["hybrid/consistent"]["rms"][0] < 0.2 * study["hybrid/inconsistent"]["rms"][0]
+    assert study["ekf"]["rms"][0] < 0.2 * study["hybrid/inconsistent"]["rms"][0]
 
 
 def test_figures_are_figures():

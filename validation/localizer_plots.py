@@ -600,6 +600,7 @@ def dynamic_consistency(
     errors=None,
     seed=0,
     methods=("hybrid",),
+    ekf=False,
 ):
     """Consistent versus inconsistent triangulation on straight drives at several speeds.
 
@@ -630,16 +631,21 @@ def dynamic_consistency(
     seed : int
     methods : sequence of str
         Triangulation methods of the localizer.
+    ekf : bool
+        Also run :class:`validation.localizer.ekf.EKFLocalizer` (one bearing update per
+        detection; the paper's future work (b)), key ``"ekf"``.
 
     Returns
     -------
     dict
         ``speeds`` (S,), and for each key ``"<method>/consistent"``,
-        ``"<method>/inconsistent"``: ``rms`` (S,) RMS position error of O over the drive
-        after the first 0.5 s [m], ``max`` (S,) [m], ``heading_rms`` (S,) [rad].
+        ``"<method>/inconsistent"`` (and ``"ekf"``): ``rms`` (S,) RMS position error of O
+        over the drive after the first 0.5 s [m], ``max`` (S,) [m], ``heading_rms`` (S,)
+        [rad].
     """
     from plant.simulate import CommandSeries, simulate
     from validation.localizer.dynamic import DynamicLocalizer, LocalizerConfig
+    from validation.localizer.ekf import EKFLocalizer
 
     speeds = np.asarray(speeds, dtype=float)
     if np.any(speeds <= 0):
@@ -663,32 +669,34 @@ def dynamic_consistency(
             head_phase=rng.uniform(0, 2 * np.pi, runs),
         )
         det = log.detections
-        for method in methods:
-            for label, comp in (("consistent", True), ("inconsistent", False)):
-                loc = DynamicLocalizer(
-                    robot, reflector_map, runs, LocalizerConfig(method=method, compensate=comp)
-                )
-                loc.reset(log.x[0], log.y[0], log.psi[0], t=0.0)
-                ex, ey, ep = [], [], []
-                for i in range(len(log.t) - 1):
-                    t0, t1 = log.t[i], log.t[i + 1]
-                    loc.set_odometry(log.v_meas[i], log.gamma_meas[i])
-                    sel = (det.t > t0) & (det.t <= t1)
-                    if np.any(sel):
-                        loc.process(det.run[sel], det.t[sel], det.bearing[sel])
-                    loc.propagate(t1)
-                    est = loc.estimate()
-                    ex.append(est.x - log.x[i + 1])
-                    ey.append(est.y - log.y[i + 1])
-                    ep.append(np.angle(np.exp(1j * (est.psi - log.psi[i + 1]))))
-                t = log.t[1:]
-                use = t > 0.5
-                e = np.hypot(np.asarray(ex), np.asarray(ey))[use]
-                key = f"{method}/{label}"
-                res = results.setdefault(key, {"rms": [], "max": [], "heading_rms": []})
-                res["rms"].append(float(np.sqrt(np.mean(e**2))))
-                res["max"].append(float(np.max(e)))
-                res["heading_rms"].append(float(np.sqrt(np.mean(np.asarray(ep)[use] ** 2))))
+        setups = [
+            (f"{method}/{label}", DynamicLocalizer, LocalizerConfig(method=method, compensate=comp))
+            for method in methods
+            for label, comp in (("consistent", True), ("inconsistent", False))
+        ]
+        if ekf:
+            setups.append(("ekf", EKFLocalizer, LocalizerConfig(method="ekf")))
+        for key, cls, config in setups:
+            loc = cls(robot, reflector_map, runs, config)
+            loc.reset(log.x[0], log.y[0], log.psi[0], t=0.0)
+            ex, ey, ep = [], [], []
+            for i in range(len(log.t) - 1):
+                t0, t1 = log.t[i], log.t[i + 1]
+                loc.set_odometry(log.v_meas[i], log.gamma_meas[i])
+                sel = (det.t > t0) & (det.t <= t1)
+                if np.any(sel):
+                    loc.process(det.run[sel], det.t[sel], det.bearing[sel])
+                loc.propagate(t1)
+                est = loc.estimate()
+                ex.append(est.x - log.x[i + 1])
+                ey.append(est.y - log.y[i + 1])
+                ep.append(np.angle(np.exp(1j * (est.psi - log.psi[i + 1]))))
+            use = log.t[1:] > 0.5
+            e = np.hypot(np.asarray(ex), np.asarray(ey))[use]
+            res = results.setdefault(key, {"rms": [], "max": [], "heading_rms": []})
+            res["rms"].append(float(np.sqrt(np.mean(e**2))))
+            res["max"].append(float(np.max(e)))
+            res["heading_rms"].append(float(np.sqrt(np.mean(np.asarray(ep)[use] ** 2))))
     for key, res in results.items():
         out[key] = {name: np.asarray(vals) for name, vals in res.items()}
     return out
@@ -711,7 +719,7 @@ def fig_dynamic_consistency(study):
     v = study["speeds"]
     keys = [k for k in study if k != "speeds"]
     for n, key in enumerate(keys):
-        ls = "-" if key.endswith("/consistent") else "--"
+        ls = "-" if key.endswith("/consistent") else (":" if key == "ekf" else "--")
         axes[0].semilogy(v, study[key]["rms"] * 1e3, ls, marker="o", color=f"C{n}", label=key)
         axes[1].semilogy(
             v, np.degrees(study[key]["heading_rms"]), ls, marker="o", color=f"C{n}", label=key
