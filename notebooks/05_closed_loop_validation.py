@@ -36,10 +36,8 @@ get_ipython().run_line_magic(
 
 import dataclasses
 
-from validation import budget, campaign, closed_loop, plots
-from validation import metrics as M
+from validation import budget, campaign, plots, report
 from validation.scenarios import SpeedProfile
-from validation.validate_cli import format_table
 
 spec = campaign.CampaignSpec(scenario="paper-track", controllers=("law", "pure-pursuit", "stanley"))
 inputs = campaign.load_inputs(spec)
@@ -54,29 +52,8 @@ print("cruise gain table:", inputs["gains"]["cruise"], "poles", inputs["gains"][
 # sensors and the initial condition of every controller).
 
 # %%
-results = {
-    kind: closed_loop.simulate(
-        scenario,
-        robot,
-        inputs["gains"],
-        kind,
-        n=1,
-        rng=closed_loop.run_rng(spec.seed, 0),
-        reflector_map=inputs["map"],
-        errors=inputs["errors"],
-    )
-    for kind in spec.controllers
-}
-metrics = {kind: res.metrics()[0][0] for kind, res in results.items()}
-report = {
-    "scenario": scenario.name,
-    "runs": 1,
-    "seed": spec.seed,
-    "metrics": metrics["law"],
-    "peers": {kind: metrics[kind] for kind in ("pure-pursuit", "stanley")},
-    "paper": {k: v for k, v in M.PAPER_FIGURES.items() if v is not None},
-}
-print(format_table(report))
+results = report.single_runs(spec, inputs)
+print(report.format_table(report.report_from_results(results, seed=spec.seed)))
 
 # %% [markdown]
 # The paper measured, after the transient, max |ε_C| = 16.5 mm and |ξ_r| < 3.8°, and a

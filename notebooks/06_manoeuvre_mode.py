@@ -34,9 +34,8 @@ import sympy as sp
 
 from design import check, derivation, gains, placement, plots
 from plant.errors import TricycleInputError
-from validation import campaign, closed_loop
+from validation import campaign, report
 from validation import plots as vplots
-from validation.validate_cli import format_table
 
 spec = campaign.CampaignSpec(
     scenario="reverse-docking", controllers=("law", "pure-pursuit", "stanley")
@@ -71,31 +70,8 @@ print(check.check_table(table, robot, source="default manoeuvre table").to_text(
 # The figures of merit are the errors at the bay (final |ε_O|, final |ξ|).
 
 # %%
-results = {
-    kind: closed_loop.simulate(
-        scenario,
-        robot,
-        inputs["gains"],
-        kind,
-        n=1,
-        rng=closed_loop.run_rng(spec.seed, 0),
-        reflector_map=inputs["map"],
-        errors=inputs["errors"],
-    )
-    for kind in spec.controllers
-}
-metrics = {kind: res.metrics()[0][0] for kind, res in results.items()}
-print(
-    format_table(
-        {
-            "scenario": scenario.name,
-            "runs": 1,
-            "seed": spec.seed,
-            "metrics": metrics["law"],
-            "peers": {kind: metrics[kind] for kind in ("pure-pursuit", "stanley")},
-        }
-    )
-)
+results = report.single_runs(spec, inputs)
+print(report.format_table(report.report_from_results(results, seed=spec.seed)))
 
 # %%
 vplots.fig_planned_vs_real(results["law"])

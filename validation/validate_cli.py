@@ -24,22 +24,7 @@ import argparse
 import math
 import sys
 
-__all__ = ["format_table", "register"]
-
-PEERS = ("pure-pursuit", "stanley")
-_ROWS = (
-    ("max_lateral_error_after_transient_m", "max |ε| after transient", "mm", 1e3),
-    ("rms_lateral_error_after_transient_m", "rms ε after transient", "mm", 1e3),
-    ("max_wheel_orientation_error_after_transient_deg", "max |ξ_r| after transient", "deg", 1.0),
-    ("settling_distance_m", "settling distance", "m", 1.0),
-    ("final_lateral_error_m", "final |ε| (at the end)", "mm", 1e3),
-    ("final_heading_error_deg", "final |ξ| (at the end)", "deg", 1.0),
-    ("localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|", "mm", 1e3),
-    ("localizer_std_lateral_error_m", "localizer std |e_lat|", "mm", 1e3),
-    ("localizer_max_lateral_error_m", "localizer max |e_lat|", "mm", 1e3),
-    ("stable", "stable", "", None),
-)
-_COLUMN = {"law": "our law", "pure-pursuit": "pure pursuit", "stanley": "Stanley"}
+__all__ = ["register"]
 
 
 def register(subparsers):
@@ -108,82 +93,9 @@ def register(subparsers):
     return p
 
 
-def _cell(value, scale):
-    if value is None:
-        return "n/a"
-    if isinstance(value, bool) or scale is None:
-        return "yes" if value else "NO"
-    if isinstance(value, dict):
-        parts = [_cell(value.get(k), scale) for k in ("median", "p95", "max")]
-        return " / ".join(parts)
-    if isinstance(value, int) and not isinstance(value, bool):
-        return str(value)
-    return f"{value * scale:.2f}" if abs(value * scale) < 1000 else f"{value * scale:.3g}"
-
-
-def format_table(report):
-    """The text table of a report (the dict printed by ``--format json``)."""
-    cols = [("law", report["metrics"])]
-    cols += [(k, v) for k, v in report.get("peers", {}).items()]
-    paper = report.get("paper")
-    headers = ["metric", "unit"] + [_COLUMN.get(k, k) for k, _ in cols]
-    if paper:
-        headers.append("paper (§8)")
-    rows = []
-    for key, label, unit, scale in _ROWS:
-        row = [label, unit] + [_cell(m.get(key), scale) for _, m in cols]
-        if paper:
-            pv = paper.get(key)
-            row.append("" if pv is None else ("yes" if pv is True else _cell(pv, scale)))
-        rows.append(row)
-    widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
-    lines = []
-    title = f"scenario {report['scenario']}: {report['runs']} run(s), seed {report['seed']}"
-    if report["runs"] > 1:
-        title += "  (cells: median / p95 / max over runs)"
-    lines.append(title)
-    fmt = "  ".join(f"{{:<{w}}}" if i < 2 else f"{{:>{w}}}" for i, w in enumerate(widths))
-    lines.append(fmt.format(*headers))
-    lines.append("  ".join("-" * w for w in widths))
-    for r in rows:
-        lines.append(fmt.format(*r))
-    for name, legs in [("our law", report.get("legs", {}))]:
-        if len(legs) > 1:
-            lines.append("")
-            lines.append(f"per leg ({name}):")
-            for leg, m in legs.items():
-                lines.append(
-                    f"  {leg}: max |ε| {_cell(m['max_lateral_error_after_transient_m'], 1e3)} mm, "
-                    f"final |ε| {_cell(m['final_lateral_error_m'], 1e3)} mm, final |ξ| "
-                    f"{_cell(m['final_heading_error_deg'], 1.0)} deg, stable "
-                    f"{_cell(m['stable'], None)}"
-                )
-    flags = []
-    for kind, m in cols:
-        for flag in ("failsafe_stop", "diverged", "timed_out"):
-            v = m.get(flag)
-            if v:
-                flags.append(
-                    f"{_COLUMN.get(kind, kind)}: {flag} ({v if v is not True else 1} run(s))"
-                )
-    if flags:
-        lines.append("")
-        lines.append("flags: " + "; ".join(flags))
-    s = report.get("settings", {})
-    if s:
-        lines.append("")
-        lines.append(
-            "settings: " + ", ".join(f"{k} {v}" for k, v in s.items() if not isinstance(v, dict))
-        )
-    if report.get("figures"):
-        lines.append("")
-        lines.append("figures written:")
-        lines.extend(f"  {f}" for f in report["figures"])
-    return "\n".join(lines)
-
-
 def _peers(arg):
     from plant.errors import input_error
+    from validation.report import PEERS
 
     if arg in ("none", ""):
         return ()
@@ -265,6 +177,7 @@ def handler(args):
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
     from validation import campaign
     from validation import metrics as M
+    from validation import report as R
 
     peers = _peers(args.peers)
     kinds = ("law", *peers)
@@ -283,13 +196,10 @@ def handler(args):
         pose_feedback=args.pose_feedback,
     )
     inputs = campaign.load_inputs(spec)
-    report = {"scenario": inputs["scenario"].name, "runs": args.runs, "seed": args.seed}
-    report["settings"] = _settings(inputs, spec)
-    single = None
+    single = wall_time = None
     if args.runs == 1 and args.scheduler is None and not args.resume:
-        single = _single_runs(spec, inputs, kinds)
-        per = {k: single[k].metrics() for k in kinds}
-        summary = {k: (per[k][0][0], {leg: v[0] for leg, v in per[k][1].items()}) for k in kinds}
+        single = R.single_runs(spec, inputs)
+        summary = R.summarise_single(single)
     else:
         res = campaign.run_campaign(
             spec,
@@ -303,22 +213,19 @@ def handler(args):
         for k in kinds:
             legs = {leg: M.summarise_runs(v) for leg, v in res.per_run_legs(k).items()}
             summary[k] = (M.summarise_runs(res.per_run_metrics(k)), legs)
-        report["wall_time_s"] = round(res.wall_time, 3)
-    report["metrics"], report["legs"] = summary["law"]
-    report["peers"] = {k: summary[k][0] for k in peers}
-    report["peer_legs"] = {k: summary[k][1] for k in peers}
-    report["paper"] = {k: v for k, v in M.PAPER_FIGURES.items() if v is not None}
-    report["paper_note"] = (
-        "the paper's experiment (SPEC §8: simple law (20), 0.2 m/s, arc R 1.24 m + 3 m, 110 mm "
-        "initial offset); the same numbers for every scenario, for side-by-side reading"
+        wall_time = round(res.wall_time, 3)
+    report = R.assemble(
+        inputs["scenario"].name, args.runs, args.seed, summary, settings=_settings(inputs, spec)
     )
+    if wall_time is not None:
+        report["wall_time_s"] = wall_time
     figures = []
     if args.out is not None and not args.no_figures:
         from validation.plots import write_figures
 
         if single is None:
             nominal = campaign.CampaignSpec(**{**spec.__dict__, "runs": 1, "randomise": False})
-            single = _single_runs(nominal, inputs, kinds)
+            single = R.single_runs(nominal, inputs)
         figures = write_figures(single, args.out)
     report["figures"] = figures
     if args.budget:
@@ -340,7 +247,7 @@ def handler(args):
     if args.format == "json":
         sys.stdout.write(dumps_json(report))
     else:
-        print(format_table(report))
+        print(R.format_table(report))
         if "budget" in report:
             from validation.budget import format_budget
 
@@ -349,23 +256,3 @@ def handler(args):
         if code:
             print("\nUNSTABLE: at least one run of our law did not converge (exit 1)")
     return code
-
-
-def _single_runs(spec, inputs, kinds):
-    """One run per controller kind (common random numbers), keeping the time series."""
-    from validation.closed_loop import SimulationOptions, run_rng, simulate
-
-    out = {}
-    for k in kinds:
-        out[k] = simulate(
-            inputs["scenario"],
-            inputs["robot"],
-            inputs["gains"],
-            k,
-            n=1,
-            rng=run_rng(spec.seed, 0),
-            reflector_map=inputs["map"],
-            errors=inputs["errors"],
-            options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
-        )
-    return out

@@ -1,0 +1,198 @@
+"""The validation report: our law and the peers next to the paper's figures.
+
+Owns the report dictionary that ``tricycle validate --format json`` prints (the contract of
+issue 6: ``scenario``, ``runs``, ``seed``, ``metrics``, ``legs``, ``peers``, ``peer_legs``,
+``paper``, ...), its text table, and the single-run comparison (one run per controller with
+common random numbers) that the command line and the notebooks share.
+"""
+
+from validation import metrics as M
+
+__all__ = [
+    "PEERS",
+    "assemble",
+    "format_table",
+    "report_from_results",
+    "single_runs",
+    "summarise_single",
+]
+
+PEERS = ("pure-pursuit", "stanley")
+_ROWS = (
+    ("max_lateral_error_after_transient_m", "max |ε| after transient", "mm", 1e3),
+    ("rms_lateral_error_after_transient_m", "rms ε after transient", "mm", 1e3),
+    ("max_wheel_orientation_error_after_transient_deg", "max |ξ_r| after transient", "deg", 1.0),
+    ("settling_distance_m", "settling distance", "m", 1.0),
+    ("final_lateral_error_m", "final |ε| (at the end)", "mm", 1e3),
+    ("final_heading_error_deg", "final |ξ| (at the end)", "deg", 1.0),
+    ("localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|", "mm", 1e3),
+    ("localizer_std_lateral_error_m", "localizer std |e_lat|", "mm", 1e3),
+    ("localizer_max_lateral_error_m", "localizer max |e_lat|", "mm", 1e3),
+    ("stable", "stable", "", None),
+)
+_COLUMN = {"law": "our law", "pure-pursuit": "pure pursuit", "stanley": "Stanley"}
+
+_PAPER_NOTE = (
+    "the paper's experiment (SPEC §8: simple law (20), 0.2 m/s, arc R 1.24 m + 3 m, 110 mm "
+    "initial offset); the same numbers for every scenario, for side-by-side reading"
+)
+
+
+def single_runs(spec, inputs):
+    """One run per controller of ``spec`` (common random numbers), keeping the time series.
+
+    Parameters
+    ----------
+    spec : validation.campaign.CampaignSpec
+        Scenario, controllers, seed and options.
+    inputs : dict
+        :func:`validation.campaign.load_inputs` of ``spec``.
+
+    Returns
+    -------
+    dict of str to validation.closed_loop.ClosedLoopResult
+        Keyed by controller kind (``"law"``, ``"pure-pursuit"``, ``"stanley"``).
+    """
+    from validation.closed_loop import SimulationOptions, run_rng, simulate
+
+    out = {}
+    for k in spec.controllers:
+        out[k] = simulate(
+            inputs["scenario"],
+            inputs["robot"],
+            inputs["gains"],
+            k,
+            n=1,
+            rng=run_rng(spec.seed, 0),
+            reflector_map=inputs["map"],
+            errors=inputs["errors"],
+            options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
+        )
+    return out
+
+
+def summarise_single(results):
+    """Per-controller ``(metrics, legs)`` of single runs.
+
+    Parameters
+    ----------
+    results : dict of str to ClosedLoopResult
+        One run each (:func:`single_runs`).
+
+    Returns
+    -------
+    dict of str to (dict, dict)
+        Run metrics and per-leg metrics of each controller.
+    """
+    out = {}
+    for kind, res in results.items():
+        run, legs = res.metrics()
+        out[kind] = (run[0], {leg: v[0] for leg, v in legs.items()})
+    return out
+
+
+def assemble(scenario, runs, seed, summary, settings=None):
+    """The report dictionary from per-controller summaries (``"law"`` must be present).
+
+    Parameters
+    ----------
+    scenario : str
+        Scenario name.
+    runs, seed : int
+        Campaign size and seed.
+    summary : dict of str to (dict, dict)
+        Metrics and per-leg metrics of each controller (numbers for one run, distributions
+        ``{"median", "p95", "max"}`` for several).
+    settings : dict, optional
+        Settings to report.
+    """
+    peers = [k for k in summary if k != "law"]
+    report = {"scenario": scenario, "runs": runs, "seed": seed}
+    if settings is not None:
+        report["settings"] = settings
+    report["metrics"], report["legs"] = summary["law"]
+    report["peers"] = {k: summary[k][0] for k in peers}
+    report["peer_legs"] = {k: summary[k][1] for k in peers}
+    report["paper"] = {k: v for k, v in M.PAPER_FIGURES.items() if v is not None}
+    report["paper_note"] = _PAPER_NOTE
+    return report
+
+
+def report_from_results(results, *, seed=0, settings=None):
+    """The report of single runs (:func:`single_runs`), ready for :func:`format_table`."""
+    scenario = next(iter(results.values())).scenario.name
+    return assemble(scenario, 1, seed, summarise_single(results), settings)
+
+
+def _cell(value, scale):
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool) or scale is None:
+        return "yes" if value else "NO"
+    if isinstance(value, dict):
+        parts = [_cell(value.get(k), scale) for k in ("median", "p95", "max")]
+        return " / ".join(parts)
+    if isinstance(value, int) and not isinstance(value, bool):
+        return str(value)
+    return f"{value * scale:.2f}" if abs(value * scale) < 1000 else f"{value * scale:.3g}"
+
+
+def format_table(report):
+    """The text table of a report (the dict printed by ``--format json``)."""
+    cols = [("law", report["metrics"])]
+    cols += [(k, v) for k, v in report.get("peers", {}).items()]
+    paper = report.get("paper")
+    headers = ["metric", "unit"] + [_COLUMN.get(k, k) for k, _ in cols]
+    if paper:
+        headers.append("paper (§8)")
+    rows = []
+    for key, label, unit, scale in _ROWS:
+        row = [label, unit] + [_cell(m.get(key), scale) for _, m in cols]
+        if paper:
+            pv = paper.get(key)
+            row.append("" if pv is None else ("yes" if pv is True else _cell(pv, scale)))
+        rows.append(row)
+    widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
+    lines = []
+    title = f"scenario {report['scenario']}: {report['runs']} run(s), seed {report['seed']}"
+    if report["runs"] > 1:
+        title += "  (cells: median / p95 / max over runs)"
+    lines.append(title)
+    fmt = "  ".join(f"{{:<{w}}}" if i < 2 else f"{{:>{w}}}" for i, w in enumerate(widths))
+    lines.append(fmt.format(*headers))
+    lines.append("  ".join("-" * w for w in widths))
+    for r in rows:
+        lines.append(fmt.format(*r))
+    for name, legs in [("our law", report.get("legs", {}))]:
+        if len(legs) > 1:
+            lines.append("")
+            lines.append(f"per leg ({name}):")
+            for leg, m in legs.items():
+                lines.append(
+                    f"  {leg}: max |ε| {_cell(m['max_lateral_error_after_transient_m'], 1e3)} mm, "
+                    f"final |ε| {_cell(m['final_lateral_error_m'], 1e3)} mm, final |ξ| "
+                    f"{_cell(m['final_heading_error_deg'], 1.0)} deg, stable "
+                    f"{_cell(m['stable'], None)}"
+                )
+    flags = []
+    for kind, m in cols:
+        for flag in ("failsafe_stop", "diverged", "timed_out"):
+            v = m.get(flag)
+            if v:
+                flags.append(
+                    f"{_COLUMN.get(kind, kind)}: {flag} ({v if v is not True else 1} run(s))"
+                )
+    if flags:
+        lines.append("")
+        lines.append("flags: " + "; ".join(flags))
+    s = report.get("settings", {})
+    if s:
+        lines.append("")
+        lines.append(
+            "settings: " + ", ".join(f"{k} {v}" for k, v in s.items() if not isinstance(v, dict))
+        )
+    if report.get("figures"):
+        lines.append("")
+        lines.append("figures written:")
+        lines.extend(f"  {f}" for f in report["figures"])
+    return "\n".join(lines)
