@@ -304,3 +304,38 @@ def test_start_up_fixes_guarded_by_predicted_error():
         fix = o["status"] == EST_FIX
         assert fix.mean() > 0.7
         assert o["err"][fix].max() < bound
+
+
+def test_first_order_hold_of_odometry_is_second_order():
+    """Dead reckoning with the ramp between two samples against solve_ivp of the kinematics."""
+    robot = default_robot()
+    lw, v, g0, u, period = robot.wheelbase, 0.8, 0.1, 1.0, 0.02
+
+    def rhs(t, q):
+        g = g0 + u * t
+        return [
+            v * math.cos(g) * math.cos(q[2]),
+            v * math.cos(g) * math.sin(q[2]),
+            v / lw * math.sin(g),
+        ]
+
+    truth = solve_ivp(rhs, (0.0, period), [0.0, 0.0, 0.0], rtol=1e-12, atol=1e-14).y[:, -1]
+    errors = {}
+    for hold in ("zoh", "linear"):
+        loc = DynamicLocalizer(robot, default_lab_map(), 1, LocalizerConfig())
+        loc.reset(0.0, 0.0, 0.0, t=0.0)
+        if hold == "zoh":
+            loc.set_odometry(v, g0)
+        else:
+            loc.set_odometry_ramp(0.0, v, g0, period, v, g0 + u * period)
+        for t in (0.007, 0.013, period):  # detections split the period: the result must not care
+            loc.propagate(t)
+        errors[hold] = math.hypot(loc.x[0] - truth[0], loc.y[0] - truth[1])
+        errors[hold + "_psi"] = abs(loc.psi[0] - truth[2])
+    assert errors["linear"] < 0.01 * errors["zoh"]
+    assert errors["linear_psi"] < 0.05 * errors["zoh_psi"]
+    # after the ramp, set_odometry restores the zero-order hold
+    loc.set_odometry(v, 0.0)
+    x0 = loc.x[0]
+    loc.propagate(period + 0.01)
+    assert loc.x[0] - x0 == pytest.approx(v * 0.01, rel=1e-3)

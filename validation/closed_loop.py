@@ -82,6 +82,11 @@ class SimulationOptions:
         ``"localizer"`` (default: the dynamic localizer's estimate, the product's loop) or
         ``"exact"`` (the true pose of O is fed back and the goniometer is not simulated; for
         linear-prediction tests and the continuous-time comparison).
+    odometry_hold : str
+        How the localizer holds the odometry inside a control period: ``"linear"`` (default:
+        the period's detections are processed at its end, once the closing odometry sample
+        is in, with the two samples interpolated; causal, since the law runs then) or
+        ``"zoh"`` (each detection processed with the opening sample held).
     localizer_options : dict
         Extra keyword arguments for the dynamic localizer.
     controller_params : dict
@@ -94,6 +99,7 @@ class SimulationOptions:
     randomise: bool = False
     standstill_revolutions: float = 2.0
     pose_feedback: str = "localizer"
+    odometry_hold: str = "linear"
     localizer_options: dict = field(default_factory=dict)
     controller_params: dict = field(default_factory=dict)
 
@@ -636,15 +642,30 @@ class _LocalizerLink:
         cfg = LocalizerConfig(
             **{"failsafe_distance": opts.failsafe_distance, **opts.localizer_options}
         )
+        if opts.odometry_hold not in ("linear", "zoh"):
+            raise input_error(None, "odometry_hold", opts.odometry_hold, "'linear' or 'zoh'")
+        self.linear = opts.odometry_hold == "linear"
         self.loc = DynamicLocalizer(robot, reflector_map, state.n, cfg)
         self.loc.reset(state.x, state.y, state.psi, t=state.t)
         self.loc.set_odometry(v_meas, g_meas)
+        self.sample = (state.t, v_meas, g_meas)
+        self.pending = None
 
     def update(self, run, t, bearing):
-        self.loc.process(run, t, bearing)
+        if self.linear:
+            self.pending = (run, t, bearing)  # processed at the end of the period
+        else:
+            self.loc.process(run, t, bearing)
 
     def odometry(self, t, v, gamma):
-        # dead reckoning to t with the sample held over the period, then hold the new one
+        if self.linear:
+            t0, v0, g0 = self.sample
+            self.loc.set_odometry_ramp(t0, v0, g0, t, v, gamma)
+            if self.pending is not None:
+                self.loc.process(*self.pending)
+                self.pending = None
+            self.sample = (t, v, gamma)
+        # dead reckoning to t, then hold the new sample
         self.loc.propagate(t)
         self.loc.set_odometry(v, gamma)
 

@@ -308,6 +308,7 @@ class DynamicLocalizer:
             self.x, self.y, self.psi, self.t = vals
             self.v_hold = np.zeros(n)
             self.g_hold = np.zeros(n)
+            self._ramp = None
             self.cov = np.zeros((n, 3, 3))
             self.status = np.full(n, EST_DEAD_RECKONING, dtype=np.int8)
             self.n_used = np.zeros(n, dtype=np.int16)
@@ -344,6 +345,7 @@ class DynamicLocalizer:
         """
         v = _full(self.n, v, "v")
         g = _full(self.n, gamma, "gamma")
+        self._ramp = None
         if mask is None:
             self.v_hold, self.g_hold = v, g
         else:
@@ -351,8 +353,47 @@ class DynamicLocalizer:
             self.v_hold[m] = v[m]
             self.g_hold[m] = g[m]
 
+    def set_odometry_ramp(self, t0, v0, gamma0, t1, v1, gamma1):
+        """Hold the odometry as the line through two samples (first-order hold).
+
+        Until the next :meth:`set_odometry` or ramp, :meth:`propagate` uses, over each
+        interval it integrates, the linear interpolation of the two samples at the interval's
+        midpoint: second order in time where the zero-order hold is first order. On the
+        vehicle this is causal when the detections of a control period are processed at the
+        end of the period, once its closing sample is in (the guidance law runs then anyway).
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Times of the two samples [s], ``t1 > t0``.
+        v0, v1 : float or ndarray (N,)
+            Measured speeds of C [m/s].
+        gamma0, gamma1 : float or ndarray (N,)
+            Measured steering angles [rad].
+        """
+        if not t1 > t0:
+            raise input_error("set_odometry_ramp", "t1", t1, f"a time > t0 = {t0}")
+        n = self.n
+        self._ramp = (
+            float(t0),
+            float(t1),
+            _full(n, v0, "v0"),
+            _full(n, gamma0, "gamma0"),
+            _full(n, v1, "v1"),
+            _full(n, gamma1, "gamma1"),
+        )
+        self.v_hold, self.g_hold = _full(n, v1, "v1"), _full(n, gamma1, "gamma1")
+
+    def _odometry_over(self, idx, t_end):
+        """Speed and steering angle to integrate the runs ``idx`` from their time to t_end."""
+        if self._ramp is None:
+            return self.v_hold[idx], self.g_hold[idx]
+        t0, t1, v0, g0, v1, g1 = self._ramp
+        f = np.clip((0.5 * (self.t[idx] + t_end) - t0) / (t1 - t0), 0.0, 1.0)
+        return v0[idx] + f * (v1[idx] - v0[idx]), g0[idx] + f * (g1[idx] - g0[idx])
+
     def propagate(self, t, mask=None):
-        """Dead-reckon the masked runs from their own time to ``t`` with the held sample.
+        """Dead-reckon the masked runs from their own time to ``t`` with the held odometry.
 
         Parameters
         ----------
@@ -366,7 +407,7 @@ class DynamicLocalizer:
         if idx.size == 0:
             return
         dt = np.maximum(t[idx] - self.t[idx], 0.0)
-        v, g = self.v_hold[idx], self.g_hold[idx]
+        v, g = self._odometry_over(idx, self.t[idx] + dt)
         lw = self.robot.wheelbase
         x0, y0, p0 = self.x[idx], self.y[idx], self.psi[idx]
         x1, y1, p1 = dead_reckon(x0, y0, p0, v, g, dt, lw)
