@@ -233,3 +233,48 @@ def test_helpers_broadcast():
     K = feedback_row("20", 1.0, 2.0, None, v, L)
     assert K.shape == (7, 3, 3)
     np.testing.assert_allclose(K[..., 2], 2.0 + v / L)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    variant=st.sampled_from(["11", "12", "13", "20", "21", "22"]),
+    exact=st.booleans(),
+    eps=st.floats(-0.3, 0.3),
+    xi=st.floats(-0.5, 0.5),
+    gamma=st.floats(-0.8, 0.8),
+    v=st.floats(0.1, 1.5) | st.floats(-1.5, -0.1),
+    theta=st.floats(-math.pi, math.pi),
+    gains=st.tuples(st.floats(0.1, 5.0), st.floats(0.1, 5.0), st.floats(0.1, 5.0)),
+)
+def test_nonlinear_model_matches_the_simulator_at_random_states(
+    variant, exact, eps, xi, gamma, v, theta, gains
+):
+    """design's closed-loop f(x) against plant.vehicle.step, the integrator the simulations use.
+
+    The pose of O is placed at lateral offset ε_O and heading θ_p + ξ from a reference line of
+    direction θ_p through the origin; the law's γ̇ (design's own expression) is held over a
+    tiny step of the simulator, and the error coordinates measured from the simulated pose
+    give the time derivative to compare with f.
+    """
+    from plant.robot import Robot
+    from plant.vehicle import initial_state, step
+
+    m = derive(variant, exact=exact)
+    sy = m.symbols
+    a, b, c = gains
+    L = 1.0
+    subs = {sy["a"]: a, sy["b"]: b, sy["c"]: c, sy["v"]: v, sy["L"]: L}
+    point = {sy["eps_O"]: eps, sy["xi"]: xi, sy["gamma"]: gamma}
+    f = np.array([float(e.subs(subs).subs(point)) for e in m.f])
+    u = float(m.u.subs(subs).subs(point))
+    robot = Robot(wheelbase=L, steer_lag=0.0, accel_max=None, steer_rate_max=1e6)
+    x0, y0 = -eps * math.sin(theta), eps * math.cos(theta)
+    state = initial_state(x0, y0, theta + xi, gamma, v=v)
+    dt = 1e-6
+    new = step(robot, state, v, u, dt, substeps=1)
+    eps1 = -math.sin(theta) * new.x[0] + math.cos(theta) * new.y[0]
+    xi1 = float(new.psi[0]) - theta
+    xi1 = xi + math.remainder(xi1 - xi, 2 * math.pi)
+    rate = np.array([(eps1 - eps) / dt, (xi1 - xi) / dt, (float(new.gamma[0]) - gamma) / dt])
+    scale = max(1.0, float(np.max(np.abs(f))))
+    assert np.max(np.abs(rate - f)) <= 1e-5 * scale
