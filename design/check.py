@@ -385,92 +385,54 @@ def _row(where, criterion, value, threshold, unit, passed, speed, reason=None, *
     )
 
 
-def check_table(
-    table,
-    robot=None,
-    thresholds=None,
-    *,
-    source=None,
-    allow_wheelbase_mismatch=False,
-    samples=16,
-    margins="closed-form",
-):
-    """Check a gain table on every criterion of SPEC §4.4.
+@dataclass(frozen=True)
+class _Setup:
+    """What every criterion of one check needs, derived once from the table and the robot."""
 
-    Parameters
-    ----------
-    table : design.gains.GainTable
-        The table (e.g. from :func:`design.gains.load_gain_table`).
-    robot : plant.robot.Robot, optional
-        The vehicle: servo lag, control period and wheelbase. ``None`` = the embedded default
-        robot's lag and period with the table's own wheelbase.
-    thresholds : Thresholds, optional
-        Default :class:`Thresholds()`.
-    source : str, optional
-        Name of the table for messages.
-    allow_wheelbase_mismatch : bool
-        Accept a robot whose wheelbase differs from the table's (the robot's is then the
-        plant's nominal L′); otherwise such a robot raises.
-    samples : int
-        Sweep points per schedule piece before refinement.
-    margins : {"closed-form", "python-control"}
-        Engine of the per-entry loop margins: the vectorised closed forms of
-        :func:`design.margins.loop_margins`, or python-control's ``stability_margins`` entry by
-        entry (:func:`design.margins.loop_margins_control`; the two agree to 1e-6 in the tests).
-        The schedule's worst-point search always uses the closed forms.
+    table: object
+    th: Thresholds
+    model: object
+    lp0: float
+    tau: float
+    period: float
+    samples: int
 
-    Returns
-    -------
-    CheckReport
+    @property
+    def wheelbase(self):
+        return float(self.table.wheelbase)
 
-    Raises
-    ------
-    TricycleInputError
-        The table's wheelbase differs from the robot's (naming the file and ``wheelbase_m``).
+    @property
+    def unit(self):
+        return "1/m" if self.table.pole_domain == "distance" else "1/s"
 
-    Examples
-    --------
-    In a user's test suite::
+    @property
+    def wheelbase_range(self):
+        tol = self.th.wheelbase_tolerance
+        return self.lp0 * (1 - tol), self.lp0 * (1 + tol)
 
-        from design.check import Thresholds, check_table
-        from design.gains import load_gain_table
+    @property
+    def zeta_thr(self):
+        return f">= {self.th.min_damping:g}"
 
-        def test_gains_are_safe():
-            report = check_table(load_gain_table("gains.json"), thresholds=Thresholds(delay=0.05))
-            assert report.passed, report.to_text(verbose=False)
-    """
+    @property
+    def decay_thr(self):
+        return f">= {self.th.min_decay:g}" if self.th.min_decay > 0 else "> 0"
+
+    def decay_ok(self, d):
+        return (d > 0) & (d >= self.th.min_decay)
+
+
+def _entry_checks(s, speeds, A, B, C, margins):
+    """Rows of the per-entry criteria, the entries' pole reports, and notes."""
     import numpy as np
 
     from design import robustness as rb
-    from design.gains import require_matching_wheelbase
-    from plant.robot import default_robot
 
-    th = Thresholds() if thresholds is None else thresholds
-    src = "<table>" if source is None else str(source)
-    if robot is None:
-        base = default_robot()
-        lp0 = float(table.wheelbase)
-        tau, period = float(base.steer_lag), float(base.control_period)
-    else:
-        if not allow_wheelbase_mismatch:
-            require_matching_wheelbase(table, robot, src)
-        lp0 = float(robot.wheelbase)
-        tau, period = float(robot.steer_lag), float(robot.control_period)
-    domain = table.pole_domain
-    unit = "1/m" if domain == "distance" else "1/s"
-    law, L = table.law, float(table.wheelbase)
-    model = rb.LoopModel(table.variant, L, tau, period, domain, lp0)
-    speeds = np.asarray(table.speeds, dtype=float)
-    A, B = np.asarray(table.a, dtype=float), np.asarray(table.b, dtype=float)
-    C = np.zeros_like(A) if table.c is None else np.asarray(table.c, dtype=float)
+    th, model, law, L, lp0, tau = s.th, s.model, s.table.law, s.wheelbase, s.lp0, s.tau
+    period, unit = s.period, s.unit
+    zeta_thr, decay_thr, decay_ok = s.zeta_thr, s.decay_thr, s.decay_ok
+    lo_l, hi_l = s.wheelbase_range
     results, entries, notes = [], [], []
-    zeta_thr = f">= {th.min_damping:g}"
-    decay_thr = f">= {th.min_decay:g}" if th.min_decay > 0 else "> 0"
-
-    def decay_ok(d):
-        return (d > 0) & (d >= th.min_decay)
-
-    # ---------------------------------------------------------------- per entry
     moving = speeds != 0.0
     if not np.all(moving):
         notes.append(
@@ -674,10 +636,21 @@ def check_table(
                 "stable_interval_mps": [lo, hi],
             }
         )
+    return results, entries, notes
 
-    # ---------------------------------------------------------------- along the schedule
-    all_pieces = rb.envelope_pieces(speeds, th.speed_tolerance)
-    sched = table.schedule
+
+def _schedule_checks(s, direction, pieces):
+    """Rows of the along-the-schedule criteria for one direction's envelope pieces."""
+    import numpy as np
+
+    from design import robustness as rb
+
+    th, model, lp0, period, unit = s.th, s.model, s.lp0, s.period, s.unit
+    zeta_thr, decay_thr, decay_ok = s.zeta_thr, s.decay_thr, s.decay_ok
+    lo_l, hi_l = s.wheelbase_range
+    samples, domain = s.samples, s.table.pole_domain
+    results = []
+    sched = s.table.schedule
 
     def metric(name, sign=1.0, which=None):
         def f(vv):
@@ -686,190 +659,272 @@ def check_table(
 
         return f
 
+    w = f"schedule {direction}"
+    span = f"{min(pc[0] for pc in pieces):.3g}…{max(pc[1] for pc in pieces):.3g} m/s"
+
+    def ctx(speed, pieces=pieces):
+        rank = {"between entries": 0, "beyond": 1, "toward zero": 2}
+        for v0, v1, kind in sorted(pieces, key=lambda item: rank[item[2]]):
+            if min(v0, v1) <= speed <= max(v0, v1):
+                if kind == "between entries":
+                    return f"between entries {v0:.3g} and {v1:.3g} m/s"
+                if kind == "beyond":
+                    return f"held beyond the last entry, up to {v1 if v1 else v0:.3g} m/s"
+                return "held toward zero"
+        return ""
+
+    grid = rb.sweep_grid(pieces, samples)
+    aa, bb, cc = sched(grid["v"])
+    swept = model.metrics(aa, bb, cc, grid["v"])  # one sweep shared by every criterion
+
+    def search(name, sign=1.0, which=None, include=None, grid=grid, swept=swept):
+        val, at, _ = rb.refine_on_pieces(
+            metric(name, sign, which), grid, sign * swept[name], include=include
+        )
+        return sign * val, at
+
+    bad = rb.schedule_unstable_ranges(model, sched, pieces)
+    gm_w, gm_at = search("gm_low", -1.0, set())
+    words = "; ".join(
+        f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})" for lo, hi in bad
+    )
+    results.append(
+        _row(
+            w,
+            "routh",
+            gm_w,
+            "< 1",
+            "-",
+            not bad,
+            gm_at,
+            f"{w} ({span}): scheduled gains {words}",
+            unstable_ranges_mps=[list(x) for x in bad],
+        )
+    )
+    # wheelbase mismatch: every Hurwitz condition is monotone in L′ (linear after
+    # multiplying by L′²), so stability on L(1 ± tol) is decided exactly at the two ends
+    wb_bad, wb_gm, wb_at, wb_lp = [], -np.inf, np.nan, lp0
+    for lp in (lo_l, hi_l):
+        m_lp = dataclasses.replace(model, wheelbase_plant=lp)
+        wb_bad += rb.schedule_unstable_ranges(m_lp, sched, pieces)
+        g = m_lp.metrics(aa, bb, cc, grid["v"], which=set())["gm_low"]
+        j = np.unravel_index(np.argmax(g), g.shape)
+        if g[j] > wb_gm:
+            wb_gm, wb_at, wb_lp = float(g[j]), float(grid["v"][j]), lp
+    wb_bad = rb.merge_ranges(wb_bad)
+    wb_words = "; ".join(
+        f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})" for lo, hi in wb_bad
+    )
+    results.append(
+        _row(
+            w,
+            "wheelbase_routh",
+            wb_gm,
+            "< 1",
+            "-",
+            not wb_bad,
+            wb_at,
+            f"{w}: with plant wheelbase L′ = L(1 ± {th.wheelbase_tolerance:g}) the "
+            f"scheduled gains are {wb_words}",
+            unstable_ranges_mps=[list(x) for x in wb_bad],
+            worst_wheelbase_m=wb_lp,
+        )
+    )
+    z_w, z_at = search("zeta", which={"poles"})
+    results.append(
+        _row(
+            w,
+            "damping",
+            z_w,
+            zeta_thr,
+            "-",
+            z_w >= th.min_damping,
+            z_at,
+            f"{w}: scheduled gains at v = {z_at:.4g} m/s ({ctx(z_at)}) have damping ratio "
+            f"ζ = {z_w:.3g} < {th.min_damping:g}",
+        )
+    )
+    toward = np.array([pc[2] == "toward zero" for pc in pieces])
+    dec_mask = ~toward if domain == "time" else np.ones(len(pieces), dtype=bool)
+    if dec_mask.any():
+        d_w, d_at = search("decay", which={"poles"}, include=dec_mask)
+        results.append(
+            _row(
+                w,
+                "decay",
+                d_w,
+                decay_thr,
+                unit,
+                bool(decay_ok(d_w)) and not bad,
+                d_at,
+                f"{w}: scheduled gains at v = {d_at:.4g} m/s ({ctx(d_at)}) have decay "
+                f"rate {d_w:.3g} {unit} < {th.min_decay:g} {unit}",
+            )
+        )
+    r_w, r_at = search("radius", -1.0, {"discrete"}, dec_mask if dec_mask.any() else None)
+    r_ok, r_why = r_w < 1.0, f"an eigenvalue |z| = {r_w:.6g} ≥ 1"
+    if not dec_mask.all():  # |z| → 1 as v → 0: test the sign of −ln|z| / (T |v|) there instead
+
+        def per_metre(vv):
+            aa, bb, cc = sched(vv)
+            dd = model.metrics(aa, bb, cc, vv, which={"discrete"})["decay_d"]
+            return dd / np.abs(vv)
+
+        per_m = swept["decay_d"] / np.abs(grid["v"])
+        z_d, z_at = rb.refine_on_pieces(per_metre, grid, per_m, include=~dec_mask)[:2]
+        if z_d <= 0.0:
+            r_ok, r_at = False, z_at
+            r_why = f"an eigenvalue outside the unit circle (−ln|z|/(T|v|) = {z_d:.3g} 1/m)"
+    results.append(
+        _row(
+            w,
+            "discrete_stability",
+            r_w,
+            "< 1",
+            "|z|",
+            r_ok,
+            r_at,
+            f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {r_at:.4g} m/s "
+            f"({ctx(r_at)}) have {r_why}",
+        )
+    )
+    zd_w, zd_at = search("zeta_d", which={"discrete"})
+    results.append(
+        _row(
+            w,
+            "discrete_damping",
+            zd_w,
+            zeta_thr,
+            "-",
+            zd_w >= th.min_damping,
+            zd_at,
+            f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {zd_at:.4g} m/s "
+            f"({ctx(zd_at)}) have damping ratio ζ = {zd_w:.3g} < {th.min_damping:g}",
+        )
+    )
+    if dec_mask.any():
+        dd_w, dd_at = search("decay_d", which={"discrete"}, include=dec_mask)
+        results.append(
+            _row(
+                w,
+                "discrete_decay",
+                dd_w,
+                decay_thr,
+                unit,
+                bool(decay_ok(dd_w)) and r_w < 1.0,
+                dd_at,
+                f"{w}: sampled at T = {period:g} s, the scheduled gains at v = "
+                f"{dd_at:.4g} m/s ({ctx(dd_at)}) have decay rate {dd_w:.3g} {unit} "
+                f"< {th.min_decay:g} {unit}",
+            )
+        )
+    dm_w, dm_at = search("delay_margin_pose", which={"margins"})
+    results.append(
+        _row(
+            w,
+            "delay_margin_pose",
+            dm_w,
+            f">= {th.delay:g}",
+            "s",
+            dm_w >= th.delay,
+            dm_at,
+            f"{w}: scheduled gains at v = {dm_at:.4g} m/s ({ctx(dm_at)}) "
+            + (
+                "are unstable (no pose latency is tolerated)"
+                if dm_w <= 0
+                else f"tolerate only {dm_w:.3g} s < {th.delay:g} s of pose latency"
+            ),
+        )
+    )
+    return results
+
+
+def check_table(
+    table,
+    robot=None,
+    thresholds=None,
+    *,
+    source=None,
+    allow_wheelbase_mismatch=False,
+    samples=16,
+    margins="closed-form",
+):
+    """Check a gain table on every criterion of SPEC §4.4.
+
+    Parameters
+    ----------
+    table : design.gains.GainTable
+        The table (e.g. from :func:`design.gains.load_gain_table`).
+    robot : plant.robot.Robot, optional
+        The vehicle: servo lag, control period and wheelbase. ``None`` = the embedded default
+        robot's lag and period with the table's own wheelbase.
+    thresholds : Thresholds, optional
+        Default :class:`Thresholds()`.
+    source : str, optional
+        Name of the table for messages.
+    allow_wheelbase_mismatch : bool
+        Accept a robot whose wheelbase differs from the table's (the robot's is then the
+        plant's nominal L′); otherwise such a robot raises.
+    samples : int
+        Sweep points per schedule piece before refinement.
+    margins : {"closed-form", "python-control"}
+        Engine of the per-entry loop margins: the vectorised closed forms of
+        :func:`design.margins.loop_margins`, or python-control's ``stability_margins`` entry by
+        entry (:func:`design.margins.loop_margins_control`; the two agree to 1e-6 in the tests).
+        The schedule's worst-point search always uses the closed forms.
+
+    Returns
+    -------
+    CheckReport
+
+    Raises
+    ------
+    TricycleInputError
+        The table's wheelbase differs from the robot's (naming the file and ``wheelbase_m``).
+
+    Examples
+    --------
+    In a user's test suite::
+
+        from design.check import Thresholds, check_table
+        from design.gains import load_gain_table
+
+        def test_gains_are_safe():
+            report = check_table(load_gain_table("gains.json"), thresholds=Thresholds(delay=0.05))
+            assert report.passed, report.to_text(verbose=False)
+    """
+    import numpy as np
+
+    from design import robustness as rb
+    from design.gains import require_matching_wheelbase
+    from plant.robot import default_robot
+
+    th = Thresholds() if thresholds is None else thresholds
+    src = "<table>" if source is None else str(source)
+    if robot is None:
+        base = default_robot()
+        lp0 = float(table.wheelbase)
+        tau, period = float(base.steer_lag), float(base.control_period)
+    else:
+        if not allow_wheelbase_mismatch:
+            require_matching_wheelbase(table, robot, src)
+        lp0 = float(robot.wheelbase)
+        tau, period = float(robot.steer_lag), float(robot.control_period)
+    domain = table.pole_domain
+    law, L = table.law, float(table.wheelbase)
+    model = rb.LoopModel(table.variant, L, tau, period, domain, lp0)
+    speeds = np.asarray(table.speeds, dtype=float)
+    A, B = np.asarray(table.a, dtype=float), np.asarray(table.b, dtype=float)
+    C = np.zeros_like(A) if table.c is None else np.asarray(table.c, dtype=float)
+    s = _Setup(table, th, model, lp0, tau, period, samples)
+    results, entries, notes = _entry_checks(s, speeds, A, B, C, margins)
+    all_pieces = rb.envelope_pieces(speeds, th.speed_tolerance)
     for direction, pieces in (
         ("forward", [pc for pc in all_pieces if pc[1] > 0]),
         ("reverse", [pc for pc in all_pieces if pc[0] < 0]),
     ):
-        if not pieces:
-            continue
-        w = f"schedule {direction}"
-        span = f"{min(pc[0] for pc in pieces):.3g}…{max(pc[1] for pc in pieces):.3g} m/s"
-
-        def ctx(speed, pieces=pieces):
-            rank = {"between entries": 0, "beyond": 1, "toward zero": 2}
-            for v0, v1, kind in sorted(pieces, key=lambda item: rank[item[2]]):
-                if min(v0, v1) <= speed <= max(v0, v1):
-                    if kind == "between entries":
-                        return f"between entries {v0:.3g} and {v1:.3g} m/s"
-                    if kind == "beyond":
-                        return f"held beyond the last entry, up to {v1 if v1 else v0:.3g} m/s"
-                    return "held toward zero"
-            return ""
-
-        grid = rb.sweep_grid(pieces, samples)
-        aa, bb, cc = sched(grid["v"])
-        swept = model.metrics(aa, bb, cc, grid["v"])  # one sweep shared by every criterion
-
-        def search(name, sign=1.0, which=None, include=None, grid=grid, swept=swept):
-            val, at, _ = rb.refine_on_pieces(
-                metric(name, sign, which), grid, sign * swept[name], include=include
-            )
-            return sign * val, at
-
-        bad = rb.schedule_unstable_ranges(model, sched, pieces)
-        gm_w, gm_at = search("gm_low", -1.0, set())
-        words = "; ".join(
-            f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})" for lo, hi in bad
-        )
-        results.append(
-            _row(
-                w,
-                "routh",
-                gm_w,
-                "< 1",
-                "-",
-                not bad,
-                gm_at,
-                f"{w} ({span}): scheduled gains {words}",
-                unstable_ranges_mps=[list(x) for x in bad],
-            )
-        )
-        # wheelbase mismatch: every Hurwitz condition is monotone in L′ (linear after
-        # multiplying by L′²), so stability on L(1 ± tol) is decided exactly at the two ends
-        wb_bad, wb_gm, wb_at, wb_lp = [], -np.inf, np.nan, lp0
-        for lp in (lo_l, hi_l):
-            m_lp = dataclasses.replace(model, wheelbase_plant=lp)
-            wb_bad += rb.schedule_unstable_ranges(m_lp, sched, pieces)
-            g = m_lp.metrics(aa, bb, cc, grid["v"], which=set())["gm_low"]
-            j = np.unravel_index(np.argmax(g), g.shape)
-            if g[j] > wb_gm:
-                wb_gm, wb_at, wb_lp = float(g[j]), float(grid["v"][j]), lp
-        wb_bad = rb.merge_ranges(wb_bad)
-        wb_words = "; ".join(
-            f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})"
-            for lo, hi in wb_bad
-        )
-        results.append(
-            _row(
-                w,
-                "wheelbase_routh",
-                wb_gm,
-                "< 1",
-                "-",
-                not wb_bad,
-                wb_at,
-                f"{w}: with plant wheelbase L′ = L(1 ± {th.wheelbase_tolerance:g}) the "
-                f"scheduled gains are {wb_words}",
-                unstable_ranges_mps=[list(x) for x in wb_bad],
-                worst_wheelbase_m=wb_lp,
-            )
-        )
-        z_w, z_at = search("zeta", which={"poles"})
-        results.append(
-            _row(
-                w,
-                "damping",
-                z_w,
-                zeta_thr,
-                "-",
-                z_w >= th.min_damping,
-                z_at,
-                f"{w}: scheduled gains at v = {z_at:.4g} m/s ({ctx(z_at)}) have damping ratio "
-                f"ζ = {z_w:.3g} < {th.min_damping:g}",
-            )
-        )
-        toward = np.array([pc[2] == "toward zero" for pc in pieces])
-        dec_mask = ~toward if domain == "time" else np.ones(len(pieces), dtype=bool)
-        if dec_mask.any():
-            d_w, d_at = search("decay", which={"poles"}, include=dec_mask)
-            results.append(
-                _row(
-                    w,
-                    "decay",
-                    d_w,
-                    decay_thr,
-                    unit,
-                    bool(decay_ok(d_w)) and not bad,
-                    d_at,
-                    f"{w}: scheduled gains at v = {d_at:.4g} m/s ({ctx(d_at)}) have decay "
-                    f"rate {d_w:.3g} {unit} < {th.min_decay:g} {unit}",
-                )
-            )
-        r_w, r_at = search("radius", -1.0, {"discrete"}, dec_mask if dec_mask.any() else None)
-        r_ok, r_why = r_w < 1.0, f"an eigenvalue |z| = {r_w:.6g} ≥ 1"
-        if not dec_mask.all():  # |z| → 1 as v → 0: test the sign of −ln|z| / (T |v|) there instead
-
-            def per_metre(vv):
-                aa, bb, cc = sched(vv)
-                dd = model.metrics(aa, bb, cc, vv, which={"discrete"})["decay_d"]
-                return dd / np.abs(vv)
-
-            per_m = swept["decay_d"] / np.abs(grid["v"])
-            z_d, z_at = rb.refine_on_pieces(per_metre, grid, per_m, include=~dec_mask)[:2]
-            if z_d <= 0.0:
-                r_ok, r_at = False, z_at
-                r_why = f"an eigenvalue outside the unit circle (−ln|z|/(T|v|) = {z_d:.3g} 1/m)"
-        results.append(
-            _row(
-                w,
-                "discrete_stability",
-                r_w,
-                "< 1",
-                "|z|",
-                r_ok,
-                r_at,
-                f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {r_at:.4g} m/s "
-                f"({ctx(r_at)}) have {r_why}",
-            )
-        )
-        zd_w, zd_at = search("zeta_d", which={"discrete"})
-        results.append(
-            _row(
-                w,
-                "discrete_damping",
-                zd_w,
-                zeta_thr,
-                "-",
-                zd_w >= th.min_damping,
-                zd_at,
-                f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {zd_at:.4g} m/s "
-                f"({ctx(zd_at)}) have damping ratio ζ = {zd_w:.3g} < {th.min_damping:g}",
-            )
-        )
-        if dec_mask.any():
-            dd_w, dd_at = search("decay_d", which={"discrete"}, include=dec_mask)
-            results.append(
-                _row(
-                    w,
-                    "discrete_decay",
-                    dd_w,
-                    decay_thr,
-                    unit,
-                    bool(decay_ok(dd_w)) and r_w < 1.0,
-                    dd_at,
-                    f"{w}: sampled at T = {period:g} s, the scheduled gains at v = "
-                    f"{dd_at:.4g} m/s ({ctx(dd_at)}) have decay rate {dd_w:.3g} {unit} "
-                    f"< {th.min_decay:g} {unit}",
-                )
-            )
-        dm_w, dm_at = search("delay_margin_pose", which={"margins"})
-        results.append(
-            _row(
-                w,
-                "delay_margin_pose",
-                dm_w,
-                f">= {th.delay:g}",
-                "s",
-                dm_w >= th.delay,
-                dm_at,
-                f"{w}: scheduled gains at v = {dm_at:.4g} m/s ({ctx(dm_at)}) "
-                + (
-                    "are unstable (no pose latency is tolerated)"
-                    if dm_w <= 0
-                    else f"tolerate only {dm_w:.3g} s < {th.delay:g} s of pose latency"
-                ),
-            )
-        )
+        if pieces:
+            results += _schedule_checks(s, direction, pieces)
     if domain == "time":
         notes.append(
             "time-domain table: the decay requirement is not applied in the held region "
