@@ -23,14 +23,11 @@
 # u = γ̇ the guidance command.
 
 # %%
-import importlib.util
-
-from IPython import get_ipython
 from IPython.display import Markdown, Math, display
 
-get_ipython().run_line_magic(
-    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
-)
+from design import notebook
+
+notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import sympy as sp
 

@@ -27,14 +27,11 @@
 # Every number comes from `design.placement`; the figures from `design.plots`.
 
 # %%
-import importlib.util
-
-from IPython import get_ipython
 from IPython.display import Markdown, display
 
-get_ipython().run_line_magic(
-    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
-)
+from design import notebook
+
+notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import ipywidgets as widgets
 import numpy as np

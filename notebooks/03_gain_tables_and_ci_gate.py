@@ -25,14 +25,11 @@
 # 4. exports the tables as JSON (`tricycle-gains/1`), CSV and a C header.
 
 # %%
-import importlib.util
-
-from IPython import get_ipython
 from IPython.display import Markdown, display
 
-get_ipython().run_line_magic(
-    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
-)
+from design import notebook
+
+notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import tempfile
 from pathlib import Path

@@ -27,13 +27,11 @@
 #    inconsistent baseline makes when it treats them as simultaneous.
 
 # %%
-import importlib.util
 
-from IPython import get_ipython
 
-get_ipython().run_line_magic(
-    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
-)
+from design import notebook
+
+notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import ipywidgets as widgets
 import numpy as np

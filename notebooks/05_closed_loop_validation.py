@@ -26,13 +26,11 @@
 # illustrative defaults of SPEC §9: the paper gives no wheelbase, gains or map.
 
 # %%
-import importlib.util
 
-from IPython import get_ipython
 
-get_ipython().run_line_magic(
-    "matplotlib", "widget" if importlib.util.find_spec("ipympl") else "inline"
-)
+from design import notebook
+
+notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import dataclasses
 
