@@ -28,8 +28,8 @@ _LADDER = ((1e-6, 1e-9), (1e-7, 1e-10), (1e-8, 1e-11), (1e-9, 1e-12), (1e-10, 1e
 
 
 def _paper_inputs():
-    from validation import campaign as C
-    from validation.scenarios import build_paths
+    from tricycle_workbench.validation import campaign as C
+    from tricycle_workbench.validation.scenarios import build_paths
 
     inputs = C.load_inputs(C.CampaignSpec(scenario="paper-track"))
     (path,) = build_paths(inputs["scenario"], inputs["robot"])
@@ -37,7 +37,7 @@ def _paper_inputs():
 
 
 def _one_run(inputs):
-    from validation.closed_loop import run_rng, simulate
+    from tricycle_workbench.validation.closed_loop import run_rng, simulate
 
     t0 = time.perf_counter()
     res = simulate(
@@ -62,8 +62,7 @@ def _one_run(inputs):
 
 def _continuous(inputs, path, repeats):
     import control as ct
-
-    from validation.closed_loop import ContinuousLoop, frenet_closed_loop
+    from tricycle_workbench.validation.closed_loop import ContinuousLoop, frenet_closed_loop
 
     table = inputs["gains"]["cruise"]
     speed = 0.2
@@ -141,7 +140,7 @@ def _continuous(inputs, path, repeats):
 def _campaign(runs):
     import tempfile
 
-    from validation import campaign as C
+    from tricycle_workbench.validation import campaign as C
 
     spec = C.CampaignSpec(scenario="paper-track", runs=runs, seed=1, batch_size=runs // 2)
     with tempfile.TemporaryDirectory() as tmp:

@@ -30,9 +30,8 @@ def _best_of(fn, repeat):
 def run(quick=False):
     """Measure; returns the figures, ``baseline`` and ``ratio``."""
     import control
-
-    from design.derivation import feedback_row, plant_matrices
-    from design.gains import tune
+    from tricycle_workbench.design.derivation import feedback_row, plant_matrices
+    from tricycle_workbench.design.gains import tune
 
     speeds = np.linspace(-2.0, 2.0, N_SPEEDS + 1)
     speeds = speeds[speeds != 0][:N_SPEEDS]  # manoeuvre table, both directions, no v = 0

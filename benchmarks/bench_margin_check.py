@@ -13,11 +13,10 @@ import time
 
 import control as ct
 import numpy as np
-
-from design.check import Thresholds, check_table
-from design.gains import tune
-from design.robustness import envelope_pieces
-from plant.robot import default_robot
+from tricycle_workbench.design.check import Thresholds, check_table
+from tricycle_workbench.design.gains import tune
+from tricycle_workbench.design.robustness import envelope_pieces
+from tricycle_workbench.plant.robot import default_robot
 
 ENTRY_CRITERIA = (
     "routh",

@@ -19,11 +19,10 @@ from dataclasses import replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
-
-from plant.goniometer import Goniometer
-from plant.maps import default_lab_map
-from plant.robot import default_robot
-from plant.vehicle import initial_state, step
+from tricycle_workbench.plant.goniometer import Goniometer
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.plant.vehicle import initial_state, step
 
 ROBOT = replace(default_robot(), accel_max=None)  # the ODE baseline has no speed ramp
 TOL_M = 1e-6

@@ -15,8 +15,7 @@ import math
 import time
 
 import numpy as np
-
-from validation.localizer import triangulate, triangulate_one
+from tricycle_workbench.validation.localizer import triangulate, triangulate_one
 
 
 def _configs(n, seed=0):

@@ -1,11 +1,11 @@
-"""The stability-margin gate: :func:`check_table` (Python API) and ``tricycle check`` (CLI).
+"""The stability-margin gate: :func:`check_table` (the command is ``tricycle check``).
 
 Owns the verdicts of SPEC §4.4 on a gain table: which criteria are evaluated where, their
 thresholds (:class:`Thresholds`, also read from ``[tool.tricycle.check]`` of a pyproject.toml
 or a ``--config`` TOML file), the failure reasons in words, the report (:class:`CheckReport`,
 text or JSON) and the exit codes (0 all pass, 1 a gated check failed, 2 bad input). The
 numbers come from :mod:`design.margins` and :mod:`design.robustness`; the table's loading,
-validation and schedule rule from :mod:`design.gains`.
+validation and schedule rule from :mod:`tricycle_workbench.design.gains`.
 
 Criteria, with the robot's steering-servo lag τ in the loop for every one of them:
 
@@ -29,14 +29,12 @@ unless ``--allow-wheelbase-mismatch`` is given, in which case the robot's wheelb
 plant's nominal L′.
 """
 
-import argparse
 import dataclasses
 import math
-import sys
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from plant.errors import TricycleInputError, input_error
+from tricycle_workbench.core.errors import TricycleInputError, input_error
 
 __all__ = [
     "CheckReport",
@@ -45,7 +43,6 @@ __all__ = [
     "check_file",
     "check_table",
     "load_config",
-    "register",
 ]
 
 _CONFIG_KEYS = {
@@ -85,7 +82,7 @@ class Thresholds:
     delay: float = 0.02
 
     def __post_init__(self):
-        from plant.fileio import require_number
+        from tricycle_workbench.core.fileio import require_number
 
         src = "thresholds"
         require_number(self.min_damping, src, "min_damping", lo=-1.0, hi=1.0)
@@ -425,8 +422,7 @@ class _Setup:
 def _entry_checks(s, speeds, A, B, C, margins):
     """Rows of the per-entry criteria, the entries' pole reports, and notes."""
     import numpy as np
-
-    from design import robustness as rb
+    from tricycle_workbench.design import robustness as rb
 
     th, model, law, L, lp0, tau = s.th, s.model, s.table.law, s.wheelbase, s.lp0, s.tau
     period, unit = s.period, s.unit
@@ -445,7 +441,7 @@ def _entry_checks(s, speeds, A, B, C, margins):
     if margins not in ("closed-form", "python-control"):
         raise input_error(None, "margins", margins, "'closed-form' or 'python-control'")
     if margins == "python-control" and iv.size:
-        from design.margins import loop_margins_control
+        from tricycle_workbench.design.margins import loop_margins_control
 
         pc = [loop_margins_control(pk, tau) for pk in model.coefficients(a, b, c, v)]
         for key in pc[0]:
@@ -642,8 +638,7 @@ def _entry_checks(s, speeds, A, B, C, margins):
 def _schedule_checks(s, direction, pieces):
     """Rows of the along-the-schedule criteria for one direction's envelope pieces."""
     import numpy as np
-
-    from design import robustness as rb
+    from tricycle_workbench.design import robustness as rb
 
     th, model, lp0, period, unit = s.th, s.model, s.lp0, s.period, s.unit
     zeta_thr, decay_thr, decay_ok = s.zeta_thr, s.decay_thr, s.decay_ok
@@ -853,9 +848,9 @@ def check_table(
 
     Parameters
     ----------
-    table : design.gains.GainTable
-        The table (e.g. from :func:`design.gains.load_gain_table`).
-    robot : plant.robot.Robot, optional
+    table : tricycle_workbench.design.gains.GainTable
+        The table (e.g. from :func:`tricycle_workbench.design.gains.load_gain_table`).
+    robot : tricycle_workbench.plant.robot.Robot, optional
         The vehicle: servo lag, control period and wheelbase. ``None`` = the embedded default
         robot's lag and period with the table's own wheelbase.
     thresholds : Thresholds, optional
@@ -886,18 +881,17 @@ def check_table(
     --------
     In a user's test suite::
 
-        from design.check import Thresholds, check_table
-        from design.gains import load_gain_table
+        from tricycle_workbench.design.check import Thresholds, check_table
+        from tricycle_workbench.design.gains import load_gain_table
 
         def test_gains_are_safe():
             report = check_table(load_gain_table("gains.json"), thresholds=Thresholds(delay=0.05))
             assert report.passed, report.to_text(verbose=False)
     """
     import numpy as np
-
-    from design import robustness as rb
-    from design.gains import require_matching_wheelbase
-    from plant.robot import default_robot
+    from tricycle_workbench.design import robustness as rb
+    from tricycle_workbench.design.gains import require_matching_wheelbase
+    from tricycle_workbench.plant.robot import default_robot
 
     th = Thresholds() if thresholds is None else thresholds
     src = "<table>" if source is None else str(source)
@@ -973,8 +967,8 @@ def check_file(
     TricycleInputError
         Unreadable or malformed file, or a wheelbase that differs from the robot's.
     """
-    from design.gains import load_gain_table
-    from plant.robot import load_robot
+    from tricycle_workbench.design.gains import load_gain_table
+    from tricycle_workbench.plant.robot import load_robot
 
     table = load_gain_table(path)
     robot = None if robot_path is None else load_robot(robot_path)
@@ -1019,7 +1013,7 @@ def load_config(path=None, *, required=False):
     TricycleInputError
         Unreadable or invalid TOML, unknown key, or a non-numeric value.
     """
-    from plant.fileio import require_number
+    from tricycle_workbench.core.fileio import require_number
 
     explicit = path is not None
     path = Path("pyproject.toml") if path is None else Path(path)
@@ -1055,132 +1049,3 @@ def load_config(path=None, *, required=False):
             )
         out[name] = require_number(value, src, full)
     return out
-
-
-# ------------------------------------------------------------------------- command line
-_DEFAULTS = Thresholds()
-
-
-def register(subparsers):
-    """Add the ``check`` sub-command to ``subparsers``."""
-    d = _DEFAULTS
-    p = subparsers.add_parser(
-        "check",
-        help="gate a gain table on stability margins (exit 0 pass, 1 fail, 2 bad input)",
-        description=(
-            "Check a tricycle-gains/1 table on every criterion of SPEC §4.4: Routh–Hurwitz "
-            "and damping/decay per entry and at every speed of the schedule envelope (exact "
-            "Routh boundaries, worst point otherwise), the fixed gains' stable speed interval, "
-            "wheelbase mismatch, the ZOH-sampled loop, and loop margins (gain-reduction, "
-            "phase, crossover, whole-loop and pose-only delay margins), with the robot's "
-            "steering-servo lag in the loop. Thresholds come from the options, else from "
-            "[tool.tricycle.check] in ./pyproject.toml (or --config FILE), else the defaults."
-        ),
-        epilog="Exit codes: 0 every check passed, 1 a check failed, 2 unreadable or malformed "
-        "input, or a table wheelbase that differs from the robot's.",
-    )
-    p.add_argument("gains", metavar="GAINS.json", help="gain table (tricycle-gains/1)")
-    p.add_argument(
-        "--robot",
-        metavar="F",
-        help="robot file (tricycle-robot/1): servo lag, control period and wheelbase "
-        "(default: the embedded default robot's lag 0.05 s and period 0.02 s with the "
-        "table's wheelbase)",
-    )
-    p.add_argument(
-        "--min-damping",
-        type=float,
-        metavar="Z",
-        help=f"minimum damping ratio of every closed-loop pole (default: {d.min_damping:g})",
-    )
-    p.add_argument(
-        "--min-decay",
-        type=float,
-        metavar="RATE",
-        help="minimum decay rate min(−Re s), 1/s or 1/m following the table's pole_domain "
-        f"(default: {d.min_decay:g}, i.e. asymptotically stable)",
-    )
-    p.add_argument(
-        "--speed-tolerance",
-        type=float,
-        metavar="F",
-        help="relative speed tolerance: fixed gains stable on v(1±F), schedule envelope "
-        f"widened by F (default: {d.speed_tolerance:g})",
-    )
-    p.add_argument(
-        "--wheelbase-tolerance",
-        type=float,
-        metavar="F",
-        help=f"plant wheelbase mismatch L′ in L(1±F) (default: {d.wheelbase_tolerance:g})",
-    )
-    p.add_argument(
-        "--delay",
-        type=float,
-        metavar="S",
-        help="latency of the pose-derived terms the loop must tolerate, seconds (default: "
-        f"{d.delay:g} = one control period plus localizer processing; 0.125 = one head "
-        "revolution without odometric propagation)",
-    )
-    p.add_argument(
-        "--config",
-        metavar="FILE",
-        help="TOML file with the thresholds in [tool.tricycle.check] (default: "
-        "./pyproject.toml when it exists)",
-    )
-    p.add_argument(
-        "--allow-wheelbase-mismatch",
-        action="store_true",
-        help="accept a robot whose wheelbase differs from the table's (default: refuse, exit 2)",
-    )
-    p.add_argument(
-        "--margins",
-        choices=("closed-form", "python-control"),
-        default="closed-form",
-        help="engine of the per-entry loop margins: vectorised closed forms, or python-control "
-        "stability_margins entry by entry (default: closed-form)",
-    )
-    p.add_argument(
-        "--format",
-        choices=("text", "json"),
-        default="text",
-        help="output format (default: text)",
-    )
-    p.add_argument(
-        "--failures-only",
-        action="store_true",
-        help="text output: print only the summary and the failures (default: every criterion)",
-    )
-    p.set_defaults(func=_handler)
-
-
-def _handler(args):
-    from plant.fileio import dumps_json
-
-    values = load_config(args.config, required=args.config is not None)
-    for f in fields(Thresholds):
-        given = getattr(args, f.name, None)
-        if given is not None:
-            values[f.name] = given
-    try:
-        th = Thresholds(**values)
-    except TricycleInputError as exc:
-        raise TricycleInputError(str(exc).replace("thresholds", "options", 1)) from None
-    report = check_file(
-        args.gains,
-        args.robot,
-        th,
-        allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
-        margins=args.margins,
-    )
-    if args.format == "json":
-        sys.stdout.write(dumps_json(report.to_dict()))
-    else:
-        sys.stdout.write(report.to_text(verbose=not args.failures_only))
-    return report.exit_code
-
-
-if __name__ == "__main__":  # pragma: no cover
-    parser = argparse.ArgumentParser(prog="tricycle")
-    register(parser.add_subparsers(dest="command"))
-    ns = parser.parse_args()
-    sys.exit(ns.func(ns))

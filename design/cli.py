@@ -7,7 +7,7 @@ conditions for v > 0 and v < 0, and the pole-placement formulas, as text, LaTeX 
 
 ``tune`` places the poles at every speed of a list or range and writes a gain table
 (``.json``/``.csv``/``.h`` by the suffix of ``-o``; without ``-o`` the table is printed).
-Bad input raises :class:`~plant.errors.TricycleInputError` before anything is written; the
+Bad input raises :class:`TricycleInputError` before anything is written; the
 ``tricycle`` main maps it to exit code 2 with a one-line message. Heavy modules (sympy and the
 design core) are imported inside the handlers.
 """
@@ -16,7 +16,7 @@ import argparse
 import math
 import sys
 
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = ["parse_poles", "parse_speeds", "register", "table_text"]
 
@@ -235,10 +235,9 @@ def parse_speeds(text, source="--speeds"):
 # ---------------------------------------------------------------------------------------------
 def _derive_report(variant, exact, guide_offset, mismatch):
     import sympy as sp
-
-    from design.derivation import LAWS, derive
-    from design.placement import placement_formulas
-    from design.routh import hurwitz_conditions, routh_array
+    from tricycle_workbench.design.derivation import LAWS, derive
+    from tricycle_workbench.design.placement import placement_formulas
+    from tricycle_workbench.design.routh import hurwitz_conditions, routh_array
 
     m = derive(variant, exact=exact, guide_offset=guide_offset, mismatch=mismatch)
     S = m.symbols
@@ -376,7 +375,7 @@ def _derive(args):
     import sympy as sp
 
     if args.variant is not None:
-        from design.derivation import guide_point_of, law_of
+        from tricycle_workbench.design.derivation import guide_point_of, law_of
 
         if (law_of(args.variant), guide_point_of(args.variant)) != (args.law, args.guide):
             raise input_error(
@@ -394,7 +393,7 @@ def _derive(args):
     reports = [_derive_report(v, args.exact, args.guide_offset, args.mismatch) for v in variants]
     same = len({sp.srepr(sp.expand(r["char_poly"].expr)) for r in reports}) == 1
     if args.format == "json":
-        from plant.fileio import dumps_json
+        from tricycle_workbench.core.fileio import dumps_json
 
         def conv(x):
             if isinstance(x, dict):
@@ -481,10 +480,10 @@ def table_text(table):
 def _tune(args):
     from pathlib import Path
 
-    from design.export import FORMATS, write_gain_table
-    from design.gains import tune
-    from design.placement import poles_from_spec
-    from plant.robot import load_robot
+    from tricycle_workbench.design.export import FORMATS, write_gain_table
+    from tricycle_workbench.design.gains import tune
+    from tricycle_workbench.design.placement import poles_from_spec
+    from tricycle_workbench.plant.robot import load_robot
 
     if args.out is not None and Path(args.out).suffix.lower() not in FORMATS:
         raise input_error("-o", None, args.out, "a file name ending in .json, .csv or .h")

@@ -40,9 +40,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
+from tricycle_workbench.plant import kinematics
 
-from plant import kinematics
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "ArcModel",
@@ -453,7 +453,7 @@ def table_pole_shift(table, kappa, *, exact=True):
 
     Parameters
     ----------
-    table : design.gains.GainTable
+    table : tricycle_workbench.design.gains.GainTable
         Any object with ``variant``, ``wheelbase``, ``speeds``, ``a``, ``b``, ``c``.
     kappa : float or array_like
         Curvature(s) of the design's arcs [1/m]; broadcast against the table's speeds, e.g.
@@ -699,7 +699,7 @@ def reference_profile(path, wheelbase, guide_point, ds=0.005):
 
     Parameters
     ----------
-    path : plant.paths.Path
+    path : tricycle_workbench.plant.paths.Path
         Any object with ``length``, ``reverse`` and ``curvature(s)`` (direction of travel).
     wheelbase : float
         L [m].

@@ -34,9 +34,9 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
+from tricycle_workbench.plant import kinematics as kin
 
-from plant import kinematics as kin
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "LAWS",
@@ -164,7 +164,7 @@ def _symbols():
 
 @cache
 def _error_kinematics():
-    """Error rates and guide-point offset, from plant.kinematics with xp=sympy.
+    """Error rates and guide-point offset, from tricycle_workbench.plant.kinematics with xp=sympy.
 
     Returns (eps_O_dot, xi_dot, eps_G) as functions of (eps_O, xi, gamma, v, Lp, l).
     """

@@ -11,8 +11,8 @@ Every write is atomic.
 import re
 from pathlib import Path
 
-from plant.errors import input_error
-from plant.fileio import atomic_write_text, dumps_json
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 
 __all__ = ["FORMATS", "c_header", "csv_text", "json_text", "write_gain_table"]
 
@@ -55,7 +55,7 @@ def c_header(table, prefix=None):
 
     Parameters
     ----------
-    table : design.gains.GainTable
+    table : tricycle_workbench.design.gains.GainTable
     prefix : str, optional
         C identifier prefix; default ``tricycle_<mode>``.
 
@@ -134,7 +134,7 @@ def write_gain_table(table, path, fmt=None, prefix=None):
 
     Parameters
     ----------
-    table : design.gains.GainTable
+    table : tricycle_workbench.design.gains.GainTable
     path : str or Path
         Destination (``.json``, ``.csv`` or ``.h``).
     fmt : {"json", "csv", "h"}, optional

@@ -23,11 +23,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
+from tricycle_workbench.design.placement import DOMAINS, closed_loop_poles, place, validate_poles
 
-from design.derivation import LAWS, guide_point_of, law_of
-from design.placement import DOMAINS, closed_loop_poles, place, validate_poles
-from plant.errors import input_error
-from plant.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number
 
 __all__ = [
     "DEFAULT_VARIANT",
@@ -277,7 +277,7 @@ def tune(
         Requested poles in the domain's unit (see :func:`design.placement.place`).
     speeds : array_like
         Speeds [m/s]; sorted into ascending order, duplicates refused.
-    robot_or_wheelbase : plant.robot.Robot or float
+    robot_or_wheelbase : tricycle_workbench.plant.robot.Robot or float
         The robot (its ``wheelbase`` is used) or the wheelbase L [m].
     domain : {"time", "distance"}
         Unit of the poles: 1/s or 1/m (s = |v| μ).
@@ -536,7 +536,7 @@ def require_matching_wheelbase(table, robot, source, *, rel_tol=1e-9):
     Parameters
     ----------
     table : GainTable
-    robot : plant.robot.Robot or float
+    robot : tricycle_workbench.plant.robot.Robot or float
         The robot or its wheelbase [m].
     source : str
         The table's file name, for the message.

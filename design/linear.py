@@ -15,9 +15,9 @@ Units: metres, radians, seconds; ``v`` [m/s], wheelbases [m].
 
 import control
 import numpy as np
+from tricycle_workbench.design.derivation import feedback_row, plant_matrices
 
-from design.derivation import feedback_row, plant_matrices
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = ["INPUT", "STATES", "closed_loop_ss", "law_ss", "plant_ss"]
 

@@ -22,9 +22,9 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
+from tricycle_workbench.design.derivation import derive, law_of
 
-from design.derivation import derive, law_of
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "DOMAINS",

@@ -15,9 +15,9 @@ response figures, public so that notebooks and tests can use the same numbers.
 """
 
 import numpy as np
+from tricycle_workbench.design import derivation, placement
 
-from design import derivation, placement
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "closed_loop_system",
@@ -320,7 +320,7 @@ def fig_stable_speed_interval(variant, a, b, c, wheelbase, speeds, *, design_spe
     -------
     matplotlib.figure.Figure
         max Re(s) of the closed loop versus v; the interval of
-        :func:`design.placement.stable_speed_interval` shaded.
+        :func:`tricycle_workbench.design.placement.stable_speed_interval` shaded.
     """
     v = np.asarray(speeds, dtype=float)
     v = v[v != 0.0]
@@ -364,7 +364,7 @@ def fig_root_locus_speed(variant, poles, speeds, wheelbase, *, domain="time", de
     ----------
     variant : str
     poles : sequence of complex
-        Requested poles [1/s or 1/m] (see :func:`design.placement.place`).
+        Requested poles [1/s or 1/m] (see :func:`tricycle_workbench.design.placement.place`).
     speeds : array_like
         Speeds [m/s] (same sign for the simple law: v > 0).
     wheelbase : float
@@ -546,7 +546,7 @@ def fig_gain_table(table, *, query=None):
 
     Parameters
     ----------
-    table : design.gains.GainTable
+    table : tricycle_workbench.design.gains.GainTable
     query : array_like, optional
         Speeds at which to draw the schedule [m/s] (default: a fine grid over the table's
         range, extended by 20 % and through zero).
@@ -609,12 +609,12 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
 
     Parameters
     ----------
-    table : design.gains.GainTable
-    robot : plant.robot.Robot, optional
+    table : tricycle_workbench.design.gains.GainTable
+    robot : tricycle_workbench.plant.robot.Robot, optional
         Servo lag and control period (default: the embedded default robot).
-    thresholds : design.check.Thresholds, optional
+    thresholds : tricycle_workbench.design.check.Thresholds, optional
         Default thresholds of the gate.
-    report : design.check.CheckReport, optional
+    report : tricycle_workbench.design.check.CheckReport, optional
         Its failed criteria are marked.
     query : array_like, optional
         Speeds [m/s] (default: the table's range, each direction widened by 10 %).
@@ -623,9 +623,9 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
     -------
     matplotlib.figure.Figure
     """
-    from design.check import Thresholds
-    from design.robustness import LoopModel
-    from plant.robot import default_robot
+    from tricycle_workbench.design.check import Thresholds
+    from tricycle_workbench.design.robustness import LoopModel
+    from tricycle_workbench.plant.robot import default_robot
 
     robot = default_robot() if robot is None else robot
     thresholds = Thresholds() if thresholds is None else thresholds

@@ -24,8 +24,7 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
-
-from design import margins as mg
+from tricycle_workbench.design import margins as mg
 
 __all__ = [
     "LoopModel",
@@ -66,8 +65,7 @@ def coefficient_function(variant):
         (its gains, ε_C, ξ_r and (v/L) γ), ``wheelbase_plant`` the vehicle's L′.
     """
     import sympy as sp
-
-    from design.derivation import derive
+    from tricycle_workbench.design.derivation import derive
 
     model = derive(variant, mismatch=True)
     S = model.symbols
@@ -139,7 +137,7 @@ class LoopModel:
             ``stable``, ``gm_low``, ``zeta``, ``decay`` (1/s or 1/m), ``poles``;
             ``radius``, ``zeta_d``, ``decay_d`` (discrete, when a period is set);
             ``pm_deg``, ``wc``, ``delay_margin``, ``pm_pose_deg``, ``wc_pose``,
-            ``delay_margin_pose`` (see :func:`design.margins.loop_margins`).
+            ``delay_margin_pose`` (see :func:`tricycle_workbench.design.margins.loop_margins`).
         """
         which = {"poles", "discrete", "margins"} if which is None else set(which)
         p = self.coefficients(a, b, c, v, wheelbase_plant)

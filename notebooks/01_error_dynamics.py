@@ -25,14 +25,13 @@
 # %%
 from IPython.display import Markdown, Math, display
 
-from design import notebook
+from tricycle_workbench import notebook
 
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import sympy as sp
-
-from design import derivation, routh
-from plant import kinematics
+from tricycle_workbench.design import derivation, routh
+from tricycle_workbench.plant import kinematics
 
 # %% [markdown]
 # ## Step 1 — the tricycle kinematics (8)

@@ -29,16 +29,16 @@
 # %%
 from IPython.display import Markdown, display
 
-from design import notebook
+from tricycle_workbench import notebook
 
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import ipywidgets as widgets
 import numpy as np
+from tricycle_workbench.design import derivation, placement, plots
+from tricycle_workbench.plant.robot import default_robot
 
-from design import derivation, placement, plots
-from plant.errors import TricycleInputError
-from plant.robot import default_robot
+from tricycle_workbench.core.errors import TricycleInputError
 
 robot = default_robot()
 L = robot.wheelbase

@@ -17,7 +17,7 @@
 # entry held beyond the ends and towards zero). This notebook
 #
 # 1. tunes a cruise table (guide point C, v > 0) and a manoeuvre table (guide point O,
-#    forward **and reverse**) with `design.gains.tune`;
+#    forward **and reverse**) with `tricycle_workbench.design.gains.tune`;
 # 2. runs the stability-margin gate `design.check.check_table` on them (the same code as
 #    `tricycle check`, SPEC §4.4);
 # 3. shows a table that fails — every entry is fine, the schedule between them is not —
@@ -27,7 +27,7 @@
 # %%
 from IPython.display import Markdown, display
 
-from design import notebook
+from tricycle_workbench import notebook
 
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
@@ -35,11 +35,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from tricycle_workbench.design import check, export, gains, placement, plots
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation.cli import build_parser
 
-from design import check, export, gains, placement, plots
-from plant.errors import TricycleInputError
-from plant.robot import default_robot
-from validation.cli import build_parser
+from tricycle_workbench.core.errors import TricycleInputError
 
 robot = default_robot()
 print(robot)

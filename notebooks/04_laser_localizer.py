@@ -29,17 +29,16 @@
 # %%
 
 
-from design import notebook
+from tricycle_workbench import notebook
 
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import ipywidgets as widgets
 import numpy as np
-
-from plant.error_model import default_error_model
-from plant.maps import default_lab_map
-from plant.robot import default_robot
-from validation import localizer_plots as lp
+from tricycle_workbench.plant.error_model import default_error_model
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation import localizer_plots as lp
 
 robot = default_robot()
 lab = default_lab_map()

@@ -28,14 +28,14 @@
 # %%
 
 
-from design import notebook
+from tricycle_workbench import notebook
 
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import dataclasses
 
-from validation import budget, campaign, plots, report
-from validation.scenarios import SpeedProfile
+from tricycle_workbench.validation import budget, campaign, plots, report
+from tricycle_workbench.validation.scenarios import SpeedProfile
 
 spec = campaign.CampaignSpec(scenario="paper-track", controllers=("law", "pure-pursuit", "stanley"))
 inputs = campaign.load_inputs(spec)
@@ -98,7 +98,7 @@ plots.fig_errors_time(results["law"])
 # ## Our law against pure pursuit and Stanley
 #
 # Same plant, localizer, path and random numbers; the peers are tuned to the same
-# closed-loop bandwidth as our table (`validation.peers.fair_params`).
+# closed-loop bandwidth as our table (`tricycle_workbench.validation.peers.fair_params`).
 
 # %%
 plots.fig_overlay(results)

@@ -22,17 +22,17 @@
 # %%
 from IPython.display import Markdown, Math, display
 
-from design import notebook
+from tricycle_workbench import notebook
 
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import numpy as np
 import sympy as sp
+from tricycle_workbench.design import check, derivation, gains, placement, plots
+from tricycle_workbench.validation import campaign, report
+from tricycle_workbench.validation import plots as vplots
 
-from design import check, derivation, gains, placement, plots
-from plant.errors import TricycleInputError
-from validation import campaign, report
-from validation import plots as vplots
+from tricycle_workbench.core.errors import TricycleInputError
 
 spec = campaign.CampaignSpec(
     scenario="reverse-docking", controllers=("law", "pure-pursuit", "stanley")

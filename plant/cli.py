@@ -3,7 +3,7 @@
 Kept light at import time: the simulator is imported inside the handler.
 """
 
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = ["register"]
 
@@ -75,10 +75,10 @@ def _parse_initial(text):
 def _handler(args):
     import math
 
-    from plant.error_model import load_error_model
-    from plant.maps import load_map
-    from plant.robot import load_robot
-    from plant.simulate import read_inputs_csv, simulate, write_logs
+    from tricycle_workbench.plant.error_model import load_error_model
+    from tricycle_workbench.plant.maps import load_map
+    from tricycle_workbench.plant.robot import load_robot
+    from tricycle_workbench.plant.simulate import read_inputs_csv, simulate, write_logs
 
     initial = _parse_initial(args.initial)
     robot = load_robot(args.robot)

@@ -1,6 +1,6 @@
 """The error model of a simulation: odometry and goniometer errors bundled (SPEC §9).
 
-Owns :class:`ErrorModel` (an :class:`~plant.odometry.OdometryErrors` and a
+Owns :class:`ErrorModel` (an :class:`~tricycle_workbench.plant.odometry.OdometryErrors` and a
 :class:`~plant.goniometer.LaserErrors`), the ideal model (exact odometry, point reflectors,
 no jitter, no missed or spurious detections: only the head encoder's quantisation, which is
 always on), the embedded default of SPEC §9 (``plant/data/errors_default.json``) and the
@@ -23,10 +23,11 @@ import math
 from dataclasses import dataclass, field, replace
 from importlib import resources
 
-from plant.errors import input_error
-from plant.fileio import check_fields, load_json, require_number
-from plant.goniometer import DETECTION_MODES, LaserErrors
-from plant.odometry import OdometryErrors
+from tricycle_workbench.plant.goniometer import DETECTION_MODES, LaserErrors
+from tricycle_workbench.plant.odometry import OdometryErrors
+
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number
 
 __all__ = [
     "ERRORS_SCHEMA",
@@ -145,7 +146,7 @@ def default_error_model():
     ErrorModel
     """
     name = "plant/data/errors_default.json"
-    text = resources.files("plant").joinpath("data/errors_default.json").read_text("utf-8")
+    text = resources.files("tricycle_workbench.plant").joinpath("data/errors_default.json").read_text("utf-8")
     obj = load_json(name, ERRORS_SCHEMA, text=text)
     model = _from_file_dict(obj, name)
     return replace(model, name="default")

@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from plant.angles import wrap_angle
-from plant.errors import input_error
-from plant.fileio import require_number
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import require_number
 
 __all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors"]
 

@@ -21,8 +21,8 @@ from importlib import resources
 
 import numpy as np
 
-from plant.errors import input_error
-from plant.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number
 
 __all__ = ["MAP_SCHEMA", "ReflectorMap", "default_lab_map", "load_map"]
 
@@ -140,7 +140,7 @@ def default_lab_map():
     ReflectorMap
     """
     name = "plant/data/lab_map.json"
-    text = resources.files("plant").joinpath("data/lab_map.json").read_text("utf-8")
+    text = resources.files("tricycle_workbench.plant").joinpath("data/lab_map.json").read_text("utf-8")
     return _from_file_dict(load_json(name, MAP_SCHEMA, text=text), name)
 
 

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plant.angles import wrap_angle
-from plant.errors import TricycleInputError, input_error
-from plant.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import TricycleInputError, input_error
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number
 
 __all__ = [
     "PATH_SCHEMA",

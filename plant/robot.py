@@ -9,8 +9,8 @@ import math
 from dataclasses import asdict, dataclass
 from importlib import resources
 
-from plant.errors import input_error
-from plant.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number
 
 __all__ = ["ROBOT_SCHEMA", "Robot", "default_robot", "load_robot"]
 
@@ -167,7 +167,7 @@ def default_robot():
     Robot
     """
     name = "plant/data/robot_default.json"
-    text = resources.files("plant").joinpath("data/robot_default.json").read_text("utf-8")
+    text = resources.files("tricycle_workbench.plant").joinpath("data/robot_default.json").read_text("utf-8")
     return _from_file_dict(load_json(name, ROBOT_SCHEMA, text=text), name)
 
 

@@ -20,10 +20,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tricycle_workbench.plant.error_model import ideal_error_model
+from tricycle_workbench.plant.goniometer import Detections, Goniometer
+from tricycle_workbench.plant.odometry import sample_odometry
+from tricycle_workbench.plant.vehicle import initial_state, step
 
-from plant.error_model import ideal_error_model
-from plant.errors import input_error
-from plant.fileio import (
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import (
     atomic_write_text,
     check_csv_times,
     csv_error,
@@ -31,9 +34,6 @@ from plant.fileio import (
     dumps_json,
     read_csv_table,
 )
-from plant.goniometer import Detections, Goniometer
-from plant.odometry import sample_odometry
-from plant.vehicle import initial_state, step
 
 __all__ = [
     "INPUT_COLUMNS",
@@ -84,7 +84,7 @@ def read_inputs_csv(path):
     TricycleInputError
         Unreadable file, missing or unknown column, a value that is not a finite number,
         times not strictly increasing or not starting at 0, fewer than two rows; the message
-        names the file, the line and the column (:func:`plant.fileio.read_csv_table`).
+        names the file, the line and the column (``core.fileio.read_csv_table``).
     """
     src, header, body = read_csv_table(path, INPUT_COLUMNS)
     if len(body) < 2:

@@ -1,7 +1,7 @@
 import subprocess
 import sys
 
-from validation.cli import main
+from tricycle_workbench.validation.cli import main
 
 
 def test_help_lists_every_command(capsys):
@@ -16,6 +16,6 @@ def test_help_lists_every_command(capsys):
 
 def test_usage_error_exits_2():
     proc = subprocess.run(
-        [sys.executable, "-m", "validation.cli", "nonsense"], capture_output=True, text=True
+        [sys.executable, "-m", "tricycle_workbench.validation.cli", "nonsense"], capture_output=True, text=True
     )
     assert proc.returncode == 2

@@ -12,12 +12,11 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
-
-from design.gains import tune
-from plant.error_model import ideal_error_model, load_error_model
-from plant.robot import default_robot
-from validation import closed_loop as CL
-from validation.scenarios import build_paths, named_scenario, scenario_from_dict
+from tricycle_workbench.design.gains import tune
+from tricycle_workbench.plant.error_model import ideal_error_model, load_error_model
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation import closed_loop as CL
+from tricycle_workbench.validation.scenarios import build_paths, named_scenario, scenario_from_dict
 
 ROBOT = default_robot()
 # an ideal actuator for the linear-prediction tests: no servo lag, no acceleration limit
@@ -209,7 +208,7 @@ def test_continuous_loop_small_offset_matches_closed_form():
 
 
 def test_error_budget_floor_single_sources_and_all():
-    from validation.budget import _only, budget, sources_of
+    from tricycle_workbench.validation.budget import _only, budget, sources_of
 
     model = load_error_model("default")
     assert sources_of(model) == [
@@ -244,7 +243,7 @@ def test_error_budget_floor_single_sources_and_all():
 
 
 def test_reverse_docking_converges_with_the_localizer_in_the_loop():
-    from validation import campaign
+    from tricycle_workbench.validation import campaign
 
     inputs = campaign.load_inputs(campaign.CampaignSpec(scenario="reverse-docking"))
     res = CL.simulate(
@@ -268,7 +267,7 @@ def test_reverse_docking_converges_with_the_localizer_in_the_loop():
 
 
 def test_failsafe_stops_the_vehicle_when_localization_is_lost():
-    from plant.maps import ReflectorMap
+    from tricycle_workbench.plant.maps import ReflectorMap
 
     # every reflector beyond the laser's 30 m range: no fix ever, dead reckoning only
     far = ReflectorMap(("A", "B", "C"), np.array([[60.0, 0.0], [-40.0, 45.0], [-40.0, -45.0]]))

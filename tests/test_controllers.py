@@ -1,8 +1,8 @@
-"""Tests of validation.controllers (our laws) against independent computations.
+"""Tests of tricycle_workbench.validation.controllers (our laws) against independent computations.
 
 - Straight line: the Jacobian of ``command`` (central differences, pose mapped from the error
   state) composed with ``design.derivation.plant_matrices`` has the poles requested from
-  ``design.gains.tune`` (roots of the requested set, not of our code).
+  ``tricycle_workbench.design.gains.tune`` (roots of the requested set, not of our code).
 - Steady arc: the closed loop of ``command`` with geometrically computed errors (projection on
   a circle written here) has the κ-dependent poles of ``design.curvature``; for the general
   law those differ from the straight-line ones.
@@ -17,20 +17,20 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from design import curvature
-from design.derivation import plant_matrices
-from design.gains import tune
-from plant import paths, vehicle
-from plant.errors import TricycleInputError
-from plant.robot import Robot, default_robot
-from validation.controllers import (
+from tricycle_workbench.design import curvature
+from tricycle_workbench.design.derivation import plant_matrices
+from tricycle_workbench.design.gains import tune
+from tricycle_workbench.plant import paths, vehicle
+from tricycle_workbench.plant.robot import Robot, default_robot
+from tricycle_workbench.validation.controllers import (
     Controller,
     ControlOutput,
     LawParams,
     make_controller,
     saturate_rate,
 )
+
+from tricycle_workbench.core.errors import TricycleInputError
 
 ROBOT = default_robot()
 L = ROBOT.wheelbase

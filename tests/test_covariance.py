@@ -5,10 +5,9 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from plant.maps import default_lab_map
-from validation.localizer import STATUS_OK, triangulate
-from validation.localizer.covariance import (
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.validation.localizer import STATUS_OK, triangulate
+from tricycle_workbench.validation.localizer.covariance import (
     QUANTISATION_SIGMA,
     bearing_gradients,
     best_triples,

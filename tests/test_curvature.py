@@ -1,4 +1,4 @@
-"""Tests of design.curvature against independent computations.
+"""Tests of tricycle_workbench.design.curvature against independent computations.
 
 The independent reference is a purely geometric model written here: the vehicle moves in
 the world plane by eq. (8) (re-typed from SPEC §2), the path is a circle, and the errors are
@@ -15,9 +15,9 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from tricycle_workbench.design import curvature as cv
 
-from design import curvature as cv
-from plant.errors import TricycleInputError
+from tricycle_workbench.core.errors import TricycleInputError
 
 L = 1.0
 
@@ -310,8 +310,7 @@ def test_exact_reference_rate_and_profile():
     assert sp.simplify(rate_o - sy["L"] * ks / (1 + sy["L"] ** 2 * sy["kappa"] ** 2)) == 0
 
     from scipy.integrate import solve_ivp
-
-    from plant import paths
+    from tricycle_workbench.plant import paths
 
     path = paths.chain(
         (0.0, 0.0), 0.0, [paths.line(1.0), paths.clothoid(1.5, 0.0, 0.6), paths.arc(1 / 0.6, 3.0),

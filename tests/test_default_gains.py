@@ -35,12 +35,11 @@ from importlib import resources
 
 import numpy as np
 import pytest
-
-from design.gains import load_gain_table
-from plant import paths
-from plant.robot import default_robot
-from validation.cli import main
-from validation.controllers import make_controller
+from tricycle_workbench.design.gains import load_gain_table
+from tricycle_workbench.plant import paths
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation.cli import main
+from tricycle_workbench.validation.controllers import make_controller
 
 COMMANDS = {
     "gains_cruise.json": (
@@ -71,7 +70,7 @@ EXPECTED = {  # (law, variant, guide point, domain, design poles)
 
 
 def _data(name):
-    return str(resources.files("validation").joinpath(f"data/{name}"))
+    return str(resources.files("tricycle_workbench.validation").joinpath(f"data/{name}"))
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))

@@ -1,4 +1,4 @@
-"""Tests of design.derivation against an independent numeric closed loop.
+"""Tests of tricycle_workbench.design.derivation against an independent numeric closed loop.
 
 The reference here is written directly from SPEC §2–§4 in numpy: the pose of O is built from the
 error coordinates on a line of arbitrary direction, the plant rates come from plant.kinematics
@@ -13,8 +13,7 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from design.derivation import (
+from tricycle_workbench.design.derivation import (
     LAWS,
     derive,
     feedback_row,
@@ -22,8 +21,9 @@ from design.derivation import (
     law_of,
     plant_matrices,
 )
-from plant import kinematics as kin
-from plant.errors import TricycleInputError
+from tricycle_workbench.plant import kinematics as kin
+
+from tricycle_workbench.core.errors import TricycleInputError
 
 VARIANTS = ("11", "12", "13", "20", "21", "22")
 THETA = 0.7  # direction of the reference line: arbitrary, the error model must not depend on it
@@ -256,8 +256,8 @@ def test_nonlinear_model_matches_the_simulator_at_random_states(
     tiny step of the simulator, and the error coordinates measured from the simulated pose
     give the time derivative to compare with f.
     """
-    from plant.robot import Robot
-    from plant.vehicle import initial_state, step
+    from tricycle_workbench.plant.robot import Robot
+    from tricycle_workbench.plant.vehicle import initial_state, step
 
     m = derive(variant, exact=exact)
     sy = m.symbols

@@ -4,10 +4,9 @@ import json
 
 import numpy as np
 import pytest
-
-from design.cli import parse_poles, parse_speeds
-from design.gains import load_gain_table
-from validation.cli import main
+from tricycle_workbench.design.cli import parse_poles, parse_speeds
+from tricycle_workbench.design.gains import load_gain_table
+from tricycle_workbench.validation.cli import main
 
 
 def run(capsys, *argv):

@@ -10,8 +10,7 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
-
-from design import gains, placement, plots
+from tricycle_workbench.design import gains, placement, plots
 
 POLES = [-1.0, -0.8 + 0.6j, -0.8 - 0.6j]
 PAIR = [-0.8 + 0.6j, -0.8 - 0.6j]
@@ -102,7 +101,7 @@ def test_figures_are_figures():
 
 
 def test_placement_dashboard_refuses_zero_speed():
-    from plant.errors import TricycleInputError
+    from tricycle_workbench.core.errors import TricycleInputError
 
     with pytest.raises(TricycleInputError):
         plots.fig_placement("12", POLES, 0.0, 1.0)

@@ -5,15 +5,14 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-
-from plant.error_model import default_error_model
-from plant.goniometer import Goniometer, LaserErrors
-from plant.maps import ReflectorMap, default_lab_map
-from plant.odometry import OdometryErrors, sample_odometry
-from plant.robot import default_robot
-from plant.vehicle import initial_state, step
-from validation.localizer.covariance import fix_covariance
-from validation.localizer.dynamic import (
+from tricycle_workbench.plant.error_model import default_error_model
+from tricycle_workbench.plant.goniometer import Goniometer, LaserErrors
+from tricycle_workbench.plant.maps import ReflectorMap, default_lab_map
+from tricycle_workbench.plant.odometry import OdometryErrors, sample_odometry
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.plant.vehicle import initial_state, step
+from tricycle_workbench.validation.localizer.covariance import fix_covariance
+from tricycle_workbench.validation.localizer.dynamic import (
     EST_CRITICAL,
     EST_DEAD_RECKONING,
     EST_FIX,
@@ -21,7 +20,7 @@ from validation.localizer.dynamic import (
     DynamicLocalizer,
     LocalizerConfig,
 )
-from validation.localizer.ekf import EKFLocalizer
+from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 
 ROBOT = default_robot()
 LAB = default_lab_map()

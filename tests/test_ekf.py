@@ -3,13 +3,12 @@
 import math
 
 import numpy as np
-
-from plant.goniometer import Goniometer, LaserErrors
-from plant.maps import default_lab_map
-from plant.robot import default_robot
-from plant.vehicle import initial_state, step
-from validation.localizer.dynamic import EST_FIX, EST_REJECTED, LocalizerConfig
-from validation.localizer.ekf import EKFLocalizer
+from tricycle_workbench.plant.goniometer import Goniometer, LaserErrors
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.plant.vehicle import initial_state, step
+from tricycle_workbench.validation.localizer.dynamic import EST_FIX, EST_REJECTED, LocalizerConfig
+from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 
 ROBOT = default_robot()
 LAB = default_lab_map()

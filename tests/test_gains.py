@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from design.gains import (
+from tricycle_workbench.design.gains import (
     GAINS_SCHEMA,
     gain_table_from_dict,
     load_gain_table,
@@ -18,8 +17,9 @@ from design.gains import (
     schedule_arrays,
     tune,
 )
-from plant.errors import TricycleInputError
-from plant.robot import default_robot
+from tricycle_workbench.plant.robot import default_robot
+
+from tricycle_workbench.core.errors import TricycleInputError
 
 POLES3 = [-1, -0.8 + 0.6j, -0.8 - 0.6j]
 POLES2 = [-0.8 + 0.6j, -0.8 - 0.6j]

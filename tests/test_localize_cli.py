@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
-
-from plant.error_model import default_error_model
-from plant.maps import default_lab_map
-from plant.robot import default_robot
-from plant.simulate import CommandSeries, simulate, write_logs
-from validation.cli import main
-from validation.localizer.logs import read_detections, read_odometry, read_poses
+from tricycle_workbench.plant.error_model import default_error_model
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.plant.simulate import CommandSeries, simulate, write_logs
+from tricycle_workbench.validation.cli import main
+from tricycle_workbench.validation.localizer.logs import read_detections, read_odometry, read_poses
 
 MAP_FILE = str(__import__("pathlib").Path(__file__).parents[1] / "plant" / "data" / "lab_map.json")
 

@@ -9,10 +9,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
-
-from plant.maps import default_lab_map
-from plant.robot import default_robot
-from validation import localizer_plots as lp
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation import localizer_plots as lp
 
 TRIPLE = np.array([[0.0, 2.0], [5.0, 12.0], [12.0, 0.0]])
 
@@ -97,7 +96,7 @@ def test_figures_are_figures():
 
 
 def test_error_triangle_checks_its_input():
-    from plant.errors import TricycleInputError
+    from tricycle_workbench.core.errors import TricycleInputError
 
     with pytest.raises(TricycleInputError):
         lp.error_triangle(np.zeros((4, 2)), (1.0, 1.0), 0.0, 0.1)

@@ -1,4 +1,4 @@
-"""Tests of design.margins against independent computations.
+"""Tests of tricycle_workbench.design.margins against independent computations.
 
 References: python-control ``stability_margins``; numpy.roots; scipy ZOH discretisation of the
 plant in (ε_O, ξ, γ) from design.derivation; closed forms of SPEC §4.1/§4.4; a time-domain
@@ -11,8 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import cont2discrete
-
-from design import margins as m
+from tricycle_workbench.design import margins as m
 
 
 def _coeffs_from_poles(lam, sigma, omega):
@@ -103,7 +102,7 @@ def test_damping_and_decay_known_poles():
 def test_discrete_poles_match_zoh_of_physical_plant(poles, tau, v, period):
     # Independent path: the plant in (ε_O, ξ, γ) from design.derivation, its ZOH by scipy,
     # and the general-law feedback row; eigenvalues must equal ours (similarity invariant).
-    from design.derivation import feedback_row, plant_matrices
+    from tricycle_workbench.design.derivation import feedback_row, plant_matrices
 
     lam, sigma, omega = poles
     L = 1.0

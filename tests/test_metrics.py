@@ -7,8 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-
-from validation import metrics as M
+from tricycle_workbench.validation import metrics as M
 
 
 def _naive_leg(eps, wheel, s, lat, active, zero=1e-3):

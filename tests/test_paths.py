@@ -7,10 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
-
-from plant.errors import TricycleInputError
-from plant.fileio import dumps_json
-from plant.paths import (
+from tricycle_workbench.plant.paths import (
     arc,
     chain,
     check_feasible,
@@ -20,7 +17,10 @@ from plant.paths import (
     paper_track,
     path_to_file_dict,
 )
-from plant.robot import default_robot
+from tricycle_workbench.plant.robot import default_robot
+
+from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.core.fileio import dumps_json
 
 S_ARC = 1.24 * math.pi / 2
 

@@ -4,7 +4,7 @@ The linearised loop of each peer is obtained by central differences of its real 
 ``command`` composed with ``design.derivation.plant_matrices``, and compared with (a) the
 peer's straight-line model of the module docstring and (b) OUR law's poles, to within the
 pole mismatch the fair-tuning fit reports (exactly for the rear-axle law). Convergence is
-checked on nonlinear closed loops with ``plant.vehicle.step``.
+checked on nonlinear closed loops with ``tricycle_workbench.plant.vehicle.step``.
 """
 
 import itertools
@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 import pytest
+from tricycle_workbench.design.derivation import plant_matrices
+from tricycle_workbench.design.gains import tune
+from tricycle_workbench.plant import paths, vehicle
+from tricycle_workbench.plant.robot import Robot, default_robot
+from tricycle_workbench.validation import peers
+from tricycle_workbench.validation.controllers import make_controller
 
-from design.derivation import plant_matrices
-from design.gains import tune
-from plant import paths, vehicle
-from plant.errors import TricycleInputError
-from plant.robot import Robot, default_robot
-from validation import peers
-from validation.controllers import make_controller
+from tricycle_workbench.core.errors import TricycleInputError
 
 ROBOT = default_robot()
 L = ROBOT.wheelbase

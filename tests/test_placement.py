@@ -1,4 +1,4 @@
-"""Tests of design.placement: the must-show pole-placement properties of issue 2.
+"""Tests of tricycle_workbench.design.placement: the must-show pole-placement properties of issue 2.
 
 For random stable pole sets, speeds (forward and reverse), both domains and every variant:
 - the closed-loop polynomial of the tuned gains, written with the SPEC's formulas (general:
@@ -14,8 +14,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from test_derivation import numeric_jacobian
-
-from design.placement import (
+from tricycle_workbench.design.placement import (
     characteristic_coefficients,
     closed_loop_poles,
     damping_and_decay,
@@ -25,7 +24,8 @@ from design.placement import (
     stable_speed_interval,
     validate_poles,
 )
-from plant.errors import TricycleInputError
+
+from tricycle_workbench.core.errors import TricycleInputError
 
 GENERAL = ("11", "12", "13")
 SIMPLE = ("20", "21", "22")
@@ -218,9 +218,8 @@ def test_stable_speed_interval_vs_roots(a, b, c, L, variant):
 def test_python_control_place_agrees(variant, poles, v, L):
     """python-control's place on the named StateSpace model gives our feedback row."""
     import control
-
-    from design.derivation import feedback_row
-    from design.linear import closed_loop_ss, plant_ss
+    from tricycle_workbench.design.derivation import feedback_row
+    from tricycle_workbench.design.linear import closed_loop_ss, plant_ss
 
     p = np.asarray(poles)
     sep = min(abs(x - y) for i, x in enumerate(p) for y in p[i + 1 :])
@@ -238,8 +237,7 @@ def test_python_control_place_agrees(variant, poles, v, L):
 
 def test_statespace_outputs_and_step_response():
     import control
-
-    from design.linear import closed_loop_ss
+    from tricycle_workbench.design.linear import closed_loop_ss
 
     a, b, c = place("12", [-1, -0.8 + 0.6j, -0.8 - 0.6j], 0.5, 1.0)
     cl = closed_loop_ss("12", float(a), float(b), float(c), 0.5, 1.0, extra_outputs=True)

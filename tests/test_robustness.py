@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from design import margins as mg
-from design import robustness as rb
-from design.derivation import feedback_row, plant_matrices
+from tricycle_workbench.design import margins as mg
+from tricycle_workbench.design import robustness as rb
+from tricycle_workbench.design.derivation import feedback_row, plant_matrices
 
 VARIANTS = ["11", "12", "13", "20", "21", "22"]
 
@@ -77,7 +76,7 @@ def test_loop_transfer_functions_match_physical_plant(variant):
 
 
 def test_fixed_gain_interval_matches_placement_without_lag():
-    from design.placement import stable_speed_interval
+    from tricycle_workbench.design.placement import stable_speed_interval
 
     model = rb.LoopModel("12", 1.0)
     for a, b, c, v in ((0.6, 1.2, 0.7, 0.5), (0.6, -1.2, 0.7, -0.5), (2.0, 0.5, 3.0, 0.2)):
@@ -117,7 +116,7 @@ def test_envelope_pieces_both_directions():
 def test_schedule_unstable_between_stable_entries_is_exact():
     # Time-domain placement (real poles −0.3, −0.5, −0.5) at only 0.1 and 1.5 m/s: each entry
     # is stable (b c > a v), but the linearly interpolated gains are not in between.
-    from design.placement import place
+    from tricycle_workbench.design.placement import place
 
     speeds = np.array([0.1, 1.5])
     a, b, c = place("12", [-0.3, -0.5, -0.5], speeds, 1.0)
@@ -135,7 +134,7 @@ def test_schedule_unstable_between_stable_entries_is_exact():
 
 
 def test_schedule_unstable_ranges_with_lag_match_root_scan():
-    from design.placement import place
+    from tricycle_workbench.design.placement import place
 
     speeds = np.array([0.2, 0.6, 1.0])
     a, b, c = place("20", [-2.0 + 2.0j, -2.0 - 2.0j], speeds, 1.0)
@@ -155,7 +154,7 @@ def test_schedule_unstable_ranges_with_lag_match_root_scan():
 
 
 def test_minimise_on_pieces_matches_brute_force():
-    from design.placement import place
+    from tricycle_workbench.design.placement import place
 
     speeds = np.array([0.1, 0.5, 1.0, 1.5])
     a, b, c = place("12", [-1.0, -0.8 + 0.6j, -0.8 - 0.6j], speeds, 1.0)

@@ -5,9 +5,8 @@ import pytest
 import sympy as sp
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
-from design.derivation import derive
-from design.routh import EPSILON, hurwitz_conditions, rhp_root_count, routh_array
+from tricycle_workbench.design.derivation import derive
+from tricycle_workbench.design.routh import EPSILON, hurwitz_conditions, rhp_root_count, routh_array
 
 # (coefficients, roots with Re > 0) from control textbooks (Ogata, Nise) and factorised forms.
 TEXTBOOK = [

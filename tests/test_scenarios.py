@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation import scenarios as S
 
-from plant.errors import TricycleInputError
-from plant.robot import default_robot
-from validation import scenarios as S
+from tricycle_workbench.core.errors import TricycleInputError
 
 MINIMAL = {
     "schema": "tricycle-scenario/1",
@@ -150,7 +150,7 @@ def test_relative_files_resolved_against_scenario_folder(tmp_path):
 
 
 def test_build_paths_of_every_embedded_scenario_are_feasible_and_continue():
-    paths_mod = pytest.importorskip("plant.paths")
+    paths_mod = pytest.importorskip("tricycle_workbench.plant.paths")
     robot = default_robot()
     for name, _ in S.list_scenarios():
         sc = S.named_scenario(name)
@@ -173,7 +173,7 @@ def test_build_paths_of_every_embedded_scenario_are_feasible_and_continue():
 
 
 def test_infeasible_arc_is_refused(tmp_path):
-    pytest.importorskip("plant.paths")
+    pytest.importorskip("tricycle_workbench.plant.paths")
     obj = copy.deepcopy(MINIMAL)
     obj["legs"][0]["path"]["segments"] = [{"type": "arc", "radius_m": 0.5, "angle_deg": 45}]
     sc = S.scenario_from_dict(obj, "tight.json")

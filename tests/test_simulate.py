@@ -5,21 +5,21 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
-
-from plant.error_model import (
+from tricycle_workbench.plant.error_model import (
     _LASER,
     _ODO,
     default_error_model,
     ideal_error_model,
     load_error_model,
 )
-from plant.errors import TricycleInputError
-from plant.goniometer import LaserErrors
-from plant.maps import default_lab_map
-from plant.odometry import OdometryErrors
-from plant.robot import default_robot
-from plant.simulate import read_inputs_csv, simulate
-from validation.cli import main
+from tricycle_workbench.plant.goniometer import LaserErrors
+from tricycle_workbench.plant.maps import default_lab_map
+from tricycle_workbench.plant.odometry import OdometryErrors
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.plant.simulate import read_inputs_csv, simulate
+from tricycle_workbench.validation.cli import main
+
+from tricycle_workbench.core.errors import TricycleInputError
 
 HEADER = "t_s,v_mps,gamma_rate_radps\n"
 

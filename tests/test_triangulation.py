@@ -10,10 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pygeodesy import Vector3d
 from pygeodesy.resections import ResectionError, pierlot
-
-from plant.angles import wrap_angle
-from plant.errors import TricycleInputError
-from validation.localizer import (
+from tricycle_workbench.validation.localizer import (
     CHUNK,
     METHODS,
     STATUS_ALIGNED,
@@ -27,13 +24,16 @@ from validation.localizer import (
     triangulate,
     triangulate_one,
 )
-from validation.localizer.absolute import absolute
-from validation.localizer.covariance import (
+from tricycle_workbench.validation.localizer.absolute import absolute
+from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,
     fix_covariance,
     prefer_fallback,
 )
+
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import TricycleInputError
 
 ALL = ("absolute", "relative", "total", "hybrid")
 
@@ -389,7 +389,7 @@ def test_near_critical_circle_claim():
         assert rms[k][far].max() < 0.1 * bound  # exact, a few mm, 1 m from it
         np.testing.assert_allclose(rms[k][far], rms["hybrid"][far], rtol=1e-6)
     # ToTal's reliability figure 1/|D| peaks at the circle
-    from validation.localizer.total import reliability
+    from tricycle_workbench.validation.localizer.total import reliability
 
     pts = np.array(
         [[ux + (rad + o) * math.cos(ang), uy + (rad + o) * math.sin(ang)] for o in offsets]

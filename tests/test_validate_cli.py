@@ -5,11 +5,10 @@ import math
 
 import numpy as np
 import pytest
-
-from design.export import write_gain_table
-from design.gains import tune
-from plant.robot import default_robot
-from validation.cli import main
+from tricycle_workbench.design.export import write_gain_table
+from tricycle_workbench.design.gains import tune
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation.cli import main
 
 REQUIRED = (
     "max_lateral_error_after_transient_m",

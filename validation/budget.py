@@ -53,7 +53,7 @@ _KEYS = (
 
 def sources_of(model):
     """Names of the sources that are on in ``model`` (quantisation always is)."""
-    from plant.error_model import ideal_error_model
+    from tricycle_workbench.plant.error_model import ideal_error_model
 
     ideal = ideal_error_model()
     on = ["quantisation"]
@@ -68,7 +68,7 @@ def sources_of(model):
 
 def _only(model, robot, name):
     """(ErrorModel, Robot) with only source ``name`` of ``model`` on (None = all off)."""
-    from plant.error_model import ideal_error_model
+    from tricycle_workbench.plant.error_model import ideal_error_model
 
     ideal = ideal_error_model()
     fine = dataclasses.replace(robot, encoder_counts=_FINE_COUNTS)
@@ -88,16 +88,16 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
 
     Parameters
     ----------
-    scenario : validation.scenarios.Scenario
-    robot : plant.robot.Robot
+    scenario : tricycle_workbench.validation.scenarios.Scenario
+    robot : tricycle_workbench.plant.robot.Robot
     gains : dict
         ``{mode: GainTable}``.
-    model : plant.error_model.ErrorModel
+    model : tricycle_workbench.plant.error_model.ErrorModel
         The full error model (its non-ideal sources are budgeted).
     runs : int
         Runs per configuration (vectorised; randomised initial conditions when > 1).
     seed : int
-    reflector_map : plant.maps.ReflectorMap, optional
+    reflector_map : tricycle_workbench.plant.maps.ReflectorMap, optional
     controller : str
 
     Returns
@@ -109,7 +109,7 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
         row is ε(t) of that row minus ε(t) of the ``none`` row (same seeds, same initial
         conditions) on the common post-transient samples: rms and max, median over runs.
     """
-    from validation.closed_loop import SimulationOptions, run_rng, simulate
+    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 
     rows = []
     base = None
@@ -156,7 +156,7 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
 
 def _eps_after(res):
     """True ε of the guided point over every leg (N, T) and the post-transient window mask."""
-    from validation.metrics import transient_end_index
+    from tricycle_workbench.validation.metrics import transient_end_index
 
     n, t_len = res.x.shape
     eps = np.full((n, t_len), np.nan)

@@ -22,8 +22,8 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from plant.errors import TricycleInputError
-from plant.fileio import atomic_write_text, dumps_json
+from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 
 __all__ = [
     "CampaignResult",
@@ -89,7 +89,7 @@ class CampaignSpec:
 def _default_gains_file(mode):
     from importlib import resources
 
-    return str(resources.files("validation").joinpath(f"data/gains_{mode}.json"))
+    return str(resources.files("tricycle_workbench.validation").joinpath(f"data/gains_{mode}.json"))
 
 
 def load_inputs(spec):
@@ -105,11 +105,11 @@ def load_inputs(spec):
     TricycleInputError
         Any bad file, or a gain table whose wheelbase differs from the robot's (SPEC §10).
     """
-    from design.gains import load_gain_table, require_matching_wheelbase
-    from plant.error_model import load_error_model
-    from plant.maps import default_lab_map, load_map
-    from plant.robot import load_robot
-    from validation.scenarios import resolve_scenario
+    from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
+    from tricycle_workbench.plant.error_model import load_error_model
+    from tricycle_workbench.plant.maps import default_lab_map, load_map
+    from tricycle_workbench.plant.robot import load_robot
+    from tricycle_workbench.validation.scenarios import resolve_scenario
 
     scenario = resolve_scenario(spec.scenario)
     robot = load_robot(spec.robot)
@@ -144,7 +144,7 @@ def run_batch(spec, controller, batch, runs, inputs=None):
 
     The result dict of a run holds ``metrics`` (whole scenario) and ``legs`` (per leg).
     """
-    from validation.closed_loop import SimulationOptions, run_rng, simulate
+    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 
     inp = load_inputs(spec) if inputs is None else inputs
     rng = run_rng(spec.seed, batch)

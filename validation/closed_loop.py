@@ -36,9 +36,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from tricycle_workbench.validation import metrics as M
 
-from plant.errors import input_error
-from validation import metrics as M
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "ClosedLoopResult",
@@ -115,7 +115,7 @@ class LegTruth:
     eps : ndarray
         True lateral error of the guided point [m] (SPEC §4.1 signs).
     wheel_error : ndarray
-        ξ_r − ξ_r,ref [rad] (see :mod:`validation.metrics`).
+        ξ_r − ξ_r,ref [rad] (see :mod:`tricycle_workbench.validation.metrics`).
     heading_error : ndarray
         ξ − ξ_ref [rad].
     s : ndarray
@@ -208,12 +208,12 @@ class ClosedLoopResult:
                 path, gx.reshape(-1)[flat], gy.reshape(-1)[flat], hint, self.psi.reshape(-1)[flat]
             )
             kappa = np.clip(proj.kappa, -0.999 / max(off, 1e-9), 0.999 / max(off, 1e-9))
-            from design.curvature import arc_reference
+            from tricycle_workbench.design.curvature import arc_reference
 
             g_ref, xi_ref = arc_reference(kappa, L, leg.guide_point)
             gam = self.gamma.reshape(-1)[flat]
             xi = proj.xi
-            from plant.angles import wrap_angle
+            from tricycle_workbench.core.angles import wrap_angle
 
             eps.reshape(-1)[flat] = proj.lateral
             wheel.reshape(-1)[flat] = wrap_angle(xi + gam - (xi_ref + g_ref))
@@ -280,8 +280,9 @@ def _project_near(path, x, y, s0, psi):
     (P(s) − X)·T(s) = 0 started at ``s0``, with :meth:`plant.paths.Path.project` (windowed
     search) as the fallback wherever they do not converge. Same result as ``path.project``,
     without its 51-candidate search on every sample."""
-    from plant.angles import wrap_angle
-    from plant.paths import Projection
+    from tricycle_workbench.plant.paths import Projection
+
+    from tricycle_workbench.core.angles import wrap_angle
 
     s = np.clip(np.asarray(s0, float), 0.0, path.length)
     for _ in range(4):
@@ -338,7 +339,7 @@ def initial_poses(scenario, path, robot, n, rng=None, randomise=False):
     tuple of ndarray (N,)
         ``(x_O, y_O, psi, gamma)`` [m, m, rad, rad].
     """
-    from design.curvature import arc_reference
+    from tricycle_workbench.design.curvature import arc_reference
 
     leg = scenario.legs[0]
     ini = scenario.initial
@@ -368,7 +369,7 @@ def initial_poses(scenario, path, robot, n, rng=None, randomise=False):
 
 def _resolve_errors(spec):
     """The :class:`plant.error_model.ErrorModel` named by a scenario's ``errors`` entry."""
-    from plant.error_model import load_error_model
+    from tricycle_workbench.plant.error_model import load_error_model
 
     return load_error_model("ideal" if spec == "none" else spec)
 
@@ -389,8 +390,8 @@ def simulate(
 
     Parameters
     ----------
-    scenario : validation.scenarios.Scenario
-    robot : plant.robot.Robot
+    scenario : tricycle_workbench.validation.scenarios.Scenario
+    robot : tricycle_workbench.plant.robot.Robot
     gains : dict
         ``{"cruise": GainTable, "manoeuvre": GainTable}`` (the modes the legs use).
     controller : str
@@ -399,9 +400,9 @@ def simulate(
         Number of runs N.
     rng : numpy.random.Generator, optional
         Randomness of the batch (noise, per-run error draws, head phases, initial conditions).
-    reflector_map : plant.maps.ReflectorMap, optional
+    reflector_map : tricycle_workbench.plant.maps.ReflectorMap, optional
         Default: the scenario's map.
-    errors : plant.error_model.ErrorModel, optional
+    errors : tricycle_workbench.plant.error_model.ErrorModel, optional
         Error model; default: the scenario's.
     options : SimulationOptions, optional
 
@@ -411,10 +412,10 @@ def simulate(
     """
     import time
 
-    from plant import goniometer, odometry, vehicle
-    from plant.maps import default_lab_map, load_map
-    from validation.controllers import make_controller
-    from validation.scenarios import build_paths
+    from tricycle_workbench.plant import goniometer, odometry, vehicle
+    from tricycle_workbench.plant.maps import default_lab_map, load_map
+    from tricycle_workbench.validation.controllers import make_controller
+    from tricycle_workbench.validation.scenarios import build_paths
 
     t_wall = time.perf_counter()
     opts = SimulationOptions() if options is None else options
@@ -637,7 +638,10 @@ class _LocalizerLink:
     """
 
     def __init__(self, robot, reflector_map, state, v_meas, g_meas, opts):
-        from validation.localizer.dynamic import DynamicLocalizer, LocalizerConfig
+        from tricycle_workbench.validation.localizer.dynamic import (
+            DynamicLocalizer,
+            LocalizerConfig,
+        )
 
         cfg = LocalizerConfig(
             **{"failsafe_distance": opts.failsafe_distance, **opts.localizer_options}
@@ -694,7 +698,7 @@ def frenet_closed_loop(table, path, speed, *, exact=True, backend="casadi"):
     """The continuous-time closed loop in Frenet coordinates, as a function of the state.
 
     State ``q = (ε, ξ, γ, s)`` of the table's guide point on ``path`` at constant speed
-    ``speed``; the rates are :func:`design.curvature.frenet_rates` with the law
+    ``speed``; the rates are :func:`tricycle_workbench.design.curvature.frenet_rates` with the law
     :func:`design.curvature.arc_law` of the table's variant substituted for ``u`` (gains
     scheduled at ``speed``), κ(s) the path's curvature (chassis-forward sign). This is the
     exact closed loop with exact pose feedback (no localizer), no sampling and no actuator
@@ -702,8 +706,8 @@ def frenet_closed_loop(table, path, speed, *, exact=True, backend="casadi"):
 
     Parameters
     ----------
-    table : design.gains.GainTable
-    path : plant.paths.Path
+    table : tricycle_workbench.design.gains.GainTable
+    path : tricycle_workbench.plant.paths.Path
     speed : float
         Signed speed of C [m/s].
     exact : bool
@@ -718,8 +722,7 @@ def frenet_closed_loop(table, path, speed, *, exact=True, backend="casadi"):
         ``rhs(q) -> q̇``.
     """
     import sympy as sp
-
-    from design.curvature import arc_law, frenet_rates, symbols
+    from tricycle_workbench.design.curvature import arc_law, frenet_rates, symbols
 
     sy = symbols()
     a, b, c = table.schedule(np.asarray([float(speed)]))

@@ -3,7 +3,7 @@
 Owns :class:`ControlOutput`, the :class:`Controller` protocol, the shared error measurement
 (:func:`guide_errors`, SPEC §4.1 sign conventions), the steering-rate saturation
 (:func:`saturate_rate`), :class:`LawParams`, :class:`LawController` and
-:func:`make_controller` (which also builds the peers of :mod:`validation.peers`).
+:func:`make_controller` (which also builds the peers of :mod:`tricycle_workbench.validation.peers`).
 
 A controller runs in discrete time: the harness calls :meth:`Controller.command` once per
 control period T with the localizer's pose estimate of O (propagated by odometry) and the
@@ -16,14 +16,14 @@ direction θ_p (opposite to the direction of travel when the path is reversed), 
 ξ_r = ξ + γ, κ the curvature relative to θ_p. In reverse (v < 0), a vehicle to the left of
 its path (ε > 0) therefore still gets ``γ̇ = −a ε …`` with a > 0 and b < 0 (b ∝ 1/v).
 
-Gain scheduling. Gains come from a :class:`design.gains.GainTable` through
+Gain scheduling. Gains come from a :class:`tricycle_workbench.design.gains.GainTable` through
 ``GainTable.schedule`` (SPEC §10 rule) evaluated at the *measured* speed, with its sign forced
 to the path's direction of travel (``v_sched = ±|v_meas|``), so that encoder noise around a
 stop never selects the other direction's gains. At |v| below the table's first entry the
 nearest entry is held (the schedule rule); in the distance domain gains vanish at v = 0 and
 the law holds the steering.
 
-Curved paths (SPEC §4.3, derived in :mod:`design.curvature`). General law:
+Curved paths (SPEC §4.3, derived in :mod:`tricycle_workbench.design.curvature`). General law:
 ``γ̇ = γ̇_ref − a ε − b' (ξ − ξ_ref) − c' (γ − γ_ref)`` with the exact reference of the guide
 point along the path (``LawParams.references="path"``: for C the filter dγ/ds = κ − sin γ/L,
 continuous through curvature jumps, which converges to SPEC's steady-arc values on long
@@ -44,7 +44,7 @@ no internal state (γ is measured), so saturation causes no wind-up; ``ControlOu
 flags the periods where a limit was active.
 
 The simple law refuses reverse travel: :func:`make_controller` raises
-:class:`~plant.errors.TricycleInputError` for a reversed path or a table with v < 0 entries,
+:class:`TricycleInputError` for a reversed path or a table with v < 0 entries,
 and :meth:`LawController.command` raises when a measured speed is below
 ``-LawParams.reverse_speed_tolerance`` (speeds in [−tol, 0] count as 0).
 """
@@ -54,9 +54,9 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from tricycle_workbench.design import curvature
 
-from design import curvature
-from plant.errors import TricycleInputError, input_error
+from tricycle_workbench.core.errors import TricycleInputError, input_error
 
 __all__ = [
     "KINDS",
@@ -72,7 +72,7 @@ __all__ = [
 ]
 
 KINDS = ("law", "pure-pursuit", "stanley")
-_SOURCE = "validation.controllers"
+_SOURCE = "tricycle_workbench.validation.controllers"
 
 
 @dataclass(frozen=True)
@@ -152,7 +152,7 @@ def guide_errors(path, x_o, y_o, psi, offset, s_hint=None):
 
     Parameters
     ----------
-    path : plant.paths.Path
+    path : tricycle_workbench.plant.paths.Path
     x_o, y_o, psi : array_like (N,)
         Pose of O [m, m, rad].
     offset : float
@@ -192,7 +192,7 @@ def saturate_rate(u, gamma_meas, robot):
         Demand [rad/s].
     gamma_meas : array_like
         Measured steering angle [rad].
-    robot : plant.robot.Robot
+    robot : tricycle_workbench.plant.robot.Robot
 
     Returns
     -------
@@ -226,7 +226,7 @@ class LawParams:
         constant arcs only: on clothoids at low speed they leave a large offset); ``"none"``.
     curvature_compensation : bool
         General law: re-place the gains on arcs so the straight-line poles hold
-        (:func:`design.curvature.gains_for_arc`).
+        (:func:`tricycle_workbench.design.curvature.gains_for_arc`).
     end_tolerance : float
         ``done`` when the projection is within this of the path's end [m].
     reverse_speed_tolerance : float
@@ -249,11 +249,11 @@ class LawController:
 
     Parameters
     ----------
-    path : plant.paths.Path
+    path : tricycle_workbench.plant.paths.Path
         The guided point's path.
-    robot : plant.robot.Robot
+    robot : tricycle_workbench.plant.robot.Robot
         Actuator limits and control period (the law uses the table's wheelbase).
-    table : design.gains.GainTable
+    table : tricycle_workbench.design.gains.GainTable
     params : LawParams
     name : str
     """
@@ -433,13 +433,13 @@ def make_controller(kind, path, robot, *, gains=None, guide_point=None, params=N
     Parameters
     ----------
     kind : {"law", "pure-pursuit", "stanley"}
-    path : plant.paths.Path
-    robot : plant.robot.Robot
-    gains : design.gains.GainTable
+    path : tricycle_workbench.plant.paths.Path
+    robot : tricycle_workbench.plant.robot.Robot
+    gains : tricycle_workbench.design.gains.GainTable
         Required for "law"; for the peers, the table whose closed-loop poles their fair
-        tuning matches when ``params`` is None (:mod:`validation.peers`).
+        tuning matches when ``params`` is None (:mod:`tricycle_workbench.validation.peers`).
     guide_point : {"C", "O"}, optional
-        "law": must agree with the table. Peers: see :mod:`validation.peers`.
+        "law": must agree with the table. Peers: see :mod:`tricycle_workbench.validation.peers`.
     params : LawParams or peer params, optional
 
     Returns
@@ -462,7 +462,7 @@ def make_controller(kind, path, robot, *, gains=None, guide_point=None, params=N
             raise input_error(_SOURCE, "params", type(params).__name__, "LawParams")
         return LawController(path, robot, gains, params)
     if kind in ("pure-pursuit", "stanley"):
-        from validation import peers
+        from tricycle_workbench.validation import peers
 
         return peers.make_peer(kind, path, robot, gains=gains, guide_point=guide_point,
                                params=params)  # fmt: skip

@@ -22,12 +22,12 @@ Owns the studies behind the localizer notebook and their figures:
 
 Every ``fig_*`` function returns a :class:`matplotlib.figure.Figure` built with the
 object-oriented API (no pyplot state, no ``show``). No triangulation is implemented here:
-the methods come from :mod:`validation.localizer`.
+the methods come from :mod:`tricycle_workbench.validation.localizer`.
 """
 
 import numpy as np
 
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "accuracy_maps",
@@ -125,8 +125,8 @@ def error_triangle(reflectors, p, psi, heading_error):
         2|sin δ| (1); ``fix`` (x, y, ψ, status) of the absolute-angle method started from ψ̂;
         ``critical`` (centre, radius) of the triple's critical circle.
     """
-    from validation.localizer import triangulate_one
-    from validation.localizer.relative import circle_centres
+    from tricycle_workbench.validation.localizer import triangulate_one
+    from tricycle_workbench.validation.localizer.relative import circle_centres
 
     r = np.asarray(reflectors, dtype=float)
     if r.shape != (3, 2):
@@ -284,17 +284,17 @@ def accuracy_study(
         The triple used at each position [m].
     p : array_like, shape (N, 2)
         Nominal head centres P [m].
-    robot : plant.robot.Robot, optional
+    robot : tricycle_workbench.plant.robot.Robot, optional
         Encoder counts (default robot).
     samples : int
         Monte Carlo samples per position.
     sigma_heading : float, optional
         Odometric heading error σ_ψ [rad] (default
-        :data:`validation.localizer.covariance.HEADING_SIGMA`).
+        :data:`tricycle_workbench.validation.localizer.covariance.HEADING_SIGMA`).
     jitter : float
         Extra Gaussian bearing noise [rad] (SPEC §9 default model: 5e-5).
     methods : sequence of str
-        Methods of :func:`validation.localizer.triangulate`.
+        Methods of :func:`tricycle_workbench.validation.localizer.triangulate`.
     seed : int
         Random seed.
 
@@ -307,9 +307,9 @@ def accuracy_study(
         ``fallback`` (N,) predicted DRMS of the odometric-heading fallback [m],
         ``sigma_bearing`` [rad].
     """
-    from plant.robot import default_robot
-    from validation.localizer import is_fix, triangulate
-    from validation.localizer.covariance import (
+    from tricycle_workbench.plant.robot import default_robot
+    from tricycle_workbench.validation.localizer import is_fix, triangulate
+    from tricycle_workbench.validation.localizer.covariance import (
         HEADING_SIGMA,
         drms,
         fallback_covariance,
@@ -374,12 +374,12 @@ def accuracy_maps(
 
     Parameters
     ----------
-    reflector_map : plant.maps.ReflectorMap
+    reflector_map : tricycle_workbench.plant.maps.ReflectorMap
     triple : sequence of 3 int or None
         Indices of a fixed triple (its critical circle shows in the maps); ``None`` = at every
         grid point the triple of least predicted error
         (:func:`validation.localizer.covariance.best_triples`, as the dynamic localizer).
-    robot : plant.robot.Robot, optional
+    robot : tricycle_workbench.plant.robot.Robot, optional
     spacing : float
         Grid spacing [m].
     margin : float
@@ -395,7 +395,7 @@ def accuracy_maps(
         ``x`` (nx,), ``y`` (ny,) [m], ``triple`` (3,) or None, ``rms`` {method: (ny, nx)},
         ``floor`` and ``fallback`` (ny, nx) [m], ``reflectors`` (M, 2).
     """
-    from validation.localizer.covariance import best_triples
+    from tricycle_workbench.validation.localizer.covariance import best_triples
 
     xy = np.asarray(reflector_map.xy, dtype=float)
     if extent is None:
@@ -613,8 +613,8 @@ def dynamic_consistency(
 
     Parameters
     ----------
-    robot : plant.robot.Robot
-    reflector_map : plant.maps.ReflectorMap
+    robot : tricycle_workbench.plant.robot.Robot
+    reflector_map : tricycle_workbench.plant.maps.ReflectorMap
     speeds : sequence of float
         Cruise speeds [m/s] (> 0).
     duration : float, optional
@@ -626,7 +626,7 @@ def dynamic_consistency(
         Initial pose of O [m, m, rad].
     runs : int
         Runs per speed.
-    errors : plant.error_model.ErrorModel, optional
+    errors : tricycle_workbench.plant.error_model.ErrorModel, optional
         Default: ideal (quantisation only), so that the difference is the motion itself.
     seed : int
     methods : sequence of str
@@ -643,9 +643,9 @@ def dynamic_consistency(
         over the drive after the first 0.5 s [m], ``max`` (S,) [m], ``heading_rms`` (S,)
         [rad].
     """
-    from plant.simulate import CommandSeries, simulate
-    from validation.localizer.dynamic import DynamicLocalizer, LocalizerConfig
-    from validation.localizer.ekf import EKFLocalizer
+    from tricycle_workbench.plant.simulate import CommandSeries, simulate
+    from tricycle_workbench.validation.localizer.dynamic import DynamicLocalizer, LocalizerConfig
+    from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 
     speeds = np.asarray(speeds, dtype=float)
     if np.any(speeds <= 0):

@@ -4,14 +4,14 @@ their fair tuning against our law.
 Owns the peer controllers (:class:`PurePursuit`, :class:`Stanley`), their parameter
 dataclasses, the fair-tuning fit (:func:`fair_params`), the peers' linearisation on a straight
 line (:func:`peer_linear_coefficients`) and :func:`make_peer` (called by
-:func:`validation.controllers.make_controller`).
+:func:`tricycle_workbench.validation.controllers.make_controller`).
 
 Both peers compute a steering-ANGLE demand γ_des (clipped to ±γ_max) and turn it into the
 steering-RATE demand of the rate-commanded actuator through a proportional steering servo
 ``u = k_s (γ_des − γ_meas)`` followed by the same :func:`validation.controllers.saturate_rate`
 as our law (rate limit, angle limit). They read the same inputs as our law (the localizer's
 pose estimate and the encoders) and measure errors with the same
-:func:`validation.controllers.guide_errors` (SPEC §4.1 conventions).
+:func:`tricycle_workbench.validation.controllers.guide_errors` (SPEC §4.1 conventions).
 
 Laws
 ----
@@ -59,9 +59,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from tricycle_workbench.validation.controllers import ControlOutput, guide_errors, saturate_rate
 
-from plant.errors import input_error
-from validation.controllers import ControlOutput, guide_errors, saturate_rate
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "PEER_KINDS",
@@ -77,7 +77,7 @@ __all__ = [
 ]
 
 PEER_KINDS = ("pure-pursuit", "stanley")
-_SOURCE = "validation.peers"
+_SOURCE = "tricycle_workbench.validation.peers"
 
 
 @dataclass(frozen=True)
@@ -249,10 +249,10 @@ def fair_params(kind, table, robot, *, guide_point=None, reverse=False, softenin
     Parameters
     ----------
     kind : {"pure-pursuit", "stanley"}
-    table : design.gains.GainTable
+    table : tricycle_workbench.design.gains.GainTable
         Our law's table; its closed-loop poles at each speed of the travel direction are the
         targets.
-    robot : plant.robot.Robot
+    robot : tricycle_workbench.plant.robot.Robot
         Its wheelbase is the peer's L.
     guide_point : {"C", "O"}, optional
         Pure pursuit: "O" (default) or "C" (forward only). Stanley: "C" forward, "O" = the
@@ -431,9 +431,9 @@ def make_peer(kind, path, robot, *, gains=None, guide_point=None, params=None):
     Parameters
     ----------
     kind : {"pure-pursuit", "stanley"}
-    path : plant.paths.Path
-    robot : plant.robot.Robot
-    gains : design.gains.GainTable, optional
+    path : tricycle_workbench.plant.paths.Path
+    robot : tricycle_workbench.plant.robot.Robot
+    gains : tricycle_workbench.design.gains.GainTable, optional
         Our law's table (needed when ``params`` is None).
     guide_point : {"C", "O"}, optional
         Default: ``path.guide_point`` (the point the path is meant for), else pure pursuit

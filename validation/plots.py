@@ -225,7 +225,7 @@ def write_figures(results, out_dir, run=0):
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from plant.fileio import atomic_write_bytes
+    from tricycle_workbench.core.fileio import atomic_write_bytes
 
     out = Path(out_dir)
     ours = results.get("law", next(iter(results.values())))

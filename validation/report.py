@@ -6,7 +6,7 @@ issue 6: ``scenario``, ``runs``, ``seed``, ``metrics``, ``legs``, ``peers``, ``p
 common random numbers) that the command line and the notebooks share.
 """
 
-from validation import metrics as M
+from tricycle_workbench.validation import metrics as M
 
 __all__ = [
     "PEERS",
@@ -43,17 +43,17 @@ def single_runs(spec, inputs):
 
     Parameters
     ----------
-    spec : validation.campaign.CampaignSpec
+    spec : tricycle_workbench.validation.campaign.CampaignSpec
         Scenario, controllers, seed and options.
     inputs : dict
-        :func:`validation.campaign.load_inputs` of ``spec``.
+        :func:`tricycle_workbench.validation.campaign.load_inputs` of ``spec``.
 
     Returns
     -------
-    dict of str to validation.closed_loop.ClosedLoopResult
+    dict of str to tricycle_workbench.validation.closed_loop.ClosedLoopResult
         Keyed by controller kind (``"law"``, ``"pure-pursuit"``, ``"stanley"``).
     """
-    from validation.closed_loop import SimulationOptions, run_rng, simulate
+    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 
     out = {}
     for k in spec.controllers:

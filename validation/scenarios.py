@@ -2,7 +2,7 @@
 
 This module owns what a scenario *is* (legs of path + mode + speed profile, the initial
 condition, the Monte Carlo randomisation, which map / error model / gain tables to use) and its
-strict file format. It does not simulate (see :mod:`validation.closed_loop`).
+strict file format. It does not simulate (see :mod:`tricycle_workbench.validation.closed_loop`).
 
 Embedded scenarios (``validation/data/scenarios/*.json``, listed by ``tricycle validate
 --list``): ``paper-track``, ``reverse-docking``, ``lab-tour``, ``pallet-pick``.
@@ -49,8 +49,8 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-from plant.errors import TricycleInputError, input_error
-from plant.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.errors import TricycleInputError, input_error
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number
 
 __all__ = [
     "SCENARIO_SCHEMA",
@@ -512,7 +512,7 @@ def load_scenario(path):
 
 
 def _embedded():
-    folder = resources.files("validation").joinpath("data/scenarios")
+    folder = resources.files("tricycle_workbench.validation").joinpath("data/scenarios")
     return sorted((f for f in folder.iterdir() if f.name.endswith(".json")), key=lambda f: f.name)
 
 
@@ -558,7 +558,7 @@ def steer_reference(kappa, guide_point, wheelbase):
     Thin wrapper of :func:`design.curvature.arc_reference` (C: sin γ_ref = L κ; O: tan γ_ref =
     L κ).
     """
-    from design.curvature import arc_reference
+    from tricycle_workbench.design.curvature import arc_reference
 
     return arc_reference(kappa, wheelbase, guide_point)[0]
 
@@ -592,18 +592,18 @@ def build_paths(scenario, robot):
     Parameters
     ----------
     scenario : Scenario
-    robot : plant.robot.Robot
+    robot : tricycle_workbench.plant.robot.Robot
 
     Returns
     -------
-    list of plant.paths.Path
+    list of tricycle_workbench.plant.paths.Path
 
     Raises
     ------
     TricycleInputError
         An arc too tight for the guide point and the robot's steering limit.
     """
-    from plant import paths as paths_mod
+    from tricycle_workbench.plant import paths as paths_mod
 
     built = []
     L = robot.wheelbase

@@ -94,8 +94,9 @@ def register(subparsers):
 
 
 def _peers(arg):
-    from plant.errors import input_error
-    from validation.report import PEERS
+    from tricycle_workbench.validation.report import PEERS
+
+    from tricycle_workbench.core.errors import input_error
 
     if arg in ("none", ""):
         return ()
@@ -158,11 +159,11 @@ def _settings(inputs, spec):
 
 def handler(args):
     """Run ``tricycle validate``; returns the exit code."""
-    from plant.errors import input_error
-    from plant.fileio import atomic_write_text, dumps_json
+    from tricycle_workbench.core.errors import input_error
+    from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 
     if args.list:
-        from validation.scenarios import list_scenarios
+        from tricycle_workbench.validation.scenarios import list_scenarios
 
         for name, desc in list_scenarios():
             print(f"{name:18s} {desc}")
@@ -175,9 +176,9 @@ def handler(args):
         raise input_error("--batch-size", None, args.batch_size, "an integer >= 1")
     if args.resume and args.out is None:
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
-    from validation import campaign
-    from validation import metrics as M
-    from validation import report as R
+    from tricycle_workbench.validation import campaign
+    from tricycle_workbench.validation import metrics as M
+    from tricycle_workbench.validation import report as R
 
     peers = _peers(args.peers)
     kinds = ("law", *peers)
@@ -221,7 +222,7 @@ def handler(args):
         report["wall_time_s"] = wall_time
     figures = []
     if args.out is not None and not args.no_figures:
-        from validation.plots import write_figures
+        from tricycle_workbench.validation.plots import write_figures
 
         if single is None:
             nominal = campaign.CampaignSpec(**{**spec.__dict__, "runs": 1, "randomise": False})
@@ -229,7 +230,7 @@ def handler(args):
         figures = write_figures(single, args.out)
     report["figures"] = figures
     if args.budget:
-        from validation.budget import budget
+        from tricycle_workbench.validation.budget import budget
 
         report["budget"] = budget(
             inputs["scenario"],
@@ -249,7 +250,7 @@ def handler(args):
     else:
         print(R.format_table(report))
         if "budget" in report:
-            from validation.budget import format_budget
+            from tricycle_workbench.validation.budget import format_budget
 
             print()
             print(format_budget(report["budget"]))

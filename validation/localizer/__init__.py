@@ -5,26 +5,25 @@ configurations) and :func:`triangulate_one` (one configuration). Methods: ``"abs
 paper's absolute-angle method), ``"relative"`` (intersection of arcs), ``"total"`` (ToTal,
 Pierlot & Van Droogenbroeck 2014) and ``"hybrid"`` (ToTal off the critical-circle band, the
 absolute-angle method with the odometric heading inside it; the default). Statuses are
-defined in :mod:`validation.localizer.geometry`.
+defined in :mod:`tricycle_workbench.validation.localizer.geometry`.
 
-Modules: :mod:`~validation.localizer.geometry` (statuses, shared kernels),
+Modules: :mod:`~tricycle_workbench.validation.localizer.geometry` (statuses, shared kernels),
 :mod:`~validation.localizer.absolute`, :mod:`~validation.localizer.relative`,
 :mod:`~validation.localizer.total`, :mod:`~validation.localizer.hybrid` (one method each),
-:mod:`~validation.localizer.scalar` (pure-Python single-pose path),
-:mod:`~validation.localizer.covariance` (linearised accuracy floor, best triple),
+:mod:`~tricycle_workbench.validation.localizer.scalar` (pure-Python single-pose path),
+:mod:`~tricycle_workbench.validation.localizer.covariance` (linearised accuracy floor, best triple),
 :mod:`~validation.localizer.dynamic` (the vectorised dynamic localizer of N runs: consistent
 triangulation, association, health, least squares, inconsistent baseline; its docstring
 documents the ``reset / set_odometry / propagate / update / process / estimate`` API),
 :mod:`~validation.localizer.ekf` (EKF variant), :mod:`~validation.localizer.logs` (CSV logs),
-:mod:`~validation.localizer.cli` (``tricycle localize``).
+:mod:`~tricycle_workbench.validation.localizer.cli` (``tricycle localize``).
 """
 
 from collections import namedtuple
 
 import numpy as np
-
-from validation.localizer import absolute, hybrid, relative, total
-from validation.localizer.geometry import (
+from tricycle_workbench.validation.localizer import absolute, hybrid, relative, total
+from tricycle_workbench.validation.localizer.geometry import (
     FIX_STATUSES,
     STATUS_ALIGNED,
     STATUS_COLLINEAR,
@@ -99,7 +98,7 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         Unknown method, wrong shapes, missing heading. Bad *data* (NaN, degenerate
         geometry) never raises: it gives a status.
     """
-    from plant.errors import input_error
+    from tricycle_workbench.core.errors import input_error
 
     if method not in METHODS:
         raise input_error("triangulate", "method", method, " | ".join(METHODS))
@@ -118,7 +117,7 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         options = {}  # relative-angle methods take no options
     if n <= CHUNK:
         return func(r, b, h, **options) if h is not None else func(r, b)
-    from validation.localizer.geometry import check_inputs
+    from tricycle_workbench.validation.localizer.geometry import check_inputs
 
     check_inputs(r, b, h)  # shape errors before any work
     out = [np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int8)]
@@ -153,7 +152,7 @@ def triangulate_one(method, reflectors, bearings, heading=None, **options):
     Fix
         ``(x, y, psi, status)`` as Python floats and int.
     """
-    from validation.localizer import scalar
+    from tricycle_workbench.validation.localizer import scalar
 
     if method == "total":
         return Fix(*scalar.total_one(reflectors, bearings))

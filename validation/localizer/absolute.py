@@ -39,9 +39,12 @@ configurations that can be in the band.
 """
 
 import numpy as np
-
-from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA, prefer_fallback
-from validation.localizer.geometry import (
+from tricycle_workbench.validation.localizer.covariance import (
+    HEADING_SIGMA,
+    QUANTISATION_SIGMA,
+    prefer_fallback,
+)
+from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
     COT_MAX,
     STATUS_ALIGNED,

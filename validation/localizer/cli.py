@@ -80,7 +80,7 @@ def register(subparsers):
 
 
 def _parse_initial(text):
-    from plant.errors import input_error
+    from tricycle_workbench.core.errors import input_error
 
     parts = text.split(",")
     try:
@@ -95,12 +95,20 @@ def _parse_initial(text):
 def handler(args):
     """Run ``tricycle localize``; returns the exit code."""
     import numpy as np
+    from tricycle_workbench.plant.maps import load_map
+    from tricycle_workbench.plant.robot import load_robot
+    from tricycle_workbench.validation.localizer.dynamic import (
+        EST_NAMES,
+        LocalizerConfig,
+        localize_sequence,
+    )
+    from tricycle_workbench.validation.localizer.logs import (
+        read_detections,
+        read_odometry,
+        write_poses,
+    )
 
-    from plant.errors import input_error
-    from plant.maps import load_map
-    from plant.robot import load_robot
-    from validation.localizer.dynamic import EST_NAMES, LocalizerConfig, localize_sequence
-    from validation.localizer.logs import read_detections, read_odometry, write_poses
+    from tricycle_workbench.core.errors import input_error
 
     initial = _parse_initial(args.initial)
     if args.no_compensation and args.method == "ekf":

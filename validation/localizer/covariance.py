@@ -324,7 +324,7 @@ def best_triples(
         d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
         w = (1.0 / (sigma_bearing**2 + sigma_survey**2 / d2))[:, combos]
     d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh, weights=w)  # (N, T)
-    from validation.localizer.geometry import collinear_rows
+    from tricycle_workbench.validation.localizer.geometry import collinear_rows
 
     d = np.where(collinear_rows(xy[combos]), np.inf, d)  # the methods refuse collinear triples
     if visible is not None:

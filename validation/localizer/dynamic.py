@@ -57,18 +57,18 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from plant.angles import wrap_angle
-from plant.errors import input_error
-from plant.odometry import dead_reckon
-from validation.localizer import STATUS_CRITICAL, is_fix, triangulate
-from validation.localizer.covariance import (
+from tricycle_workbench.plant.odometry import dead_reckon
+from tricycle_workbench.validation.localizer import STATUS_CRITICAL, is_fix, triangulate
+from tricycle_workbench.validation.localizer.covariance import (
     bearing_gradients,
     best_triples,
     fallback_covariance,
     fix_covariance,
     quantisation_sigma,
 )
+
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "EST_CRITICAL",
@@ -759,7 +759,7 @@ def make_localizer(robot, reflector_map, n, config=None):
     """
     config = LocalizerConfig() if config is None else config
     if config.method == "ekf":
-        from validation.localizer.ekf import EKFLocalizer
+        from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 
         return EKFLocalizer(robot, reflector_map, n, config)
     return DynamicLocalizer(robot, reflector_map, n, config)

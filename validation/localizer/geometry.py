@@ -30,7 +30,7 @@ A row whose status is not a fix (``status > STATUS_CRITICAL``) has ``x = y = psi
 
 import numpy as np
 
-from plant.errors import input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "ALIGN_TOL",
@@ -237,7 +237,7 @@ def finalize(x, y, psi, status):
         ``(x, y, psi, status)``, with NaN pose where the status is not a fix and
         non-finite results of a "fix" downgraded to ``STATUS_DEGENERATE``.
     """
-    from plant.angles import wrap_angle
+    from tricycle_workbench.core.angles import wrap_angle
 
     status = np.asarray(status, dtype=np.int8)
     finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(psi)

@@ -8,7 +8,7 @@ with the largest |cot α| (half the modified-centre side of ToTal), the second-s
 and an upper bound of the largest reflector distance from ToTal's P — flags the
 configurations that may lie in the critical-circle band; of those, the ones where the
 fallback is also predicted better at ToTal's own fix are re-solved with
-:func:`validation.localizer.absolute.absolute`,
+:func:`tricycle_workbench.validation.localizer.absolute.absolute`,
 whose decision by predicted error (:func:`validation.localizer.covariance.prefer_fallback`)
 picks either the exact fix or the odometric-heading fallback (``STATUS_CRITICAL``). Off the
 band both methods are exact, so the hybrid returns the absolute-angle method's answer at
@@ -16,11 +16,18 @@ close to ToTal's cost.
 """
 
 import numpy as np
-
-from validation.localizer.absolute import SCREEN_FACTOR, absolute
-from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA, prefer_fallback
-from validation.localizer.geometry import ALIGN_TOL, check_inputs
-from validation.localizer.total import SINGULAR_TOL, _status_and_finish, total_core
+from tricycle_workbench.validation.localizer.absolute import SCREEN_FACTOR, absolute
+from tricycle_workbench.validation.localizer.covariance import (
+    HEADING_SIGMA,
+    QUANTISATION_SIGMA,
+    prefer_fallback,
+)
+from tricycle_workbench.validation.localizer.geometry import ALIGN_TOL, check_inputs
+from tricycle_workbench.validation.localizer.total import (
+    SINGULAR_TOL,
+    _status_and_finish,
+    total_core,
+)
 
 __all__ = ["hybrid"]
 
@@ -54,7 +61,7 @@ def hybrid(
     x, y, psi : ndarray, shape (N,)
         Pose of P [m, m, rad].
     status : ndarray of int8, shape (N,)
-        As :func:`validation.localizer.absolute.absolute`.
+        As :func:`tricycle_workbench.validation.localizer.absolute.absolute`.
     """
     r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True)
     x, y, psi, d, scale2, sides2, t12, t23, t31, dist2sq, rmax2 = total_core(r, b, extras=True)

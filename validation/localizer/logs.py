@@ -3,7 +3,7 @@
 Owns the three CSV formats of ``tricycle localize`` — detections ``t_s,bearing_rad[,
 reflector_id]``, odometry ``t_s,v_mps,gamma_rad`` and output poses
 ``t_s,x_m,y_m,psi_rad,n_reflectors,status`` — and their validation. Every problem is a
-:class:`~plant.errors.TricycleInputError` naming the file, the line (1 = header), the column
+:class:`TricycleInputError` naming the file, the line (1 = header), the column
 (1-based, with its name) and the offending value: an empty file, a missing or unknown or
 repeated column, a short or long row, a blank line inside the data, a non-numeric or
 non-finite value, times that go backwards (detections: non-decreasing; odometry: strictly
@@ -14,7 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plant.fileio import atomic_write_text, check_csv_times, csv_error, csv_numbers, read_csv_table
+from tricycle_workbench.core.fileio import (
+    atomic_write_text,
+    check_csv_times,
+    csv_error,
+    csv_numbers,
+    read_csv_table,
+)
 
 __all__ = [
     "DETECTION_COLUMNS",

@@ -9,9 +9,8 @@ critical circle the centres coincide and the method is indeterminate (``STATUS_S
 """
 
 import numpy as np
-
-from validation.localizer.geometry import check_inputs, clipped_cot
-from validation.localizer.total import _status_and_finish
+from tricycle_workbench.validation.localizer.geometry import check_inputs, clipped_cot
+from tricycle_workbench.validation.localizer.total import _status_and_finish
 
 __all__ = ["circle_centres", "relative"]
 
@@ -59,7 +58,7 @@ def relative(reflectors, bearings, heading=None):
     x, y, psi : ndarray, shape (N,)
         Pose of P [m, m, rad].
     status : ndarray of int8, shape (N,)
-        As :func:`validation.localizer.total.total`.
+        As :func:`tricycle_workbench.validation.localizer.total.total`.
     """
     r, b, _, bad = check_inputs(reflectors, bearings)
     n = r.shape[0]

@@ -9,9 +9,9 @@ screen (rare) goes through the batch absolute-angle method.
 
 import math
 
-from validation.localizer.absolute import SCREEN_FACTOR
-from validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA
-from validation.localizer.geometry import (
+from tricycle_workbench.validation.localizer.absolute import SCREEN_FACTOR
+from tricycle_workbench.validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA
+from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
     COLLINEAR_TOL,
     COT_MAX,
@@ -22,7 +22,7 @@ from validation.localizer.geometry import (
     STATUS_OK,
     STATUS_SINGULAR,
 )
-from validation.localizer.total import SINGULAR_TOL
+from tricycle_workbench.validation.localizer.total import SINGULAR_TOL
 
 __all__ = ["hybrid_one", "total_one"]
 

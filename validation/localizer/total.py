@@ -10,8 +10,7 @@ the method's reliability figure; D = 0 on the critical circle (status ``STATUS_S
 """
 
 import numpy as np
-
-from validation.localizer.geometry import (
+from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
     STATUS_ALIGNED,
     STATUS_COLLINEAR,
@@ -115,7 +114,7 @@ def total(reflectors, bearings, heading=None):
     """
     r, b, _, bad = check_inputs(reflectors, bearings)
     x, y, psi, d, scale2, _, t12, t23, t31, _, _ = total_core(r, b, extras=True)
-    from validation.localizer.hybrid import _count_aligned
+    from tricycle_workbench.validation.localizer.hybrid import _count_aligned
 
     a12, a23, a31 = t12 * t12, t23 * t23, t31 * t31
     lim2 = 1.0 / ALIGN_TOL**2

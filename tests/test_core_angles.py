@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from plant.angles import wrap_angle
+from tricycle_workbench.core.angles import wrap_angle
 
 
 @given(st.floats(-1e6, 1e6, allow_nan=False))

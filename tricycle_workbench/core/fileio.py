@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from plant.errors import TricycleInputError, input_error
+from tricycle_workbench.core.errors import TricycleInputError, input_error
 
 __all__ = [
     "atomic_write_bytes",

@@ -4,14 +4,14 @@ Each sub-command is defined next to the code it drives (``design.cli``, ``design
 ``plant.cli``, ``validation.localizer.cli``, ``validation.validate_cli``) by a
 ``register(subparsers)`` function that builds its parser and sets ``func``; the handlers import
 their heavy modules lazily so that ``tricycle --help`` stays fast. Exit codes: 0 success,
-1 check failed, 2 bad input or usage (a :class:`~plant.errors.TricycleInputError`, i.e. any
+1 check failed, 2 bad input or usage (a :class:`TricycleInputError`, i.e. any
 ``ValueError`` raised at the boundary, is printed as one line).
 """
 
 import argparse
 import sys
 
-from plant.errors import TricycleInputError
+from tricycle_workbench.core.errors import TricycleInputError
 
 __all__ = ["build_parser", "main"]
 
@@ -25,11 +25,11 @@ def build_parser():
     -------
     argparse.ArgumentParser
     """
-    from design import check as check_cli
-    from design import cli as design_cli
-    from plant import cli as plant_cli
-    from validation import validate_cli
-    from validation.localizer import cli as localize_cli
+    from tricycle_workbench.design import cli as design_cli
+    from tricycle_workbench.plant import cli as plant_cli
+    from tricycle_workbench.validation import validate_cli
+    from tricycle_workbench.validation.cli import check as check_cli
+    from tricycle_workbench.validation.localizer import cli as localize_cli
 
     parser = argparse.ArgumentParser(
         prog="tricycle",

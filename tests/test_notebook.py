@@ -1,10 +1,10 @@
-"""design.notebook: the display hook that makes the packages' figures interactive."""
+"""tricycle_workbench.notebook: the display hook that makes the packages' figures interactive."""
 
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from design import notebook
+from tricycle_workbench import notebook
 
 
 def _figure():

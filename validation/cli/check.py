@@ -1,0 +1,135 @@
+"""``tricycle check``: gate a gain table on stability margins (SPEC §4.4, §10).
+
+Parses the options, merges them over ``[tool.tricycle.check]`` thresholds
+(:func:`~tricycle_workbench.design.check.load_config`), runs
+:func:`~tricycle_workbench.design.check.check_file` and prints the report; the exit code is the
+report's (0 pass, 1 a check failed; bad input raises and the main maps it to 2).
+"""
+
+import sys
+from dataclasses import fields
+
+from tricycle_workbench.design.check import Thresholds, check_file, load_config
+
+from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.core.fileio import dumps_json
+
+__all__ = ["register"]
+
+_DEFAULTS = Thresholds()
+
+
+def register(subparsers):
+    """Add the ``check`` sub-command to ``subparsers``."""
+    d = _DEFAULTS
+    p = subparsers.add_parser(
+        "check",
+        help="gate a gain table on stability margins (exit 0 pass, 1 fail, 2 bad input)",
+        description=(
+            "Check a tricycle-gains/1 table on every criterion of SPEC §4.4: Routh–Hurwitz "
+            "and damping/decay per entry and at every speed of the schedule envelope (exact "
+            "Routh boundaries, worst point otherwise), the fixed gains' stable speed interval, "
+            "wheelbase mismatch, the ZOH-sampled loop, and loop margins (gain-reduction, "
+            "phase, crossover, whole-loop and pose-only delay margins), with the robot's "
+            "steering-servo lag in the loop. Thresholds come from the options, else from "
+            "[tool.tricycle.check] in ./pyproject.toml (or --config FILE), else the defaults."
+        ),
+        epilog="Exit codes: 0 every check passed, 1 a check failed, 2 unreadable or malformed "
+        "input, or a table wheelbase that differs from the robot's.",
+    )
+    p.add_argument("gains", metavar="GAINS.json", help="gain table (tricycle-gains/1)")
+    p.add_argument(
+        "--robot",
+        metavar="F",
+        help="robot file (tricycle-robot/1): servo lag, control period and wheelbase "
+        "(default: the embedded default robot's lag 0.05 s and period 0.02 s with the "
+        "table's wheelbase)",
+    )
+    p.add_argument(
+        "--min-damping",
+        type=float,
+        metavar="Z",
+        help=f"minimum damping ratio of every closed-loop pole (default: {d.min_damping:g})",
+    )
+    p.add_argument(
+        "--min-decay",
+        type=float,
+        metavar="RATE",
+        help="minimum decay rate min(−Re s), 1/s or 1/m following the table's pole_domain "
+        f"(default: {d.min_decay:g}, i.e. asymptotically stable)",
+    )
+    p.add_argument(
+        "--speed-tolerance",
+        type=float,
+        metavar="F",
+        help="relative speed tolerance: fixed gains stable on v(1±F), schedule envelope "
+        f"widened by F (default: {d.speed_tolerance:g})",
+    )
+    p.add_argument(
+        "--wheelbase-tolerance",
+        type=float,
+        metavar="F",
+        help=f"plant wheelbase mismatch L′ in L(1±F) (default: {d.wheelbase_tolerance:g})",
+    )
+    p.add_argument(
+        "--delay",
+        type=float,
+        metavar="S",
+        help="latency of the pose-derived terms the loop must tolerate, seconds (default: "
+        f"{d.delay:g} = one control period plus localizer processing; 0.125 = one head "
+        "revolution without odometric propagation)",
+    )
+    p.add_argument(
+        "--config",
+        metavar="FILE",
+        help="TOML file with the thresholds in [tool.tricycle.check] (default: "
+        "./pyproject.toml when it exists)",
+    )
+    p.add_argument(
+        "--allow-wheelbase-mismatch",
+        action="store_true",
+        help="accept a robot whose wheelbase differs from the table's (default: refuse, exit 2)",
+    )
+    p.add_argument(
+        "--margins",
+        choices=("closed-form", "python-control"),
+        default="closed-form",
+        help="engine of the per-entry loop margins: vectorised closed forms, or python-control "
+        "stability_margins entry by entry (default: closed-form)",
+    )
+    p.add_argument(
+        "--format",
+        choices=("text", "json"),
+        default="text",
+        help="output format (default: text)",
+    )
+    p.add_argument(
+        "--failures-only",
+        action="store_true",
+        help="text output: print only the summary and the failures (default: every criterion)",
+    )
+    p.set_defaults(func=_handler)
+
+
+def _handler(args):
+    values = load_config(args.config, required=args.config is not None)
+    for f in fields(Thresholds):
+        given = getattr(args, f.name, None)
+        if given is not None:
+            values[f.name] = given
+    try:
+        th = Thresholds(**values)
+    except TricycleInputError as exc:
+        raise TricycleInputError(str(exc).replace("thresholds", "options", 1)) from None
+    report = check_file(
+        args.gains,
+        args.robot,
+        th,
+        allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
+        margins=args.margins,
+    )
+    if args.format == "json":
+        sys.stdout.write(dumps_json(report.to_dict()))
+    else:
+        sys.stdout.write(report.to_text(verbose=not args.failures_only))
+    return report.exit_code
