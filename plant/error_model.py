@@ -146,7 +146,8 @@ def default_error_model():
     ErrorModel
     """
     name = "plant/data/errors_default.json"
-    text = resources.files("tricycle_workbench.plant").joinpath("data/errors_default.json").read_text("utf-8")
+    text = resources.files("tricycle_workbench.plant").joinpath("data/errors_default.json")
+    text = text.read_text("utf-8")
     obj = load_json(name, ERRORS_SCHEMA, text=text)
     model = _from_file_dict(obj, name)
     return replace(model, name="default")

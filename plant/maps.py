@@ -140,7 +140,8 @@ def default_lab_map():
     ReflectorMap
     """
     name = "plant/data/lab_map.json"
-    text = resources.files("tricycle_workbench.plant").joinpath("data/lab_map.json").read_text("utf-8")
+    text = resources.files("tricycle_workbench.plant").joinpath("data/lab_map.json")
+    text = text.read_text("utf-8")
     return _from_file_dict(load_json(name, MAP_SCHEMA, text=text), name)
 
 

@@ -167,7 +167,8 @@ def default_robot():
     Robot
     """
     name = "plant/data/robot_default.json"
-    text = resources.files("tricycle_workbench.plant").joinpath("data/robot_default.json").read_text("utf-8")
+    text = resources.files("tricycle_workbench.plant").joinpath("data/robot_default.json")
+    text = text.read_text("utf-8")
     return _from_file_dict(load_json(name, ROBOT_SCHEMA, text=text), name)
 
 

@@ -16,6 +16,8 @@ def test_help_lists_every_command(capsys):
 
 def test_usage_error_exits_2():
     proc = subprocess.run(
-        [sys.executable, "-m", "tricycle_workbench.validation.cli", "nonsense"], capture_output=True, text=True
+        [sys.executable, "-m", "tricycle_workbench.validation.cli", "nonsense"],
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 2

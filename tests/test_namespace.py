@@ -11,8 +11,6 @@ from pathlib import Path
 
 import pytest
 
-import tricycle_workbench
-
 REPO = Path(__file__).resolve().parents[1]
 _OLD_NAMES = ("design", "plant", "validation", "core", "notebook")
 #: The namespace's packages: the root and the folders pyproject.toml maps into it.
@@ -51,7 +49,7 @@ def test_every_module_imports_without_top_level_names():
         "        if not info.name.endswith('__main__'):\n"
         "            importlib.import_module(info.name)\n"
         f"bad = sorted(m for m in sys.modules if m.split('.')[0] in {_OLD_NAMES!r})\n"
-        "print(len([m for m in sys.modules if m.startswith('tricycle_workbench.')]))\n"
+        "print(len([m for m in sys.modules if m.split('.')[0] == 'tricycle_workbench']))\n"
         "print(','.join(bad))\n"
     )
     out = subprocess.run(
