@@ -1,10 +1,13 @@
 """Safe file input and output shared by every package.
 
 Owns atomic writes (temporary file in the destination folder, then ``os.replace``), the
-strict JSON loader (no NaN or infinity literals, a top-level object, a matching ``schema``
-field) and the strict CSV reader used by every log and command file (header with known
-columns, rows of the header's width, finite numbers, sorted times; every error names the
-file, the line, the column and the value). Nothing here uses pickle, eval or unsafe YAML.
+strict, bounded JSON loader (no NaN or infinity literals, a top-level object, a matching
+``schema`` field, at most :data:`MAX_JSON_DEPTH` levels of nesting and
+:data:`MAX_INT_DIGITS` digits per integer literal) and the strict CSV reader used by every log
+and command file (header with known columns, rows of the header's width, fields of at most
+:data:`MAX_CSV_FIELD` characters, finite numbers, sorted times; every error names the file,
+the line, the column and the value). Only regular files of at most :data:`MAX_FILE_BYTES`
+bytes are read. Nothing here uses pickle, eval or unsafe YAML.
 """
 
 import csv
@@ -12,6 +15,7 @@ import io
 import json
 import math
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -20,6 +24,10 @@ import numpy as np
 from tricycle_workbench.core.errors import TricycleInputError, input_error
 
 __all__ = [
+    "MAX_CSV_FIELD",
+    "MAX_FILE_BYTES",
+    "MAX_INT_DIGITS",
+    "MAX_JSON_DEPTH",
     "atomic_write_bytes",
     "atomic_write_text",
     "check_csv_times",
@@ -31,6 +39,15 @@ __all__ = [
     "read_csv_table",
     "require_number",
 ]
+
+#: Largest input file read [bytes] (a day of 1 kHz logs is well below it).
+MAX_FILE_BYTES = 256 * 1024 * 1024
+#: Deepest nesting of JSON arrays and objects accepted (our formats use at most 5).
+MAX_JSON_DEPTH = 64
+#: Most digits in a JSON integer literal (keeps every integer representable as a float).
+MAX_INT_DIGITS = 300
+#: Longest CSV field [characters].
+MAX_CSV_FIELD = 4096
 
 
 def atomic_write_bytes(path, data):
@@ -77,11 +94,61 @@ def _reject_constant(name):
 def _read_text(path, encoding="utf-8"):
     src = str(path)
     try:
-        return Path(path).read_text(encoding=encoding)
+        with open(path, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                raise TricycleInputError(
+                    f"{src}: not a regular file (a folder, device or pipe), expected a file",
+                    source=src,
+                )
+            data = fh.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise TricycleInputError(
+                f"{src}: larger than {MAX_FILE_BYTES} bytes, expected a smaller file",
+                source=src,
+            )
+        return data.decode(encoding)
     except FileNotFoundError:
         raise TricycleInputError(f"{src}: file not found", source=src) from None
+    except IsADirectoryError:
+        raise TricycleInputError(
+            f"{src}: not a regular file (a folder, device or pipe), expected a file", source=src
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
+
+
+class _LongInt(str):
+    """An integer literal of more than :data:`MAX_INT_DIGITS` digits (reported with its field)."""
+
+
+def _parse_int(literal):
+    if len(literal.lstrip("-")) > MAX_INT_DIGITS:
+        return _LongInt(literal)
+    return int(literal)
+
+
+def _check_tree(obj, src):
+    """Refuse nesting deeper than :data:`MAX_JSON_DEPTH` and over-long integers, by field."""
+    stack = [(obj, "", 1)]
+    while stack:
+        node, where, depth = stack.pop()
+        if isinstance(node, _LongInt):
+            raise input_error(
+                src, where or None, f"<integer of {len(node.lstrip('-'))} digits>",
+                f"a number of at most {MAX_INT_DIGITS} digits",
+            )
+        if isinstance(node, (dict, list)):
+            if depth > MAX_JSON_DEPTH:
+                raise input_error(
+                    src, where or None, f"<{type(node).__name__} nested {depth} deep>",
+                    f"at most {MAX_JSON_DEPTH} levels of nesting",
+                )
+            items = node.items() if isinstance(node, dict) else enumerate(node)
+            for key, value in items:
+                sub = f"{where}[{key}]" if isinstance(node, list) else (
+                    f"{where}.{key}" if where else str(key)
+                )
+                stack.append((value, sub, depth + 1))
 
 
 def load_json(path, schema=None, *, text=None):
@@ -111,7 +178,12 @@ def load_json(path, schema=None, *, text=None):
     if text is None:
         text = _read_text(path)
     try:
-        obj = json.loads(text, parse_constant=_reject_constant)
+        obj = json.loads(text, parse_constant=_reject_constant, parse_int=_parse_int)
+    except RecursionError:
+        raise TricycleInputError(
+            f"{src}: nested too deep, expected at most {MAX_JSON_DEPTH} levels of nesting",
+            source=src,
+        ) from None
     except json.JSONDecodeError as exc:
         raise TricycleInputError(
             f"{src}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}",
@@ -119,6 +191,7 @@ def load_json(path, schema=None, *, text=None):
         ) from None
     except ValueError as exc:
         raise TricycleInputError(f"{src}: {exc}", source=src) from None
+    _check_tree(obj, src)
     if not isinstance(obj, dict):
         raise input_error(src, None, type(obj).__name__, "a JSON object at the top level")
     if schema is not None:
@@ -178,7 +251,7 @@ def require_number(value, source, field, *, lo=None, hi=None, lo_open=False, all
     """
     if value is None and allow_none:
         return None
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and _finite(value)
     if ok and lo is not None:
         ok = value > lo if lo_open else value >= lo
     if ok and hi is not None:
@@ -190,9 +263,25 @@ def require_number(value, source, field, *, lo=None, hi=None, lo_open=False, all
         if hi is not None:
             parts.append(f"<= {hi}")
         raise input_error(
-            source, field, value, " ".join(parts) + (" or null" if allow_none else "")
+            source, field, _shown(value), " ".join(parts) + (" or null" if allow_none else "")
         )
     return float(value)
+
+
+def _finite(value):
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int beyond the float range
+        return False
+
+
+def _shown(value):
+    """``value`` for a message: long integers by their digit count, long strings cut."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        return f"<integer of {len(str(abs(value)))} digits>"
+    if isinstance(value, str) and len(value) > 80:
+        return value[:60] + f"... ({len(value)} characters)"
+    return value
 
 
 def csv_error(src, line, col, name, value, expected):
@@ -247,7 +336,22 @@ def read_csv_table(path, required, optional=()):
         the data, a row whose width differs from the header's.
     """
     src = str(path)
-    rows = list(csv.reader(io.StringIO(_read_text(path, "utf-8-sig"))))
+    reader = csv.reader(io.StringIO(_read_text(path, "utf-8-sig")))
+    rows = []
+    try:
+        for row in reader:
+            if any(len(f) > MAX_CSV_FIELD for f in row):
+                c = next(k for k, f in enumerate(row, 1) if len(f) > MAX_CSV_FIELD)
+                name = rows[0][c - 1].strip() if rows and c <= len(rows[0]) else "?"
+                raise csv_error(
+                    src, reader.line_num, c, name, _shown(row[c - 1]),
+                    f"a field of at most {MAX_CSV_FIELD} characters",
+                )
+            rows.append(row)
+    except csv.Error as exc:  # e.g. a field over the csv module's own limit, a NUL byte
+        raise TricycleInputError(
+            f"{src}: line {reader.line_num}: malformed CSV ({exc})", source=src
+        ) from None
     while rows and not rows[-1]:
         rows.pop()
     if not rows:
