@@ -118,3 +118,18 @@ def test_toml_long_integer(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "delay" in lines[0] and "digits" in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
+def test_atomic_write_follows_the_umask(tmp_path, mask):
+    import os
+
+    old = os.umask(mask)
+    try:
+        fileio.atomic_write_text(tmp_path / "out.json", "{}")
+        plain = tmp_path / "plain.txt"
+        plain.write_text("x")  # what open() gives any new file under this umask
+    finally:
+        os.umask(old)
+    assert (tmp_path / "out.json").stat().st_mode & 0o777 == plain.stat().st_mode & 0o777
+    assert list(tmp_path.glob(".*.tmp")) == []

@@ -50,8 +50,17 @@ MAX_INT_DIGITS = 300
 MAX_CSV_FIELD = 4096
 
 
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path, data):
     """Write ``data`` to ``path`` atomically: readers see the old file or the new one.
+
+    The file gets the permissions of any new file (0666 less the umask), not the private
+    mode of the temporary file it is written through.
 
     Parameters
     ----------
@@ -64,6 +73,7 @@ def atomic_write_bytes(path, data):
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
