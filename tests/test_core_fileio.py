@@ -5,6 +5,7 @@ message names the file and the field, never a Python traceback.
 """
 
 import json
+import os
 import subprocess
 import sys
 
@@ -122,8 +123,6 @@ def test_toml_long_integer(tmp_path):
 
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
 def test_atomic_write_follows_the_umask(tmp_path, mask):
-    import os
-
     old = os.umask(mask)
     try:
         fileio.atomic_write_text(tmp_path / "out.json", "{}")
