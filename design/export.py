@@ -1,4 +1,5 @@
-"""Export of gain tables: JSON (``tricycle-gains/1``), CSV, and a C header for the controller.
+"""Export of gain tables: JSON (``tricycle-gains/1``), CSV, a C header for the controller, and
+the human-readable text that ``tricycle tune`` prints without ``-o`` (:func:`table_text`).
 
 Owns the writers and the C implementation of the SPEC §10 schedule rule. The header defines
 ``<prefix>_N`` (an enum constant), ``<prefix>_speed_mps[]``, ``<prefix>_a[]``, ``<prefix>_b[]``,
@@ -14,7 +15,7 @@ from pathlib import Path
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 
-__all__ = ["FORMATS", "c_header", "csv_text", "json_text", "write_gain_table"]
+__all__ = ["FORMATS", "c_header", "csv_text", "json_text", "table_text", "write_gain_table"]
 
 FORMATS = {".json": "json", ".csv": "csv", ".h": "h"}
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -42,6 +43,42 @@ def csv_text(table):
         for p in table.poles[i]:
             row += [repr(float(p.real)), repr(float(p.imag))]
         lines.append(",".join(row))
+    return "\n".join(lines) + "\n"
+
+
+def _fmt_pole(p):
+    if p.imag == 0:
+        return f"{p.real:.6g}"
+    return f"{p.real:.6g}{p.imag:+.6g}j"
+
+
+def table_text(table):
+    """Human-readable text of a gain table (what ``tricycle tune`` prints without ``-o``).
+
+    Parameters
+    ----------
+    table : tricycle_workbench.design.gains.GainTable
+
+    Returns
+    -------
+    str
+        Three ``#`` header lines (mode, law, variant, guide point, wheelbase; the design poles;
+        the column names), then one line per entry: speed, a, b, c (``-`` for the simple law)
+        and the closed-loop poles [1/s].
+    """
+    unit = "1/s" if table.pole_domain == "time" else "1/m"
+    design = ", ".join(_fmt_pole(complex(p["re"], p["im"])) for p in table.design["poles"])
+    lines = [
+        f"# tricycle-gains/1  mode {table.mode}, law {table.law}, variant ({table.variant}), "
+        f"guide {table.guide_point} (offset {table.guide_offset:g} m), wheelbase "
+        f"{table.wheelbase:g} m",
+        f"# design poles [{unit}, {table.pole_domain} domain]: {design}",
+        f"# {'speed_mps':>9} {'a':>12} {'b':>12} {'c':>12}   closed-loop poles [1/s]",
+    ]
+    for i, v in enumerate(table.speeds):
+        c = "-" if table.c is None else f"{table.c[i]:12.6g}"
+        poles = ", ".join(_fmt_pole(p) for p in table.poles[i])
+        lines.append(f"  {v:9.4g} {table.a[i]:12.6g} {table.b[i]:12.6g} {c:>12}   {poles}")
     return "\n".join(lines) + "\n"
 
 

@@ -1,17 +1,64 @@
+"""Tests of the ``tricycle`` root parser (:mod:`tricycle_workbench.validation.cli`): exactly the
+six sub-commands are registered, each with its own parser, help and handler."""
+
+import argparse
+import re
 import subprocess
 import sys
 
-from tricycle_workbench.validation.cli import main
+import pytest
+from tricycle_workbench.validation.cli import build_parser, main
+
+#: A minimal valid command line of each sub-command (parsed only, never run).
+MINIMAL = {
+    "derive": [],
+    "tune": ["--mode", "cruise", "--speeds", "0.5", "--zeta", "0.7", "--wn", "1"],
+    "check": ["gains.json"],
+    "simulate": ["--inputs", "in.csv", "--initial", "7,4,0,0", "--out", "logs"],
+    "localize": "--detections d.csv --odometry o.csv --map m.json --initial 7,4,0 -o p.csv".split(),
+    "validate": [],
+}
 
 
-def test_help_lists_every_command(capsys):
-    try:
+def _subcommands(parser):
+    actions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert len(actions) == 1
+    return actions[0]
+
+
+def test_exactly_the_six_subcommands_are_registered():
+    sub = _subcommands(build_parser())
+    assert list(sub.choices) == list(MINIMAL)
+    assert sub.required and sub.dest == "command"
+    # each one's own parser, named after it
+    assert [p.prog for p in sub.choices.values()] == [f"tricycle {cmd}" for cmd in MINIMAL]
+
+
+def test_root_help_lists_every_command(capsys):
+    with pytest.raises(SystemExit) as exc:
         main(["--help"])
-    except SystemExit as exc:
-        assert exc.code == 0
+    assert exc.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("derive", "tune", "check", "simulate", "localize", "validate"):
-        assert cmd in out
+    assert out.startswith("usage: tricycle [-h] COMMAND ...")
+    listed = [line.split()[0] for line in out.splitlines() if re.match(r"    \w", line)]
+    assert listed == list(MINIMAL)
+
+
+@pytest.mark.parametrize("cmd", list(MINIMAL))
+def test_each_subcommand_help_exits_0_with_its_usage(capsys, cmd):
+    with pytest.raises(SystemExit) as exc:
+        main([cmd, "--help"])
+    assert exc.value.code == 0
+    out, err = capsys.readouterr()
+    assert out.startswith(f"usage: tricycle {cmd} ") and err == ""
+
+
+@pytest.mark.parametrize("cmd", list(MINIMAL))
+def test_each_subcommand_parses_a_minimal_command_line_to_its_handler(cmd):
+    args = build_parser().parse_args([cmd, *MINIMAL[cmd]])
+    assert args.command == cmd
+    assert callable(args.func)
+    assert args.func.__module__ == f"tricycle_workbench.validation.cli.{cmd}"
 
 
 def test_usage_error_exits_2():
@@ -21,3 +68,20 @@ def test_usage_error_exits_2():
         text=True,
     )
     assert proc.returncode == 2
+    assert "invalid choice: 'nonsense'" in proc.stderr
+
+
+def test_help_does_not_import_the_heavy_modules():
+    code = (
+        "import sys\n"
+        "from tricycle_workbench.validation.cli import build_parser\n"
+        "build_parser()\n"
+        "heavy = ('sympy', 'control', 'casadi', 'matplotlib', 'scipy',\n"
+        "         'tricycle_workbench.plant.simulate',\n"
+        "         'tricycle_workbench.validation.closed_loop')\n"
+        "print(','.join(sorted(m for m in heavy if m in sys.modules)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout
+    assert out.strip() == ""

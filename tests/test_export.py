@@ -1,4 +1,5 @@
-"""Tests of design.export: JSON/CSV round trips and the C header compiled with the system cc."""
+"""Tests of design.export: JSON/CSV round trips, the C header compiled with the system cc, and the
+text of a table."""
 
 import csv
 import shutil
@@ -6,7 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from tricycle_workbench.design.export import c_header, csv_text, write_gain_table
+from tricycle_workbench.design.export import c_header, csv_text, table_text, write_gain_table
 from tricycle_workbench.design.gains import load_gain_table, tune
 
 from tricycle_workbench.core.errors import TricycleInputError
@@ -134,3 +135,20 @@ def test_json_round_trip_and_atomic_refusal(tmp_path):
         write_gain_table(t, tmp_path / "g.txt")
     assert not (tmp_path / "g.txt").exists()
     assert sorted(x.name for x in (tmp_path / "out").iterdir()) == ["g.json"]  # no temp left
+
+
+def test_table_text_one_line_per_entry():
+    t = _tables()["cruise_simple"]
+    lines = table_text(t).splitlines()
+    assert lines[0] == (
+        "# tricycle-gains/1  mode cruise, law simple, variant (20), guide C (offset 1.1 m), "
+        "wheelbase 1.1 m"
+    )
+    assert lines[1] == "# design poles [1/s, time domain]: -0.8+0.6j, -0.8-0.6j"
+    assert lines[2].split() == ["#", "speed_mps", "a", "b", "c", "closed-loop", "poles", "[1/s]"]
+    rows = [line.split() for line in lines[3:]]
+    assert len(rows) == len(t) and all(r[3] == "-" for r in rows)  # the simple law has no c
+    np.testing.assert_allclose([float(r[0]) for r in rows], t.speeds)
+    np.testing.assert_allclose([float(r[1]) for r in rows], t.a, rtol=1e-5)
+    t = _tables()["distance"]
+    assert "[1/m, distance domain]: -1, -0.8+0.6j, -0.8-0.6j" in table_text(t)

@@ -1,4 +1,3 @@
-import csv
 import json
 import math
 from dataclasses import fields
@@ -17,7 +16,6 @@ from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.odometry import OdometryErrors
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.simulate import read_inputs_csv, simulate
-from tricycle_workbench.validation.cli import main
 
 from tricycle_workbench.core.errors import TricycleInputError
 
@@ -28,12 +26,6 @@ def _inputs(tmp_path, body, name="in.csv"):
     p = tmp_path / name
     p.write_text(HEADER + body)
     return p
-
-
-def _read(path):
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    return rows[0], rows[1:]
 
 
 def test_default_error_model_is_spec_section_9():
@@ -104,63 +96,3 @@ def test_open_loop_matches_closed_form_and_odometry_is_exact(tmp_path):
     assert log.y[-1, 0] == pytest.approx(cy - r * math.cos(0.2 + phi), abs=1e-10)
     np.testing.assert_array_equal(log.v_meas, log.v)
     np.testing.assert_array_equal(log.gamma_meas, log.gamma)
-
-
-def test_cli_writes_logs_that_agree_with_an_independent_bearing(tmp_path):
-    p = _inputs(tmp_path, "0,0,0\n1,0,0\n")
-    out = tmp_path / "out"
-    assert main(["simulate", "--inputs", str(p), "--initial", "9,6,0.3,0", "--out", str(out)]) == 0
-    head, truth = _read(out / "truth.csv")
-    assert head == ["t_s", "x_m", "y_m", "psi_rad", "gamma_rad", "v_mps"] and len(truth) == 51
-    head, odo = _read(out / "odometry.csv")
-    assert head == ["t_s", "v_mps", "gamma_rad"] and len(odo) == 51
-    head, det = _read(out / "detections.csv")
-    assert head == ["t_s", "bearing_rad", "reflector_id"]
-    assert len(det) == 64  # 8 reflectors, 8 revolutions, standing still
-    assert not (out / "errors_drawn.json").exists()
-    m, robot = default_lab_map(), default_robot()
-    px, py = 9 + 0.8 * math.cos(0.3), 6 + 0.8 * math.sin(0.3)
-    res = robot.encoder_resolution
-    for t_s, bearing, rid in det:
-        x, y = m.xy[m.index(rid)]
-        true = math.atan2(y - py, x - px) - 0.3
-        expected = math.floor((true % (2 * math.pi)) / res) * res
-        assert abs(float(bearing) - expected) < 1e-12, (t_s, rid)
-
-
-def test_cli_errors_default_writes_drawn_values(tmp_path):
-    p = _inputs(tmp_path, "0,0.3,0\n0.5,0.3,0.2\n1,0.3,0\n")
-    out = tmp_path / "out"
-    args = ["simulate", "--inputs", str(p), "--initial", "8,4,0,0", "--out", str(out)]
-    assert main([*args, "--errors", "default", "--seed", "5"]) == 0
-    drawn = json.loads((out / "errors_drawn.json").read_text())
-    run = drawn["runs"][0]
-    assert drawn["seed"] == 5 and drawn["errors"]["laser"]["survey_sigma_m"] == 0.001
-    assert len(run["reflectors_true"]) == 8 and abs(run["traction_scale"]) < 0.02
-    _, truth = _read(out / "truth.csv")
-    _, odo = _read(out / "odometry.csv")
-    v_true = np.array([float(r[5]) for r in truth])
-    v_meas = np.array([float(r[1]) for r in odo])
-    assert np.any(v_meas != v_true) and np.allclose(v_meas, v_true, atol=0.02)
-    # the same seed gives the same logs; a rerun without errors removes the stale draws
-    first = (out / "detections.csv").read_text()
-    assert main([*args, "--errors", "default", "--seed", "5"]) == 0
-    assert (out / "detections.csv").read_text() == first
-    assert main(args) == 0 and not (out / "errors_drawn.json").exists()
-
-
-@pytest.mark.parametrize(
-    ("extra", "body", "needle"),
-    [
-        (["--initial", "1,2,3"], "0,0,0\n1,0,0\n", "--initial"),
-        (["--initial", "1,2,0,1.6"], "0,0,0\n1,0,0\n", "GAMMA"),
-        (["--initial", "1,2,0,0"], "0,0,0\n1,x,0\n", "line 3"),
-        (["--initial", "1,2,0,0", "--errors", "nofile.json"], "0,0,0\n1,0,0\n", "nofile"),
-    ],
-)
-def test_cli_bad_input_exit_2_and_nothing_written(tmp_path, capsys, extra, body, needle):
-    p = _inputs(tmp_path, body)
-    out = tmp_path / "out"
-    assert main(["simulate", "--inputs", str(p), "--out", str(out), *extra]) == 2
-    assert needle in capsys.readouterr().err
-    assert not out.exists()

@@ -2,18 +2,24 @@
 
 Owns the report dictionary that ``tricycle validate --format json`` prints (the contract of
 issue 6: ``scenario``, ``runs``, ``seed``, ``metrics``, ``legs``, ``peers``, ``peer_legs``,
-``paper``, ...), its text table, and the single-run comparison (one run per controller with
-common random numbers) that the command line and the notebooks share.
+``paper``, ...), its text table, the single-run comparison (one run per controller with
+common random numbers) that the command line and the notebooks share, the summary of a Monte
+Carlo campaign (:func:`summarise_campaign`) and the report's ``settings`` (:func:`run_settings`).
 """
 
+import math
+
 from tricycle_workbench.validation import metrics as M
+from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 
 __all__ = [
     "PEERS",
     "assemble",
     "format_table",
     "report_from_results",
+    "run_settings",
     "single_runs",
+    "summarise_campaign",
     "summarise_single",
 ]
 
@@ -53,8 +59,6 @@ def single_runs(spec, inputs):
     dict of str to tricycle_workbench.validation.closed_loop.ClosedLoopResult
         Keyed by controller kind (``"law"``, ``"pure-pursuit"``, ``"stanley"``).
     """
-    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
-
     out = {}
     for k in spec.controllers:
         out[k] = simulate(
@@ -88,6 +92,93 @@ def summarise_single(results):
     for kind, res in results.items():
         run, legs = res.metrics()
         out[kind] = (run[0], {leg: v[0] for leg, v in legs.items()})
+    return out
+
+
+def summarise_campaign(result, kinds):
+    """Per-controller ``(metrics, legs)`` distributions of a Monte Carlo campaign.
+
+    Parameters
+    ----------
+    result : tricycle_workbench.validation.campaign.CampaignResult
+        :func:`~tricycle_workbench.validation.campaign.run_campaign`'s result.
+    kinds : sequence of str
+        Controller kinds to summarise (``"law"`` and the peers).
+
+    Returns
+    -------
+    dict of str to (dict, dict)
+        :func:`~tricycle_workbench.validation.metrics.summarise_runs` of the run metrics and of
+        each leg's metrics, per controller.
+    """
+    summary = {}
+    for k in kinds:
+        legs = {leg: M.summarise_runs(v) for leg, v in result.per_run_legs(k).items()}
+        summary[k] = (M.summarise_runs(result.per_run_metrics(k)), legs)
+    return summary
+
+
+def _pole_text(p):
+    if isinstance(p, dict):
+        re, im = float(p.get("re", 0.0)), float(p.get("im", 0.0))
+    else:
+        c = complex(p)
+        re, im = c.real, c.imag
+    return f"{re:g}" if im == 0 else f"{re:g}{im:+g}j"
+
+
+def run_settings(inputs, spec):
+    """The ``settings`` of a report: what was simulated, in words and numbers.
+
+    Parameters
+    ----------
+    inputs : dict
+        :func:`tricycle_workbench.validation.campaign.load_inputs` of ``spec``.
+    spec : tricycle_workbench.validation.campaign.CampaignSpec
+        The campaign (or single run).
+
+    Returns
+    -------
+    dict
+        ``scenario_source``, ``errors``, ``pose_feedback``, ``wheelbase_m``,
+        ``control_period_s``, ``legs``, ``gains_<mode>`` for each gain table, ``initial``, and
+        ``randomise`` when ``spec.runs > 1``.
+    """
+    sc = inputs["scenario"]
+    robot = inputs["robot"]
+    out = {
+        "scenario_source": sc.source,
+        "errors": inputs["errors"].name,
+        "pose_feedback": spec.pose_feedback,
+        "wheelbase_m": robot.wheelbase,
+        "control_period_s": robot.control_period,
+        "legs": "; ".join(
+            f"{leg.name}: {leg.mode}, guide {leg.guide_point}, "
+            f"{'reverse' if leg.path.reverse else 'forward'}, "
+            f"{min(leg.speed.v):g}-{max(leg.speed.v):g} m/s"
+            for leg in sc.legs
+        ),
+    }
+    for mode, table in inputs["gains"].items():
+        poles = table.design.get("poles") if isinstance(table.design, dict) else None
+        if isinstance(poles, list):
+            txt = ", ".join(_pole_text(p) for p in poles)
+        else:
+            txt = str(table.design)
+        out[f"gains_{mode}"] = (
+            f"law {table.law} ({table.variant}), guide {table.guide_point}, "
+            f"{table.pole_domain}-domain poles {txt} {table.design.get('unit', '')}".rstrip()
+        )
+    out["initial"] = (
+        f"lateral {sc.initial.lateral_offset:g} m, heading "
+        f"{math.degrees(sc.initial.heading_error):g} deg"
+    )
+    if spec.runs > 1:
+        rs = sc.randomise
+        out["randomise"] = (
+            f"sigma lateral {rs.lateral_offset_sigma:g} m, heading "
+            f"{math.degrees(rs.heading_error_sigma):g} deg, along {rs.along_sigma:g} m"
+        )
     return out
 
 

@@ -1,15 +1,28 @@
 """The ``tricycle`` command line: one entry point, one sub-command per job (SPEC §10).
 
-Each sub-command is defined next to the code it drives (``design.cli``, ``design.check``,
-``plant.cli``, ``validation.localizer.cli``, ``validation.validate_cli``) by a
-``register(subparsers)`` function that builds its parser and sets ``func``; the handlers import
-their heavy modules lazily so that ``tricycle --help`` stays fast. Exit codes: 0 success,
-1 check failed, 2 bad input or usage (a :class:`TricycleInputError`, i.e. any
-``ValueError`` raised at the boundary, is printed as one line).
+This package owns all of the command line and nothing else: the root parser and the entry
+point (:func:`build_parser`, :func:`main`; ``python -m tricycle_workbench.validation.cli`` is
+the same), one module per sub-command, each with a ``register(subparsers)`` that builds the
+sub-command's parser and sets ``func`` to its handler (:mod:`.derive`, :mod:`.tune`,
+:mod:`.check`, :mod:`.simulate`, :mod:`.localize`, :mod:`.validate`), and :mod:`._options`, what
+several sub-commands share (help formatter, the ``--initial`` pose option and its one parser,
+``--seed``, output-path checks). A handler parses and cross-checks its options, calls the
+library (``design``, ``plant``, ``validation``) and prints; the library modules hold no
+argparse, and what is library logic (reports, table text, logs) lives in the library.
+
+Imports: the library modules import at the top; only the modules of this package defer heavy
+imports (sympy, python-control, casadi, matplotlib, the simulation and everything that pulls
+them in) into their handlers, so that building the parser, and so ``tricycle --help``, stays
+fast. At module level they import only argparse, the standard library, the core
+(``tricycle_workbench.core``) and light library modules. Exit codes: 0 success, 1 check
+failed, 2 bad input or usage (a :class:`TricycleInputError`, i.e. any ``ValueError`` raised at
+the boundary, is printed as one line).
 """
 
 import argparse
 import sys
+
+from tricycle_workbench.validation.cli import check, derive, localize, simulate, tune, validate
 
 from tricycle_workbench.core.errors import TricycleInputError
 
@@ -25,12 +38,6 @@ def build_parser():
     -------
     argparse.ArgumentParser
     """
-    from tricycle_workbench.design import cli as design_cli
-    from tricycle_workbench.plant import cli as plant_cli
-    from tricycle_workbench.validation import validate_cli
-    from tricycle_workbench.validation.cli import check as check_cli
-    from tricycle_workbench.validation.localizer import cli as localize_cli
-
     parser = argparse.ArgumentParser(
         prog="tricycle",
         description=(
@@ -41,16 +48,29 @@ def build_parser():
         epilog="Exit codes: 0 success, 1 check failed, 2 bad input or usage.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    design_cli.register(sub)
-    check_cli.register(sub)
-    plant_cli.register(sub)
-    localize_cli.register(sub)
-    validate_cli.register(sub)
+    derive.register(sub)
+    tune.register(sub)
+    check.register(sub)
+    simulate.register(sub)
+    localize.register(sub)
+    validate.register(sub)
     return parser
 
 
 def main(argv=None):
-    """Run the command line; returns (and exits with) the exit code."""
+    """Run the command line; returns (and exits with) the exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``tricycle``; default ``sys.argv[1:]``, and then the process exits
+        with the code instead of returning it.
+
+    Returns
+    -------
+    int
+        0 success, 1 check failed, 2 bad input (usage errors exit 2 from argparse).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -1,7 +1,7 @@
 """``tricycle check``: gate a gain table on stability margins (SPEC §4.4, §10).
 
 Parses the options, merges them over ``[tool.tricycle.check]`` thresholds
-(:func:`~tricycle_workbench.design.check.load_config`), runs
+(:func:`~tricycle_workbench.design.thresholds.load_config`), runs
 :func:`~tricycle_workbench.design.check.check_file` and prints the report; the exit code is the
 report's (0 pass, 1 a check failed; bad input raises and the main maps it to 2).
 """
@@ -9,7 +9,7 @@ report's (0 pass, 1 a check failed; bad input raises and the main maps it to 2).
 import sys
 from dataclasses import fields
 
-from tricycle_workbench.design.check import Thresholds, check_file, load_config
+from tricycle_workbench.design.thresholds import Thresholds, load_config
 
 from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.core.fileio import dumps_json
@@ -121,6 +121,8 @@ def _handler(args):
         th = Thresholds(**values)
     except TricycleInputError as exc:
         raise TricycleInputError(str(exc).replace("thresholds", "options", 1)) from None
+    from tricycle_workbench.design.check import check_file  # numpy, sympy: not for --help
+
     report = check_file(
         args.gains,
         args.robot,

@@ -1,15 +1,35 @@
-"""Command line of ``tricycle simulate``: the plant open loop on a command series (SPEC §10).
+"""``tricycle simulate``: the plant open loop on a command series (SPEC §9, §10).
 
-Kept light at import time: the simulator is imported inside the handler.
+Reads the commands (:func:`~tricycle_workbench.plant.simulate.read_inputs_csv`), runs
+:func:`~tricycle_workbench.plant.simulate.simulate` from ``--initial`` and writes the logs
+(:func:`~tricycle_workbench.plant.simulate.write_logs`) into ``--out``. The simulator is
+imported inside the handler.
 """
+
+import math
+
+from tricycle_workbench.validation.cli._options import (
+    add_initial,
+    add_seed,
+    parse_initial,
+    writable_output,
+)
 
 from tricycle_workbench.core.errors import input_error
 
 __all__ = ["register"]
 
+_INITIAL = ("X", "Y", "PSI", "GAMMA")
+
 
 def register(subparsers):
-    """Add the ``simulate`` sub-command to ``subparsers``."""
+    """Add the ``simulate`` sub-command to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``tricycle`` parser's sub-commands.
+    """
     p = subparsers.add_parser(
         "simulate",
         help="run the plant open loop and write truth, odometry and detection logs",
@@ -31,20 +51,12 @@ def register(subparsers):
         metavar="CSV",
         help="commands: CSV with header t_s,v_mps,gamma_rate_radps",
     )
-    p.add_argument(
-        "--initial",
-        required=True,
-        metavar="X,Y,PSI,GAMMA",
-        help="initial pose of O and steering angle [m, m, rad, rad]; write --initial=-1,2,0,0 "
-        "when X is negative",
-    )
+    add_initial(p, _INITIAL, "initial pose of O and steering angle", "m, m, rad, rad")
     p.add_argument("--robot", metavar="FILE", default=None, help="tricycle-robot/1 file "
                    "(default: the embedded illustrative robot)")  # fmt: skip
     p.add_argument("--map", metavar="FILE", default=None, help="tricycle-map/1 file, the true "
                    "world (default: the embedded 20 m x 12 m lab)")  # fmt: skip
-    p.add_argument(
-        "--seed", type=int, default=0, help="random seed of the error draws (default: 0)"
-    )
+    add_seed(p, "random seed of the error draws (default: 0)")
     p.add_argument(
         "--errors",
         metavar="default|FILE",
@@ -56,31 +68,13 @@ def register(subparsers):
     p.set_defaults(func=_handler)
 
 
-def _parse_initial(text):
-    parts = text.split(",")
-    if len(parts) != 4:
-        raise input_error("--initial", None, text, "four comma-separated numbers X,Y,PSI,GAMMA")
-    vals = []
-    for name, part in zip(("X", "Y", "PSI", "GAMMA"), parts, strict=True):
-        try:
-            val = float(part)
-        except ValueError:
-            val = float("nan")
-        if val != val or val in (float("inf"), float("-inf")):
-            raise input_error("--initial", name, part, "a finite number")
-        vals.append(val)
-    return tuple(vals)
-
-
 def _handler(args):
-    import math
-
     from tricycle_workbench.plant.error_model import load_error_model
     from tricycle_workbench.plant.maps import load_map
     from tricycle_workbench.plant.robot import load_robot
     from tricycle_workbench.plant.simulate import read_inputs_csv, simulate, write_logs
 
-    initial = _parse_initial(args.initial)
+    initial = parse_initial(args.initial, _INITIAL)
     robot = load_robot(args.robot)
     if abs(initial[3]) > robot.steer_max:
         raise input_error(
@@ -94,10 +88,8 @@ def _handler(args):
     commands = read_inputs_csv(args.inputs)
     errors = load_error_model(args.errors)
     log = simulate(robot, world, commands, initial, errors=errors, seed=args.seed)
-    try:
+    with writable_output("--out", args.out):
         counts = write_logs(log, args.out, world, drawn=args.errors is not None)
-    except OSError as exc:
-        raise input_error("--out", None, args.out, f"a writable folder ({exc})") from None
     summary = ", ".join(f"{name} ({rows} rows)" for name, rows in counts.items())
     if args.errors is not None:
         summary += ", errors_drawn.json"

@@ -1,11 +1,12 @@
-"""Command line of ``tricycle validate``: closed-loop validation of gain tables (SPEC §10).
+"""``tricycle validate``: closed-loop validation of gain tables (SPEC §8, §10).
 
 Runs a scenario (embedded name or ``tricycle-scenario/1`` file) with our law and the peers on
 the same plant, localizer and paths, prints the metrics (text table or the ``--format json``
 contract of issue 6), writes the figures into ``--out`` and exits 1 when a run of our law is
 unstable (diverged, stopped by the fail-safe, timed out, or never settled), 0 otherwise, 2 on
-bad input. With ``--runs N > 1`` it runs a Monte Carlo campaign (:mod:`validation.campaign`)
-and reports median / 95th percentile / maximum of every metric.
+bad input. With ``--runs N > 1`` it runs a Monte Carlo campaign
+(:mod:`tricycle_workbench.validation.campaign`) and reports median / 95th percentile / maximum
+of every metric. The report is assembled by :mod:`tricycle_workbench.validation.report`.
 
 JSON contract (one object on stdout)::
 
@@ -17,18 +18,34 @@ JSON contract (one object on stdout)::
      "paper": {<metric>: number (the paper's experimental figure, SPEC §8)},
      "figures": [PNG files written], "exit_code": 0 | 1}
 
-Heavy modules are imported inside the handler so that ``tricycle --help`` stays fast.
+The simulation, the campaign, matplotlib and the report are imported inside the handler so that
+``tricycle --help`` stays fast.
 """
 
 import argparse
-import math
 import sys
+
+from tricycle_workbench.validation.cli._options import add_seed
+
+from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 
 __all__ = ["register"]
 
 
 def register(subparsers):
-    """Add the ``validate`` sub-command to ``subparsers``."""
+    """Add the ``validate`` sub-command to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``tricycle`` parser's sub-commands.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``validate`` parser.
+    """
     p = subparsers.add_parser(
         "validate",
         help="closed-loop validation of gain tables on named scenarios (localizer in the loop)",
@@ -56,7 +73,7 @@ def register(subparsers):
         "--errors", default=None, help="error model: default | none | FILE (default: scenario's)"
     )
     p.add_argument("--runs", type=int, default=1, help="number of runs (>1: Monte Carlo)")
-    p.add_argument("--seed", type=int, default=0, help="random seed")
+    add_seed(p, "random seed")
     p.add_argument(
         "--batch-size", type=int, default=100, help="runs simulated together (vectorised)"
     )
@@ -89,98 +106,44 @@ def register(subparsers):
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
     p.add_argument("--format", choices=("text", "json"), default="text", help="output format")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(func=handler)
+    p.set_defaults(func=_handler)
     return p
 
 
-def _peers(arg):
-    from tricycle_workbench.validation.report import PEERS
-
-    from tricycle_workbench.core.errors import input_error
-
-    if arg in ("none", ""):
+def _parse_peers(text, known):
+    """``--peers``: a comma-separated subset of ``known``, or ``none`` (or empty) for none."""
+    if text in ("none", ""):
         return ()
-    out = tuple(p.strip() for p in arg.split(",") if p.strip())
+    out = tuple(p.strip() for p in text.split(",") if p.strip())
     for p in out:
-        if p not in PEERS:
+        if p not in known:
             raise input_error(
-                "--peers", None, p, f"a comma-separated subset of {', '.join(PEERS)} or 'none'"
+                "--peers", None, p, f"a comma-separated subset of {', '.join(known)} or 'none'"
             )
     return out
 
 
-def _pole_text(p):
-    if isinstance(p, dict):
-        re, im = float(p.get("re", 0.0)), float(p.get("im", 0.0))
-    else:
-        c = complex(p)
-        re, im = c.real, c.imag
-    return f"{re:g}" if im == 0 else f"{re:g}{im:+g}j"
+def _at_least_one(option, value):
+    if value < 1:
+        raise input_error(option, None, value, "an integer >= 1")
 
 
-def _settings(inputs, spec):
-    sc = inputs["scenario"]
-    robot = inputs["robot"]
-    out = {
-        "scenario_source": sc.source,
-        "errors": inputs["errors"].name,
-        "pose_feedback": spec.pose_feedback,
-        "wheelbase_m": robot.wheelbase,
-        "control_period_s": robot.control_period,
-        "legs": "; ".join(
-            f"{leg.name}: {leg.mode}, guide {leg.guide_point}, "
-            f"{'reverse' if leg.path.reverse else 'forward'}, "
-            f"{min(leg.speed.v):g}-{max(leg.speed.v):g} m/s"
-            for leg in sc.legs
-        ),
-    }
-    for mode, table in inputs["gains"].items():
-        poles = table.design.get("poles") if isinstance(table.design, dict) else None
-        if isinstance(poles, list):
-            txt = ", ".join(_pole_text(p) for p in poles)
-        else:
-            txt = str(table.design)
-        out[f"gains_{mode}"] = (
-            f"law {table.law} ({table.variant}), guide {table.guide_point}, "
-            f"{table.pole_domain}-domain poles {txt} {table.design.get('unit', '')}".rstrip()
-        )
-    out["initial"] = (
-        f"lateral {sc.initial.lateral_offset:g} m, heading "
-        f"{math.degrees(sc.initial.heading_error):g} deg"
-    )
-    if spec.runs > 1:
-        rs = sc.randomise
-        out["randomise"] = (
-            f"sigma lateral {rs.lateral_offset_sigma:g} m, heading "
-            f"{math.degrees(rs.heading_error_sigma):g} deg, along {rs.along_sigma:g} m"
-        )
-    return out
-
-
-def handler(args):
-    """Run ``tricycle validate``; returns the exit code."""
-    from tricycle_workbench.core.errors import input_error
-    from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
-
+def _handler(args):
     if args.list:
         from tricycle_workbench.validation.scenarios import list_scenarios
 
         for name, desc in list_scenarios():
             print(f"{name:18s} {desc}")
         return 0
-    if args.runs < 1:
-        raise input_error("--runs", None, args.runs, "an integer >= 1")
-    if args.workers < 1:
-        raise input_error("--workers", None, args.workers, "an integer >= 1")
-    if args.batch_size < 1:
-        raise input_error("--batch-size", None, args.batch_size, "an integer >= 1")
+    _at_least_one("--runs", args.runs)
+    _at_least_one("--workers", args.workers)
+    _at_least_one("--batch-size", args.batch_size)
     if args.resume and args.out is None:
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
     from tricycle_workbench.validation import campaign
-    from tricycle_workbench.validation import metrics as M
     from tricycle_workbench.validation import report as R
 
-    peers = _peers(args.peers)
+    peers = _parse_peers(args.peers, R.PEERS)
     kinds = ("law", *peers)
     spec = campaign.CampaignSpec(
         scenario=args.scenario,
@@ -210,13 +173,14 @@ def handler(args):
             resume=args.resume,
             progress=not args.no_progress,
         )
-        summary = {}
-        for k in kinds:
-            legs = {leg: M.summarise_runs(v) for leg, v in res.per_run_legs(k).items()}
-            summary[k] = (M.summarise_runs(res.per_run_metrics(k)), legs)
+        summary = R.summarise_campaign(res, kinds)
         wall_time = round(res.wall_time, 3)
     report = R.assemble(
-        inputs["scenario"].name, args.runs, args.seed, summary, settings=_settings(inputs, spec)
+        inputs["scenario"].name,
+        args.runs,
+        args.seed,
+        summary,
+        settings=R.run_settings(inputs, spec),
     )
     if wall_time is not None:
         report["wall_time_s"] = wall_time

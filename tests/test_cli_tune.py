@@ -1,12 +1,13 @@
-"""Tests of `tricycle derive` and `tricycle tune` through the real command-line entry point."""
+"""Tests of ``tricycle tune`` (:mod:`tricycle_workbench.validation.cli.tune`) through the real
+command-line entry point, and of its parsers of poles and speeds."""
 
 import json
 
 import numpy as np
 import pytest
-from tricycle_workbench.design.cli import parse_poles, parse_speeds
 from tricycle_workbench.design.gains import load_gain_table
 from tricycle_workbench.validation.cli import main
+from tricycle_workbench.validation.cli.tune import parse_poles, parse_speeds
 
 
 def run(capsys, *argv):
@@ -214,35 +215,9 @@ def test_parse_speeds_ranges():
     assert parse_poles("-1, -0.8+0.6j,-0.8-0.6j") == [-1, -0.8 + 0.6j, -0.8 - 0.6j]
 
 
-def test_derive_text_shows_the_facts(capsys):
-    code, out, _ = run(capsys, "derive", "--law", "general", "--guide", "C")
-    assert code == 0
-    assert "Variant (12)" in out and "Variant (13)" in out
-    assert "share the same characteristic polynomial" in out
-    assert "s**3 + c*s**2 + (b*v/L)*s + (a*v**2/L)" in out
-    assert "Routh-Hurwitz, v > 0: c > 0, b > 0, a > 0, b*c > a*v" in out
-    code, out, _ = run(capsys, "derive", "--law", "simple", "--guide", "C", "--variant", "20")
-    assert "(L*s + v)*(a*v + b*s + s**2)/L" in out
-    assert "factor by factor, v < 0: never" in out
-
-
-def test_derive_json_and_latex(capsys):
-    code, out, _ = run(capsys, "derive", "--law", "general", "--guide", "O", "--format", "json")
-    assert code == 0
-    d = json.loads(out)
-    assert [v["variant"] for v in d["variants"]] == ["11"]
-    assert d["variants"][0]["A"] == [["0", "v", "0"], ["0", "0", "v/L"], ["-a", "-b", "-c"]]
-    code, out, _ = run(capsys, "derive", "--law", "simple", "--guide", "O", "--format", "latex")
-    assert code == 0 and "\\frac" in out
-    code, _, err = run(capsys, "derive", "--law", "simple", "--guide", "O", "--variant", "11")
-    assert code == 2 and "--variant" in err
-
-
 def test_help_prints_defaults(capsys):
-    for cmd in ("tune", "derive"):
-        with pytest.raises(SystemExit) as exc:
-            main([cmd, "--help"])
-        assert exc.value.code == 0
-        out = capsys.readouterr().out
-        assert "(default: general)" in out
-        assert ("(default: time)" in out) == (cmd == "tune")
+    with pytest.raises(SystemExit) as exc:
+        main(["tune", "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "(default: general)" in out and "(default: time)" in out

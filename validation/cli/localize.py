@@ -1,4 +1,4 @@
-"""Command line of ``tricycle localize``: the laser localizer on logged data (SPEC §10).
+"""``tricycle localize``: the laser localizer on logged data (SPEC §6, §10).
 
 Reads a detection log (``t_s,bearing_rad[,reflector_id]``) and an odometry log
 (``t_s,v_mps,gamma_rad``), runs the dynamic localizer from ``--initial`` (the pose of O at
@@ -6,19 +6,31 @@ the first logged instant) and writes one row per detection,
 ``t_s,x_m,y_m,psi_rad,n_reflectors,status``: the pose of O right after processing that
 detection, the number of reflectors of the fix (or of fresh bearings when there was none)
 and ``fix``, ``critical-circle``, ``dead-reckoning`` or ``rejected``. A ``reflector_id``
-column is simulation ground truth: it is ignored unless ``--use-ids``. Heavy modules are
-imported inside the handler.
+column is simulation ground truth: it is ignored unless ``--use-ids``. The logs are read and
+written by :mod:`tricycle_workbench.validation.localizer.logs`, the localizer is
+:func:`~tricycle_workbench.validation.localizer.sequence.localize_sequence`; both are imported
+inside the handler.
 """
 
-import math
+from tricycle_workbench.validation.cli._options import add_initial, parse_initial
+
+from tricycle_workbench.core.errors import input_error
 
 __all__ = ["register"]
 
 _METHODS = ("hybrid", "absolute", "relative", "total", "ekf")
+_INITIAL = ("X", "Y", "PSI")
+_INITIAL_EXPECTED = "X,Y,PSI: three finite numbers [m, m, rad]"
 
 
 def register(subparsers):
-    """Add the ``localize`` sub-command to ``subparsers``."""
+    """Add the ``localize`` sub-command to ``subparsers``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``tricycle`` parser's sub-commands.
+    """
     p = subparsers.add_parser(
         "localize",
         help="run the laser localizer on logged detections and odometry",
@@ -32,13 +44,7 @@ def register(subparsers):
     p.add_argument("--detections", required=True, metavar="F", help="detection log CSV")
     p.add_argument("--odometry", required=True, metavar="F", help="odometry log CSV")
     p.add_argument("--map", required=True, metavar="F", help="reflector map (tricycle-map/1)")
-    p.add_argument(
-        "--initial",
-        required=True,
-        metavar="X,Y,PSI",
-        help="pose of O at the first logged instant [m, m, rad]; write --initial=-1,2,0 "
-        "when X is negative",
-    )
+    add_initial(p, _INITIAL, "pose of O at the first logged instant", "m, m, rad")
     p.add_argument(
         "--robot",
         metavar="F",
@@ -76,41 +82,22 @@ def register(subparsers):
         help="odometry between samples: linear interpolation or zero-order hold (default: linear)",
     )
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv", help="output poses")
-    p.set_defaults(func=handler)
+    p.set_defaults(func=_handler)
 
 
-def _parse_initial(text):
-    from tricycle_workbench.core.errors import input_error
-
-    parts = text.split(",")
-    try:
-        vals = [float(s) for s in parts]
-    except ValueError:
-        vals = []
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise input_error("--initial", None, text, "X,Y,PSI: three finite numbers [m, m, rad]")
-    return tuple(vals)
-
-
-def handler(args):
-    """Run ``tricycle localize``; returns the exit code."""
+def _handler(args):
     import numpy as np
     from tricycle_workbench.plant.maps import load_map
     from tricycle_workbench.plant.robot import load_robot
-    from tricycle_workbench.validation.localizer.dynamic import (
-        EST_NAMES,
-        LocalizerConfig,
-        localize_sequence,
-    )
+    from tricycle_workbench.validation.localizer.dynamic import EST_NAMES, LocalizerConfig
     from tricycle_workbench.validation.localizer.logs import (
         read_detections,
         read_odometry,
         write_poses,
     )
+    from tricycle_workbench.validation.localizer.sequence import localize_sequence
 
-    from tricycle_workbench.core.errors import input_error
-
-    initial = _parse_initial(args.initial)
+    initial = parse_initial(args.initial, _INITIAL, expected=_INITIAL_EXPECTED)
     if args.no_compensation and args.method == "ekf":
         raise input_error("--no-compensation", None, True, "a triangulation --method, not ekf")
     robot = load_robot(args.robot)

@@ -1,4 +1,5 @@
-"""``tricycle localize`` end to end on simulated logs, and its strict log validation."""
+"""``tricycle localize`` (:mod:`tricycle_workbench.validation.cli.localize`) end to end on
+simulated logs, and its strict log validation."""
 
 import numpy as np
 import pytest
@@ -137,3 +138,15 @@ def test_readers_roundtrip(logs):
     assert odo.t.size > 10 and np.all(np.diff(odo.t) > 0)
     det = read_detections(logs / "detections.csv", default_lab_map().ids)
     assert det.reflector_id is not None and len(det.reflector_id) == det.t.size
+
+
+@pytest.mark.parametrize("initial", ["1,2", "1,2,3,4", "1,x,3", "1,2,nan"])
+def test_bad_initial_one_message(logs, tmp_path, capsys, initial):
+    code = main(["localize", "--detections", str(logs / "detections.csv"),
+                 "--odometry", str(logs / "odometry.csv"), "--map", MAP_FILE,
+                 "--initial", initial, "-o", str(tmp_path / "x.csv")])  # fmt: skip
+    assert code == 2 and not (tmp_path / "x.csv").exists()
+    assert capsys.readouterr().err == (
+        f"tricycle localize: error: --initial: got {initial!r}, expected X,Y,PSI: three finite "
+        "numbers [m, m, rad]\n"
+    )

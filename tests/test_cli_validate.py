@@ -1,4 +1,5 @@
-"""Tests of ``tricycle validate``: --list, the JSON contract, text table, exit codes, figures."""
+"""Tests of ``tricycle validate`` (:mod:`tricycle_workbench.validation.cli.validate`): --list, the
+JSON contract, text table, exit codes, figures."""
 
 import json
 import math
