@@ -14,32 +14,14 @@ import time
 import control as ct
 import numpy as np
 from tricycle_workbench.design.check import Thresholds, check_table
+from tricycle_workbench.design.criteria import names
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.design.robustness import envelope_pieces
 from tricycle_workbench.plant.robot import default_robot
 
-ENTRY_CRITERIA = (
-    "routh",
-    "speed_tolerance",
-    "damping",
-    "decay",
-    "wheelbase_damping",
-    "wheelbase_decay",
-    "discrete_stability",
-    "discrete_damping",
-    "discrete_decay",
-    "delay_margin_pose",
-)
-SCHEDULE_CRITERIA = (
-    "routh",
-    "wheelbase_routh",
-    "damping",
-    "decay",
-    "discrete_stability",
-    "discrete_damping",
-    "discrete_decay",
-    "delay_margin_pose",
-)
+#: The gated criteria of each place, from the gate's own table (the baseline decides each one).
+ENTRY_CRITERIA = names("entry", gated=True)
+SCHEDULE_CRITERIA = names("schedule", gated=True)
 
 
 def _matrices(v, lp, tau, a, b, c):
@@ -130,6 +112,9 @@ def baseline_verdicts(table, robot, th, per_piece=20, n_tol=11):
             fwd["delay_margin_pose"] &= f["dm_pose"] >= th.delay
     for k, ok in fwd.items():
         verdict[("forward", k)] = bool(ok)
+    decided = {k for (place, k) in verdict if isinstance(place, int)}
+    if decided != set(ENTRY_CRITERIA):  # the gate's table gained or lost a criterion
+        raise RuntimeError(f"baseline decides {sorted(decided)}, the gate {ENTRY_CRITERIA}")
     return verdict
 
 

@@ -1,27 +1,17 @@
-"""The stability-margin gate: :func:`check_table` (the command is ``tricycle check``).
+"""The stability-margin gate: the runner :func:`check_table` (the command is ``tricycle check``).
 
-Owns the verdicts of SPEC §4.4 on a gain table: which criteria are evaluated where, their
-thresholds (:class:`Thresholds`, also read from ``[tool.tricycle.check]`` of a pyproject.toml
-or a ``--config`` TOML file), the failure reasons in words, the report (:class:`CheckReport`,
-text or JSON) and the exit codes (0 all pass, 1 a gated check failed, 2 bad input). The
-numbers come from :mod:`design.margins` and :mod:`design.robustness`; the table's loading,
-validation and schedule rule from :mod:`tricycle_workbench.design.gains`.
-
-Criteria, with the robot's steering-servo lag τ in the loop for every one of them:
-
-- per entry at its speed v: Routh–Hurwitz; the stable speed interval of the entry's fixed
-  gains and that it covers v (1 ± speed tolerance); minimum damping ratio and decay rate
-  (1/s, or 1/m for a distance-domain table) over every closed-loop pole (the simple law's
-  zero-dynamics pole −v/L is labelled); stability, damping and decay for every plant wheelbase
-  L′ in L(1 ± wheelbase tolerance) (worst L′ by sweep and golden section); the exactly
-  discretised (ZOH) loop at the robot's control period (|z| < 1, damping and decay of
-  s = ln z / T); loop margins: gain-reduction margin, phase margin, crossover, whole-loop delay
-  margin (reported) and pose-only delay margin (gated against ``--delay``);
-- along the schedule (SPEC §10 rule), on the envelope = each direction's speed range widened
-  by the speed tolerance plus the held region toward zero: exact unstable speed ranges from the
-  Hurwitz polynomials, and the worst point (sweep + golden section) of damping, decay, discrete
-  eigenvalues and the pose-only delay margin. In the time domain the decay requirement is not
-  applied in the held region toward zero (any gains' decay rate tends to 0 as v → 0).
+Owns the evaluation of the criteria of :data:`tricycle_workbench.design.criteria.CRITERIA` on
+a gain table (SPEC §4.4): which loop is evaluated where (per entry at its own speed with its
+fixed gains; along each direction's schedule envelope at the exact Routh boundaries and worst
+points), the failure reasons in words, and the notes. Every result row is built from its
+:class:`~tricycle_workbench.design.criteria.Criterion` (name, requirement, unit), so a row
+cannot carry a criterion that is not in the table. The numbers come from
+:mod:`tricycle_workbench.design.margins` and :mod:`tricycle_workbench.design.robustness`; the
+table's loading, validation and schedule rule from :mod:`tricycle_workbench.design.gains`; the
+thresholds from :mod:`tricycle_workbench.design.thresholds`; the report and its renderings from
+:mod:`tricycle_workbench.design.check_report`. :class:`Thresholds`, :func:`load_config`,
+:class:`CheckReport` and :class:`CriterionResult` are re-exported here (the documented import
+of users' test suites).
 
 Without ``--robot`` the embedded default robot's servo lag and control period are used with the
 table's own wheelbase; with ``--robot`` a table tuned for another wheelbase is refused (exit 2)
@@ -31,10 +21,18 @@ plant's nominal L′.
 
 import dataclasses
 import math
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
-from tricycle_workbench.core.errors import TricycleInputError, input_error
+import numpy as np
+from tricycle_workbench.design import robustness as rb
+from tricycle_workbench.design.check_report import CheckReport, CriterionResult
+from tricycle_workbench.design.criteria import criterion
+from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
+from tricycle_workbench.design.margins import loop_margins_control
+from tricycle_workbench.design.thresholds import Thresholds, load_config
+from tricycle_workbench.plant.robot import default_robot, load_robot
+
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "CheckReport",
@@ -44,264 +42,6 @@ __all__ = [
     "check_table",
     "load_config",
 ]
-
-_CONFIG_KEYS = {
-    "min-damping": "min_damping",
-    "min-decay": "min_decay",
-    "speed-tolerance": "speed_tolerance",
-    "wheelbase-tolerance": "wheelbase_tolerance",
-    "delay": "delay",
-}
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """Thresholds of the gate (defaults: SPEC §10).
-
-    Parameters
-    ----------
-    min_damping : float
-        Minimum damping ratio ζ of every closed-loop pole [-].
-    min_decay : float
-        Minimum decay rate min(−Re s) [1/s], or [1/m] for a distance-domain table; 0 means
-        asymptotically stable.
-    speed_tolerance : float
-        Relative speed tolerance: fixed gains must be stable on v(1 ± tol) and the schedule
-        envelope extends each direction's range by this fraction [-].
-    wheelbase_tolerance : float
-        Relative wheelbase mismatch L′ ∈ L(1 ± tol) the loop must survive [-].
-    delay : float
-        Latency of the pose-derived terms (ε, ξ) the loop must tolerate [s] (one control period
-        plus the localizer's processing).
-    """
-
-    min_damping: float = 0.4
-    min_decay: float = 0.0
-    speed_tolerance: float = 0.1
-    wheelbase_tolerance: float = 0.02
-    delay: float = 0.02
-
-    def __post_init__(self):
-        from tricycle_workbench.core.fileio import require_number
-
-        src = "thresholds"
-        require_number(self.min_damping, src, "min_damping", lo=-1.0, hi=1.0)
-        require_number(self.min_decay, src, "min_decay", lo=0.0)
-        require_number(self.speed_tolerance, src, "speed_tolerance", lo=0.0, hi=0.99)
-        require_number(self.wheelbase_tolerance, src, "wheelbase_tolerance", lo=0.0, hi=0.99)
-        require_number(self.delay, src, "delay", lo=0.0)
-
-
-@dataclass(frozen=True)
-class CriterionResult:
-    """One criterion evaluated at one place.
-
-    Attributes
-    ----------
-    where : str
-        ``"entry v=1.20 m/s"`` or ``"schedule forward"`` / ``"schedule reverse"``.
-    criterion : str
-        Name, e.g. ``"routh"``, ``"damping"``, ``"delay_margin_pose"``.
-    value : float
-        Measured value (the worst one for a search).
-    threshold : str or None
-        The requirement, e.g. ``">= 0.4"`` (``None``: reported, not gated).
-    unit : str
-        Unit of value and threshold.
-    passed : bool
-    speed : float or None
-        Speed of the entry, or of the worst point [m/s].
-    reason : str or None
-        For a failure, the reason in words.
-    detail : dict
-        Extra figures (worst L′, unstable ranges, …), JSON-ready.
-    """
-
-    where: str
-    criterion: str
-    value: float
-    threshold: str | None
-    unit: str
-    passed: bool
-    speed: float | None = None
-    reason: str | None = None
-    detail: dict = field(default_factory=dict)
-
-    @property
-    def gated(self):
-        """True when the criterion decides the verdict."""
-        return self.threshold is not None
-
-
-@dataclass(frozen=True)
-class CheckReport:
-    """Result of :func:`check_table`.
-
-    Attributes
-    ----------
-    source : str
-        The table's file name (or ``"<table>"``).
-    table : dict
-        Summary: mode, law, variant, pole_domain, wheelbase_m, n_entries.
-    robot : dict
-        steer_lag_s, control_period_s, wheelbase_plant_m.
-    thresholds : Thresholds
-    results : tuple of CriterionResult
-    entries : tuple of dict
-        Per entry: speed, closed-loop poles (labelled), stable speed interval.
-    notes : tuple of str
-    """
-
-    source: str
-    table: dict
-    robot: dict
-    thresholds: Thresholds
-    results: tuple
-    entries: tuple
-    notes: tuple = ()
-
-    @property
-    def passed(self):
-        """True when every gated criterion passed."""
-        return all(r.passed for r in self.results if r.gated)
-
-    @property
-    def failures(self):
-        """The gated criteria that failed."""
-        return [r for r in self.results if r.gated and not r.passed]
-
-    @property
-    def exit_code(self):
-        """0 when all gated criteria pass, else 1."""
-        return 0 if self.passed else 1
-
-    def to_dict(self):
-        """JSON-ready dictionary (no NaN: non-finite numbers become strings)."""
-        return _jsonable(
-            {
-                "schema": "tricycle-check/1",
-                "source": self.source,
-                "passed": self.passed,
-                "table": self.table,
-                "robot": self.robot,
-                "thresholds": asdict(self.thresholds),
-                "n_checks": sum(1 for r in self.results if r.gated),
-                "n_failed": len(self.failures),
-                "failures": [r.reason for r in self.failures],
-                "results": [{**asdict(r), "gated": r.gated} for r in self.results],
-                "entries": list(self.entries),
-                "notes": list(self.notes),
-            }
-        )
-
-    def to_text(self, verbose=True):
-        """Human-readable report: one row per entry (failed cells starred), the schedule's
-        worst points, then every failure in words."""
-        t, r, th = self.table, self.robot, self.thresholds
-        unit = "1/m" if t["pole_domain"] == "distance" else "1/s"
-        lines = [
-            f"{self.source}: {t['law']} law ({t['variant']}), {t['mode']}, "
-            f"{t['n_entries']} entries, {t['pole_domain']} domain, L = {t['wheelbase_m']:g} m",
-            f"robot: servo lag {r['steer_lag_s']:g} s, control period "
-            f"{r['control_period_s']:g} s, plant L' = {r['wheelbase_plant_m']:g} m",
-            f"thresholds: damping >= {th.min_damping:g}, decay >= {th.min_decay:g} {unit} "
-            f"(and > 0), speed tolerance {th.speed_tolerance:g}, wheelbase tolerance "
-            f"{th.wheelbase_tolerance:g}, pose delay margin >= {th.delay:g} s",
-            "",
-        ]
-        if verbose:
-            lines += [*self._entry_table(unit), "", *self._schedule_table(), ""]
-        for note in self.notes:
-            lines.append(f"note: {note}")
-        fails = self.failures
-        for res in fails:
-            lines.append(f"FAIL {res.reason}")
-        n = sum(1 for res in self.results if res.gated)
-        lines.append(f"{'PASS' if not fails else 'FAILED'}: {n - len(fails)} of {n} checks passed")
-        return "\n".join(lines) + "\n"
-
-    def _entry_table(self, unit):
-        th = self.thresholds
-        dec = f">={th.min_decay:g}" if th.min_decay > 0 else ">0"
-        cols = [
-            ("routh", "gm<1"),
-            ("speed_tolerance", f"dv>{th.speed_tolerance:g}"),
-            ("damping", f"ζ>={th.min_damping:g}"),
-            ("decay", f"decay{dec}"),
-            ("wheelbase_damping", "ζ(L′)"),
-            ("wheelbase_decay", "decay(L′)"),
-            ("discrete_stability", "|z|<1"),
-            ("discrete_damping", "ζ(z)"),
-            ("discrete_decay", "decay(z)"),
-            ("phase_margin", "PM[deg]"),
-            ("crossover", "ωc[rad/s]"),
-            ("delay_margin", "DM[s]"),
-            ("delay_margin_pose", f"DMpose>={th.delay:g}"),
-        ]
-        rows = {}
-        for res in self.results:
-            if res.where.startswith("entry"):
-                rows.setdefault(res.speed, {})[res.criterion] = res
-        head = f"{'v[m/s]':>8} " + " ".join(f"{h:>11}" for _, h in cols) + "  result"
-        out = [head, "-" * len(head)]
-        for speed, row in rows.items():
-            cells, ok = [], True
-            for key, _ in cols:
-                res = row.get(key)
-                if res is None:
-                    cells.append(f"{'-':>11}")
-                    continue
-                bad = res.gated and not res.passed
-                ok &= not bad
-                cells.append(f"{_fmt(res.value) + ('*' if bad else ''):>11}")
-            out.append(f"{speed:>8.3g} " + " ".join(cells) + f"  {'pass' if ok else 'FAIL'}")
-        return out
-
-    def _schedule_table(self):
-        head = (
-            f"{'schedule':<9} {'criterion':<20} {'worst':>12} {'at v[m/s]':>10} "
-            f"{'threshold':>10}  result"
-        )
-        out = [head, "-" * len(head)]
-        for res in self.results:
-            if not res.where.startswith("schedule"):
-                continue
-            val = _fmt(res.value) + ("" if res.unit in ("-", "") else f" {res.unit}")
-            at = "-" if res.speed is None or math.isnan(res.speed) else f"{res.speed:.4g}"
-            out.append(
-                f"{res.where.split()[1]:<9} {res.criterion:<20} {val:>12} {at:>10} "
-                f"{res.threshold:>10}  {'pass' if res.passed else 'FAIL'}"
-            )
-        return out
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, complex):
-        return {"re": _jsonable(obj.real), "im": _jsonable(obj.imag)}
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-        if isinstance(obj, complex):
-            return _jsonable(obj)
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return obj
-
-
-def _fmt(x):
-    if x is None:
-        return "-"
-    x = float(x)
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if 0.9999 < x < 1.0:
-        return f"1-{1.0 - x:.1e}"
-    return f"{x:.4g}"
 
 
 def _where(v):
@@ -350,8 +90,6 @@ def _routh_reason(law, tau, v, a, b, c, p, lo, hi):
 
 def _label_poles(poles, law, v, lp, tau):
     """Closed-loop poles as dicts, the simple law's zero dynamics and the servo pole labelled."""
-    import numpy as np
-
     poles = np.asarray(poles, dtype=complex)
     labels = [""] * poles.size
     if tau > 0:
@@ -366,20 +104,6 @@ def _label_poles(poles, law, v, lp, tau):
         {"re": float(z.real), "im": float(z.imag), "kind": lab}
         for z, lab in zip(poles, labels, strict=True)
     ]
-
-
-def _row(where, criterion, value, threshold, unit, passed, speed, reason=None, **detail):
-    return CriterionResult(
-        where=where,
-        criterion=criterion,
-        value=float(value),
-        threshold=threshold,
-        unit=unit,
-        passed=bool(passed),
-        speed=None if speed is None else float(speed),
-        reason=None if passed else reason,
-        detail=detail,
-    )
 
 
 @dataclass(frozen=True)
@@ -407,26 +131,37 @@ class _Setup:
         tol = self.th.wheelbase_tolerance
         return self.lp0 * (1 - tol), self.lp0 * (1 + tol)
 
-    @property
-    def zeta_thr(self):
-        return f">= {self.th.min_damping:g}"
-
-    @property
-    def decay_thr(self):
-        return f">= {self.th.min_decay:g}" if self.th.min_decay > 0 else "> 0"
-
     def decay_ok(self, d):
         return (d > 0) & (d >= self.th.min_decay)
+
+    def row(self, name, where, value, passed, speed, reason=None, **detail):
+        """One result row of the criterion ``name`` of :data:`~.criteria.CRITERIA`.
+
+        Requirement and unit come from the criterion; ``reason`` is kept for a failure only.
+        """
+        crit = criterion(name)
+        place = where.split()[0]
+        if place not in crit.places:
+            raise KeyError(f"criterion {name!r} is not evaluated per {place}")
+        return CriterionResult(
+            where=where,
+            criterion=name,
+            value=float(value),
+            threshold=crit.requirement(self.th),
+            unit=crit.unit_in(self.table.pole_domain),
+            passed=bool(passed),
+            speed=None if speed is None else float(speed),
+            reason=None if passed else reason,
+            detail=detail,
+        )
 
 
 def _entry_checks(s, speeds, A, B, C, margins):
     """Rows of the per-entry criteria, the entries' pole reports, and notes."""
-    import numpy as np
-    from tricycle_workbench.design import robustness as rb
 
     th, model, law, L, lp0, tau = s.th, s.model, s.table.law, s.wheelbase, s.lp0, s.tau
     period, unit = s.period, s.unit
-    zeta_thr, decay_thr, decay_ok = s.zeta_thr, s.decay_thr, s.decay_ok
+    decay_ok = s.decay_ok
     lo_l, hi_l = s.wheelbase_range
     results, entries, notes = [], [], []
     moving = speeds != 0.0
@@ -441,8 +176,6 @@ def _entry_checks(s, speeds, A, B, C, margins):
     if margins not in ("closed-form", "python-control"):
         raise input_error(None, "margins", margins, "'closed-form' or 'python-control'")
     if margins == "python-control" and iv.size:
-        from tricycle_workbench.design.margins import loop_margins_control
-
         pc = [loop_margins_control(pk, tau) for pk in model.coefficients(a, b, c, v)]
         for key in pc[0]:
             met[key] = np.array([row[key] for row in pc], dtype=float)
@@ -468,12 +201,10 @@ def _entry_checks(s, speeds, A, B, C, margins):
         stable = bool(met["stable"][k])
         gm = float(met["gm_low"][k])
         results.append(
-            _row(
-                w,
+            s.row(
                 "routh",
+                w,
                 gm,
-                "< 1",
-                "-",
                 stable,
                 vk,
                 _routh_reason(law, tau, vk, ak, bk, ck, p[k], lo, hi),
@@ -487,12 +218,10 @@ def _entry_checks(s, speeds, A, B, C, margins):
             head = min((vk - lo) / abs(vk), (hi - vk) / abs(vk))
         need = sorted((vk * (1 - tol), vk * (1 + tol)))
         results.append(
-            _row(
-                w,
+            s.row(
                 "speed_tolerance",
+                w,
                 head,
-                f"> {tol:g}",
-                "-",
                 head > tol,
                 vk,
                 f"{w}: fixed gains {_interval_words(lo, hi)}, not all of "
@@ -503,12 +232,10 @@ def _entry_checks(s, speeds, A, B, C, margins):
         zk, dk = float(met["zeta"][k]), float(met["decay"][k])
         poles = met["poles"][k]
         results.append(
-            _row(
-                w,
+            s.row(
                 "damping",
+                w,
                 zk,
-                zeta_thr,
-                "-",
                 zk >= th.min_damping,
                 vk,
                 f"{w}: damping ratio ζ = {zk:.3g} < {th.min_damping:g}",
@@ -519,12 +246,10 @@ def _entry_checks(s, speeds, A, B, C, margins):
         if law == "simple" and abs(slow + vk / lp0) <= 0.05 * abs(vk / lp0):
             why = f", limited by the zero-dynamics pole −v/L = {-vk / L:.3g} 1/s"
         results.append(
-            _row(
-                w,
+            s.row(
                 "decay",
+                w,
                 dk,
-                decay_thr,
-                unit,
                 bool(decay_ok(dk)) and stable,
                 vk,
                 f"{w}: decay rate {dk:.3g} {unit} < {th.min_decay:g} {unit}{why}",
@@ -533,12 +258,10 @@ def _entry_checks(s, speeds, A, B, C, margins):
         wz, wd = float(wb_zeta[k]), float(wb_decay[k])
         pct = f"±{100 * th.wheelbase_tolerance:g} %"
         results.append(
-            _row(
-                w,
+            s.row(
                 "wheelbase_damping",
+                w,
                 wz,
-                zeta_thr,
-                "-",
                 wz >= th.min_damping,
                 vk,
                 f"{w}: with plant wheelbase L′ = {wb_zeta_at[k]:.4g} m ({pct} of "
@@ -547,12 +270,10 @@ def _entry_checks(s, speeds, A, B, C, margins):
             )
         )
         results.append(
-            _row(
-                w,
+            s.row(
                 "wheelbase_decay",
+                w,
                 wd,
-                decay_thr,
-                unit,
                 bool(decay_ok(wd)),
                 vk,
                 f"{w}: with plant wheelbase L′ = {wb_decay_at[k]:.4g} m ({pct} of "
@@ -564,24 +285,20 @@ def _entry_checks(s, speeds, A, B, C, margins):
         rad = float(met["radius"][k])
         zd, dd = float(met["zeta_d"][k]), float(met["decay_d"][k])
         results.append(
-            _row(
-                w,
+            s.row(
                 "discrete_stability",
+                w,
                 rad,
-                "< 1",
-                "|z|",
                 rad < 1.0,
                 vk,
                 f"{w}: sampled at T = {period:g} s (ZOH) an eigenvalue has |z| = {rad:.4g} ≥ 1",
             )
         )
         results.append(
-            _row(
-                w,
+            s.row(
                 "discrete_damping",
+                w,
                 zd,
-                zeta_thr,
-                "-",
                 zd >= th.min_damping,
                 vk,
                 f"{w}: sampled at T = {period:g} s damping ratio of ln(z)/T is ζ = {zd:.3g} "
@@ -589,30 +306,26 @@ def _entry_checks(s, speeds, A, B, C, margins):
             )
         )
         results.append(
-            _row(
-                w,
+            s.row(
                 "discrete_decay",
+                w,
                 dd,
-                decay_thr,
-                unit,
                 bool(decay_ok(dd)) and rad < 1,
                 vk,
                 f"{w}: sampled at T = {period:g} s decay rate −ln|z|/T = {dd:.3g} {unit} "
                 f"< {th.min_decay:g} {unit}",
             )
         )
-        results.append(_row(w, "gain_reduction_margin", gm, None, "-", True, vk))
-        results.append(_row(w, "phase_margin", met["pm_deg"][k], None, "deg", True, vk))
-        results.append(_row(w, "crossover", met["wc"][k], None, "rad/s", True, vk))
-        results.append(_row(w, "delay_margin", met["delay_margin"][k], None, "s", True, vk))
+        results.append(s.row("gain_reduction_margin", w, gm, True, vk))
+        results.append(s.row("phase_margin", w, met["pm_deg"][k], True, vk))
+        results.append(s.row("crossover", w, met["wc"][k], True, vk))
+        results.append(s.row("delay_margin", w, met["delay_margin"][k], True, vk))
         dmp = float(met["delay_margin_pose"][k])
         results.append(
-            _row(
-                w,
+            s.row(
                 "delay_margin_pose",
+                w,
                 dmp,
-                f">= {th.delay:g}",
-                "s",
                 dmp >= th.delay,
                 vk,
                 f"{w}: with only the pose terms (ε, ξ) delayed the loop "
@@ -637,11 +350,9 @@ def _entry_checks(s, speeds, A, B, C, margins):
 
 def _schedule_checks(s, direction, pieces):
     """Rows of the along-the-schedule criteria for one direction's envelope pieces."""
-    import numpy as np
-    from tricycle_workbench.design import robustness as rb
 
     th, model, lp0, period, unit = s.th, s.model, s.lp0, s.period, s.unit
-    zeta_thr, decay_thr, decay_ok = s.zeta_thr, s.decay_thr, s.decay_ok
+    decay_ok = s.decay_ok
     lo_l, hi_l = s.wheelbase_range
     samples, domain = s.samples, s.table.pole_domain
     results = []
@@ -684,12 +395,10 @@ def _schedule_checks(s, direction, pieces):
         f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})" for lo, hi in bad
     )
     results.append(
-        _row(
-            w,
+        s.row(
             "routh",
+            w,
             gm_w,
-            "< 1",
-            "-",
             not bad,
             gm_at,
             f"{w} ({span}): scheduled gains {words}",
@@ -711,12 +420,10 @@ def _schedule_checks(s, direction, pieces):
         f"unstable for {lo:.4g} < v < {hi:.4g} m/s ({ctx(0.5 * (lo + hi))})" for lo, hi in wb_bad
     )
     results.append(
-        _row(
-            w,
+        s.row(
             "wheelbase_routh",
+            w,
             wb_gm,
-            "< 1",
-            "-",
             not wb_bad,
             wb_at,
             f"{w}: with plant wheelbase L′ = L(1 ± {th.wheelbase_tolerance:g}) the "
@@ -727,12 +434,10 @@ def _schedule_checks(s, direction, pieces):
     )
     z_w, z_at = search("zeta", which={"poles"})
     results.append(
-        _row(
-            w,
+        s.row(
             "damping",
+            w,
             z_w,
-            zeta_thr,
-            "-",
             z_w >= th.min_damping,
             z_at,
             f"{w}: scheduled gains at v = {z_at:.4g} m/s ({ctx(z_at)}) have damping ratio "
@@ -744,12 +449,10 @@ def _schedule_checks(s, direction, pieces):
     if dec_mask.any():
         d_w, d_at = search("decay", which={"poles"}, include=dec_mask)
         results.append(
-            _row(
-                w,
+            s.row(
                 "decay",
+                w,
                 d_w,
-                decay_thr,
-                unit,
                 bool(decay_ok(d_w)) and not bad,
                 d_at,
                 f"{w}: scheduled gains at v = {d_at:.4g} m/s ({ctx(d_at)}) have decay "
@@ -771,12 +474,10 @@ def _schedule_checks(s, direction, pieces):
             r_ok, r_at = False, z_at
             r_why = f"an eigenvalue outside the unit circle (−ln|z|/(T|v|) = {z_d:.3g} 1/m)"
     results.append(
-        _row(
-            w,
+        s.row(
             "discrete_stability",
+            w,
             r_w,
-            "< 1",
-            "|z|",
             r_ok,
             r_at,
             f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {r_at:.4g} m/s "
@@ -785,12 +486,10 @@ def _schedule_checks(s, direction, pieces):
     )
     zd_w, zd_at = search("zeta_d", which={"discrete"})
     results.append(
-        _row(
-            w,
+        s.row(
             "discrete_damping",
+            w,
             zd_w,
-            zeta_thr,
-            "-",
             zd_w >= th.min_damping,
             zd_at,
             f"{w}: sampled at T = {period:g} s, the scheduled gains at v = {zd_at:.4g} m/s "
@@ -800,12 +499,10 @@ def _schedule_checks(s, direction, pieces):
     if dec_mask.any():
         dd_w, dd_at = search("decay_d", which={"discrete"}, include=dec_mask)
         results.append(
-            _row(
-                w,
+            s.row(
                 "discrete_decay",
+                w,
                 dd_w,
-                decay_thr,
-                unit,
                 bool(decay_ok(dd_w)) and r_w < 1.0,
                 dd_at,
                 f"{w}: sampled at T = {period:g} s, the scheduled gains at v = "
@@ -815,12 +512,10 @@ def _schedule_checks(s, direction, pieces):
         )
     dm_w, dm_at = search("delay_margin_pose", which={"margins"})
     results.append(
-        _row(
-            w,
+        s.row(
             "delay_margin_pose",
+            w,
             dm_w,
-            f">= {th.delay:g}",
-            "s",
             dm_w >= th.delay,
             dm_at,
             f"{w}: scheduled gains at v = {dm_at:.4g} m/s ({ctx(dm_at)}) "
@@ -888,11 +583,6 @@ def check_table(
             report = check_table(load_gain_table("gains.json"), thresholds=Thresholds(delay=0.05))
             assert report.passed, report.to_text(verbose=False)
     """
-    import numpy as np
-    from tricycle_workbench.design import robustness as rb
-    from tricycle_workbench.design.gains import require_matching_wheelbase
-    from tricycle_workbench.plant.robot import default_robot
-
     th = Thresholds() if thresholds is None else thresholds
     src = "<table>" if source is None else str(source)
     if robot is None:
@@ -967,9 +657,6 @@ def check_file(
     TricycleInputError
         Unreadable or malformed file, or a wheelbase that differs from the robot's.
     """
-    from tricycle_workbench.design.gains import load_gain_table
-    from tricycle_workbench.plant.robot import load_robot
-
     table = load_gain_table(path)
     robot = None if robot_path is None else load_robot(robot_path)
     return check_table(
@@ -980,72 +667,3 @@ def check_file(
         allow_wheelbase_mismatch=allow_wheelbase_mismatch,
         margins=margins,
     )
-
-
-def _toml():
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
-    return tomllib
-
-
-def load_config(path=None, *, required=False):
-    """Threshold overrides from a TOML file's ``[tool.tricycle.check]`` table.
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        TOML file; ``None`` = ``./pyproject.toml`` if it exists. A file given with
-        ``--config`` may hold the keys in ``[tool.tricycle.check]`` or at its top level.
-    required : bool
-        The file must exist (``--config``).
-
-    Returns
-    -------
-    dict
-        Field name of :class:`Thresholds` → value, for the keys present (``min-damping``,
-        ``min-decay``, ``speed-tolerance``, ``wheelbase-tolerance``, ``delay``; underscores
-        accepted too).
-
-    Raises
-    ------
-    TricycleInputError
-        Unreadable or invalid TOML, unknown key, or a non-numeric value.
-    """
-    from tricycle_workbench.core.fileio import require_number
-
-    explicit = path is not None
-    path = Path("pyproject.toml") if path is None else Path(path)
-    src = str(path)
-    if not path.exists():
-        if required or explicit:
-            raise TricycleInputError(f"{src}: file not found", source=src)
-        return {}
-    try:
-        data = _toml().loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TricycleInputError(f"{src}: cannot read: {exc}", source=src) from None
-    except ValueError as exc:  # tomllib.TOMLDecodeError
-        raise TricycleInputError(f"{src}: invalid TOML: {exc}", source=src) from None
-    section = data.get("tool", {}).get("tricycle", {}).get("check")
-    where = "tool.tricycle.check"
-    if section is None:
-        if not explicit or "tool" in data:
-            return {}
-        section, where = data, ""
-    if not isinstance(section, dict):
-        raise input_error(src, where, section, "a TOML table")
-    out = {}
-    for key, value in section.items():
-        name = _CONFIG_KEYS.get(key) or (key if key in _CONFIG_KEYS.values() else None)
-        full = f"{where}.{key}" if where else key
-        if name is None:
-            raise TricycleInputError(
-                f"{src}: unknown key '{full}' (expected one of {', '.join(_CONFIG_KEYS)}; a typo?)",
-                source=src,
-                field=full,
-                value=key,
-            )
-        out[name] = require_number(value, src, full)
-    return out

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
+from scipy.optimize import brentq
 from tricycle_workbench.plant import kinematics
 
 from tricycle_workbench.core.errors import input_error
@@ -608,7 +609,6 @@ def simple_law_arc_equilibrium(kappa, a, v, wheelbase):
     tuple of float
         ``(ε_C [m], γ [rad])``.
     """
-    from scipy.optimize import brentq
 
     def eps_of(g):
         return v / (a * wheelbase) * (np.sin(g) - g)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
-from tricycle_workbench.design.placement import DOMAINS, closed_loop_poles, place, validate_poles
+from tricycle_workbench.design.placement import DOMAINS, place, poles_of_gains, validate_poles
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import check_fields, load_json, require_number
@@ -304,7 +304,7 @@ def tune(
     if dup.size:
         raise input_error(source, "speeds", float(v[dup[0]]), "distinct speeds (duplicate)")
     a, b, c = place(variant, p, v, wheelbase, domain, source=source)
-    cl = closed_loop_poles(variant, a, b, c, v, wheelbase)
+    cl = poles_of_gains(variant, a, b, c, v, wheelbase)
     spec = dict(design or {})
     spec["unit"] = POLE_UNITS[domain]
     spec["poles"] = [{"re": float(x.real), "im": float(x.imag)} for x in p]

@@ -8,6 +8,9 @@ objects with named signals, so that ``control.step_response``, ``control.pzmap``
   outputs the states (and optionally ``eps_C``, ``xi_r``);
 - :func:`closed_loop_ss`: the closed loop of a law variant, with an additive steering-rate
   disturbance ``gamma_dot_dist`` as input (u = −K x + d);
+- :func:`lane_change_ss`: the same closed loop with the reference line's lateral shift
+  ``lane_offset`` as input and the guide point's offset ``eps_G`` as output (the initial-offset
+  and lane-change responses of :mod:`tricycle_workbench.design.plots`);
 - :func:`law_ss`: the linearised law as a static gain ``x → gamma_dot``.
 
 Units: metres, radians, seconds; ``v`` [m/s], wheelbases [m].
@@ -15,11 +18,11 @@ Units: metres, radians, seconds; ``v`` [m/s], wheelbases [m].
 
 import control
 import numpy as np
-from tricycle_workbench.design.derivation import feedback_row, plant_matrices
+from tricycle_workbench.design.derivation import feedback_row, guide_point_of, plant_matrices
 
 from tricycle_workbench.core.errors import input_error
 
-__all__ = ["INPUT", "STATES", "closed_loop_ss", "law_ss", "plant_ss"]
+__all__ = ["INPUT", "STATES", "closed_loop_ss", "lane_change_ss", "law_ss", "plant_ss"]
 
 STATES = ("eps_O", "xi", "gamma")
 INPUT = "gamma_dot"
@@ -96,6 +99,19 @@ def law_ss(variant, a, b, c, v, wheelbase, *, name="law"):
     return control.ss([], [], [], -K.reshape(1, 3), inputs=list(STATES), outputs=[INPUT], name=name)
 
 
+def _loop(variant, a, b, c, v, wheelbase, wheelbase_plant):
+    """Checked v and L, the plant (A_p, B_p) at wheelbase L′ and the law's row K at L."""
+    v = _scalar(v, "v")
+    wheelbase = _scalar(wheelbase, "wheelbase", positive=True)
+    lp = (
+        wheelbase
+        if wheelbase_plant is None
+        else _scalar(wheelbase_plant, "wheelbase_plant", positive=True)
+    )
+    A, B = plant_matrices(v, lp)
+    return v, wheelbase, A, B, feedback_row(variant, a, b, c, v, wheelbase)
+
+
 def closed_loop_ss(
     variant, a, b, c, v, wheelbase, *, wheelbase_plant=None, extra_outputs=False, name=None
 ):
@@ -123,15 +139,7 @@ def closed_loop_ss(
     control.StateSpace
         States ``eps_O, xi, gamma``; input ``gamma_dot_dist`` [rad/s]; outputs the states.
     """
-    v = _scalar(v, "v")
-    wheelbase = _scalar(wheelbase, "wheelbase", positive=True)
-    lp = (
-        wheelbase
-        if wheelbase_plant is None
-        else _scalar(wheelbase_plant, "wheelbase_plant", positive=True)
-    )
-    A, B = plant_matrices(v, lp)
-    K = feedback_row(variant, a, b, c, v, wheelbase)
+    v, wheelbase, A, B, K = _loop(variant, a, b, c, v, wheelbase, wheelbase_plant)
     C, outs = _outputs(wheelbase, extra_outputs)
     return control.ss(
         A - B @ K.reshape(1, 3),
@@ -142,4 +150,52 @@ def closed_loop_ss(
         inputs=["gamma_dot_dist"],
         outputs=outs,
         name=name or f"closed_loop_{variant}",
+    )
+
+
+def lane_change_ss(variant, a, b, c, v, wheelbase, *, wheelbase_plant=None, name=None):
+    """Closed loop of a law variant driven by a shift of the reference line (a lane change).
+
+    The state is (ε_O, ξ, γ) (SPEC §3), the plant :func:`design.derivation.plant_matrices`
+    (wheelbase L′) and the law the row :func:`design.derivation.feedback_row` (wheelbase L),
+    so ẋ = (A_p − B_p K) x + B_p k_ε r: the input r [m] shifts the reference line to the left
+    (every law sees ε_G − r). The outputs are ε_G = ε_O + ℓ ξ (ℓ = L for the guide point C,
+    0 for O), ξ and γ. (:func:`closed_loop_ss` is the same loop driven by a steering-rate
+    disturbance.)
+
+    Parameters
+    ----------
+    variant : str
+        Law variant ``"11"`` … ``"22"``.
+    a, b : float
+        Gains.
+    c : float or None
+        Third gain (``None`` for the simple law).
+    v : float
+        Speed of C [m/s].
+    wheelbase : float
+        The controller's wheelbase L [m].
+    wheelbase_plant : float, optional
+        The vehicle's true wheelbase L′ [m] (default L).
+    name : str, optional
+        Default ``"lane_change_<variant>"``.
+
+    Returns
+    -------
+    control.StateSpace
+        States ``eps_O, xi, gamma``; input ``lane_offset`` [m]; outputs ``eps_G`` [m],
+        ``xi``, ``gamma`` [rad].
+    """
+    v, wheelbase, A_p, B_p, K = _loop(variant, a, b, c, v, wheelbase, wheelbase_plant)
+    ell = wheelbase if guide_point_of(variant) == "C" else 0.0
+    C = np.array([[1.0, ell, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    return control.ss(
+        A_p - B_p @ K[None, :],
+        B_p * K[0],
+        C,
+        np.zeros((3, 1)),
+        states=list(STATES),
+        inputs=["lane_offset"],
+        outputs=["eps_G", "xi", "gamma"],
+        name=name or f"lane_change_{variant}",
     )

@@ -5,8 +5,12 @@ characteristic coefficients of the error dynamics, ``p = (1, p2, p1, p0)`` (the 
 s³ + p2 s² + p1 s + p0 of :mod:`design.derivation`, e.g. (1, c, b v/L′, a v²/L′) for the
 general law), and a first-order steering-servo lag τ:
 
-- Routh–Hurwitz (closed form for the cubic and for the quartic τ s⁴ + s³ + p2 s² + p1 s + p0);
-- closed-loop poles, minimum damping ratio and minimum decay rate (1/s, or 1/m with s = |v| μ);
+- Routh–Hurwitz, numerically (:func:`hurwitz_values`, :func:`is_stable`: closed form for the
+  cubic and for the quartic τ s⁴ + s³ + p2 s² + p1 s + p0; the symbolic conditions of any
+  polynomial are :func:`tricycle_workbench.design.routh.hurwitz_conditions`);
+- the closed-loop poles of the coefficients (:func:`closed_loop_poles`; τ = 0 is the ideal
+  loop), and THE minimum damping ratio and minimum decay rate of a pole set
+  (:func:`damping_and_decay`, 1/s, or 1/m with s = |v| μ);
 - the exactly (zero-order-hold) discretised loop at a control period T: eigenvalues, and the
   damping and decay seen through s = ln(z) / T;
 - the loop broken at the steering-rate input, K(s)G(s) = (p2 s² + p1 s + p0) / (s³ (τ s + 1))
@@ -29,6 +33,7 @@ the γ-feedback only to p2. The test suite checks this against
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg import expm
 
 __all__ = [
     "canonical_closed_loop",
@@ -37,7 +42,7 @@ __all__ = [
     "discrete_damping_and_decay",
     "discrete_poles",
     "gain_reduction_margin",
-    "hurwitz_conditions",
+    "hurwitz_values",
     "intervals_of",
     "is_stable",
     "loop_margins",
@@ -100,8 +105,11 @@ def _char_poly(p, steer_lag):
     return np.concatenate([tau, p], axis=-1)
 
 
-def hurwitz_conditions(p, steer_lag=0.0):
-    """The Routh–Hurwitz quantities that must all be positive for stability.
+def hurwitz_values(p, steer_lag=0.0):
+    """The numeric Routh–Hurwitz quantities of the lagged loop, all positive iff stable.
+
+    (The symbolic conditions of any polynomial, as relations, are
+    :func:`tricycle_workbench.design.routh.hurwitz_conditions`.)
 
     Parameters
     ----------
@@ -124,8 +132,8 @@ def hurwitz_conditions(p, steer_lag=0.0):
 
 
 def is_stable(p, steer_lag=0.0):
-    """True where every Hurwitz condition of :func:`hurwitz_conditions` is strictly positive."""
-    return np.all(hurwitz_conditions(p, steer_lag) > 0.0, axis=-1)
+    """True where every Hurwitz quantity of :func:`hurwitz_values` is strictly positive."""
+    return np.all(hurwitz_values(p, steer_lag) > 0.0, axis=-1)
 
 
 def gain_reduction_margin(p, steer_lag=0.0):
@@ -149,7 +157,21 @@ def gain_reduction_margin(p, steer_lag=0.0):
 
 
 def closed_loop_poles(p, steer_lag=0.0):
-    """Closed-loop poles [1/s], shape (..., 3) or (..., 4) with the servo lag."""
+    """Closed-loop poles of the characteristic coefficients (companion-matrix eigenvalues).
+
+    Parameters
+    ----------
+    p : array_like, shape (..., 4)
+        Monic closed-loop cubic (1, p2, p1, p0).
+    steer_lag : float
+        Servo time constant τ [s]; 0 is the ideal loop (the cubic's roots).
+
+    Returns
+    -------
+    ndarray, complex, shape (..., 3) or (..., 4) with the servo lag
+        Poles [1/s], unsorted. (The poles of a law variant's gains, closed form and sorted, as
+        recorded in a gain table, are :func:`tricycle_workbench.design.placement.poles_of_gains`.)
+    """
     return _roots(_char_poly(p, steer_lag))
 
 
@@ -166,7 +188,8 @@ def damping_and_decay(poles, speed=None):
     Returns
     -------
     zeta : ndarray
-        min over poles of −Re(s)/|s| (1 for real poles, ≤ 0 for unstable or zero poles).
+        min over poles of −Re(s)/|s| (1 for real stable poles, ≤ 0 for unstable poles; a pole
+        at s = 0 counts as ζ = 0).
     decay : ndarray
         min over poles of −Re(s) [1/s], or that divided by |v| [1/m].
     """
@@ -213,8 +236,6 @@ def _zoh_cached(steer_lag, period):
 
 
 def _zoh(A, B, period):
-    from scipy.linalg import expm
-
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n], M[:n, n:] = A, B
@@ -404,6 +425,8 @@ def loop_margins_control(p, steer_lag=0.0):
         ``delay_margin_pose`` (delay margins = min over all returned crossovers of
         PM[rad] / ω_c, with PM taken in [0, 360) degrees).
     """
+    # deferred: python-control takes about 1 s to import and only this reference engine
+    # (``tricycle check --margins python-control``, the tests) needs it
     import control as ct
 
     p = _p(p)
@@ -495,13 +518,13 @@ def stable_subintervals_batch(p_polys, steer_lag=0.0, lo=-np.inf, hi=np.inf):
     edges = np.concatenate([np.full((m, 1), lo), cuts, np.full((m, 1), hi)], axis=1)
     edges = np.where(np.isinf(edges) & (edges > 0), hi, edges)
     x0, x1 = edges[:, :-1], edges[:, 1:]
-    span = 1.0 + np.nanmax(np.where(np.isfinite(edges), np.abs(edges), np.nan), axis=1)
-    span = np.where(np.isfinite(span), span, 1.0)[:, None]
-    mid = np.where(
-        np.isfinite(x0) & np.isfinite(x1),
-        0.5 * (x0 + x1),
-        np.where(np.isfinite(x0), x0 + span, np.where(np.isfinite(x1), x1 - span, 0.0)),
-    )
+    span = 1.0 + np.max(np.where(np.isfinite(edges), np.abs(edges), 0.0), axis=1)[:, None]
+    with np.errstate(invalid="ignore"):  # −inf + inf where a row has no cut: not selected
+        mid = np.where(
+            np.isfinite(x0) & np.isfinite(x1),
+            0.5 * (x0 + x1),
+            np.where(np.isfinite(x0), x0 + span, np.where(np.isfinite(x1), x1 - span, 0.0)),
+        )
     ok = x1 > x0
     for q in conds:
         ok &= _polyval(q[:, None, :], mid) > 0

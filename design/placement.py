@@ -12,9 +12,12 @@ the solution is lambdified and evaluated over whole speed arrays at once.
 - Time domain: poles in 1/s. Distance domain: poles μ in 1/m, s = |v| μ, substituted
   symbolically before solving, so v = 0 is a regular point (all gains vanish there).
 
-Also: descriptive specifications (ζ, ω_n, real-pole ratio, 2 % settling time or distance),
-closed-loop poles of given gains, damping and decay, and the open speed interval on which a
-fixed gain set satisfies Routh–Hurwitz ((18) for v > 0, (19) for v < 0).
+Also: descriptive specifications (ζ, ω_n, real-pole ratio, 2 % settling time or distance) and
+the inverse of :func:`place` for the ideal loop, :func:`poles_of_gains` (closed-form roots in a
+canonical order, the poles a gain table records). Damping and decay of a pole set are
+:func:`tricycle_workbench.design.margins.damping_and_decay`; the stable speed interval of fixed
+gains (Routh–Hurwitz (18)/(19), with or without servo lag) is
+:func:`tricycle_workbench.design.robustness.fixed_gain_interval`.
 """
 
 import math
@@ -29,13 +32,12 @@ from tricycle_workbench.core.errors import input_error
 __all__ = [
     "DOMAINS",
     "characteristic_coefficients",
-    "closed_loop_poles",
-    "damping_and_decay",
     "desired_coefficients",
     "pair_zeta_wn",
     "place",
+    "placement_formulas",
     "poles_from_spec",
-    "stable_speed_interval",
+    "poles_of_gains",
     "validate_poles",
 ]
 
@@ -208,29 +210,6 @@ def pair_zeta_wn(poles):
     wn = np.take_along_axis(mag, idx[..., None], axis=-1)[..., 0]
     none = ~np.any(cplx, axis=-1)
     return np.where(none, np.nan, zeta), np.where(none, np.nan, wn)
-
-
-def damping_and_decay(poles):
-    """Minimum damping ratio and minimum decay rate of pole sets.
-
-    Parameters
-    ----------
-    poles : array_like of complex, shape (..., k)
-
-    Returns
-    -------
-    zeta_min : ndarray, shape (...)
-        min over poles of −Re p / |p| (real stable poles count as 1; poles at 0 are ignored,
-        NaN if all are 0).
-    decay_min : ndarray, shape (...)
-        min over poles of −Re p (negative when unstable) [same unit as the poles].
-    """
-    p = np.asarray(poles, dtype=complex)
-    mag = np.abs(p)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        z = np.where(mag > 0, -p.real / np.where(mag > 0, mag, 1.0), np.nan)
-    zeta = np.fmin.reduce(z, axis=-1)
-    return zeta, np.min(-p.real, axis=-1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -454,12 +433,16 @@ def _quadratic_roots(q1, q0):
     return np.where((disc >= 0)[..., None], real, cplx)
 
 
-def closed_loop_poles(variant, a, b, c, v, wheelbase):
-    """Closed-loop poles of given gains [1/s], vectorised.
+def poles_of_gains(variant, a, b, c, v, wheelbase):
+    """Closed-loop poles of a law variant's gains in the ideal loop [1/s], vectorised.
 
-    For the simple law the poles are those of the two factors (s² + b s + a v) and (s + v/L)
-    (the factorisation is :func:`design.derivation.derive`'s result, checked by the tests),
-    otherwise the eigenvalues of the cubic's companion matrix.
+    The inverse of :func:`place`, and the poles a gain table records: no servo lag, plant
+    wheelbase = controller wheelbase, closed-form roots in a canonical order. For the simple
+    law the poles are those of the two factors (s² + b s + a v) and (s + v/L) (the
+    factorisation is :func:`design.derivation.derive`'s result, checked by the tests),
+    otherwise the closed-form roots of the cubic (Cardano, Newton-polished). The poles of any
+    characteristic coefficients, with the servo lag, are
+    :func:`tricycle_workbench.design.margins.closed_loop_poles`.
 
     Returns
     -------
@@ -476,41 +459,3 @@ def closed_loop_poles(variant, a, b, c, v, wheelbase):
         return _canonical(out)
     coeffs = characteristic_coefficients(variant, a, b, c, v, wheelbase)
     return _cubic_roots(coeffs)
-
-
-def stable_speed_interval(variant, a, b, c, wheelbase):
-    """Open speed interval on which fixed gains satisfy Routh–Hurwitz, vectorised.
-
-    General law, from (18)/(19) (i.e. :func:`design.routh.hurwitz_conditions` of the derived
-    cubic): with a > 0, c > 0, b > 0 the set is 0 < v < b c / a; with b < 0 it is
-    b c / a < v < 0. The simple law: a > 0, b > 0 gives 0 < v < ∞ (for v < 0 the zero
-    dynamics −v/L is unstable). Otherwise the set is empty, returned as (0, 0).
-
-    Parameters
-    ----------
-    variant : str
-    a, b, c : float or array_like
-        Fixed gains (``c`` ignored for the simple law).
-    wheelbase : float
-        L [m] (the interval does not depend on it for these laws).
-
-    Returns
-    -------
-    v_lo, v_hi : ndarray
-        Bounds [m/s] (±inf when unbounded; lo = hi = 0 for an empty set).
-    """
-    variant = str(variant)
-    _check_wheelbase(wheelbase)
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if law_of(variant) == "simple":
-        ok = (a > 0) & (b > 0)
-        return np.where(ok, 0.0, 0.0), np.where(ok, np.inf, 0.0)
-    c = np.asarray(c, dtype=float)
-    base = (a > 0) & (c > 0)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        edge = b * c / np.where(a > 0, a, 1.0)
-    fwd = base & (b > 0)
-    rev = base & (b < 0)
-    lo = np.where(fwd, 0.0, np.where(rev, edge, 0.0))
-    hi = np.where(fwd, edge, np.where(rev, 0.0, 0.0))
-    return lo, hi

@@ -9,18 +9,26 @@ time-domain versus distance-domain designs side by side, and the gains of a
 
 Every ``fig_*`` function returns a :class:`matplotlib.figure.Figure` built with the
 object-oriented API (no pyplot state, no ``show``). The numbers come from
-:mod:`design.placement`, :mod:`design.derivation` and python-control; nothing is re-derived
-here. :func:`closed_loop_system` and :func:`responses` are the computations behind the
-response figures, public so that notebooks and tests can use the same numbers.
+:mod:`design.placement` (gains, their poles), :mod:`design.linear` (the python-control closed
+loop, :func:`~tricycle_workbench.design.linear.lane_change_ss`), :mod:`design.robustness` (the
+fixed gains' stable speed interval, the check's loop model) and python-control; nothing is
+re-derived here. :func:`responses` is the computation behind the response figures, public so
+that notebooks and tests can use the same numbers.
 """
 
+import control
 import numpy as np
+from matplotlib import colors
+from matplotlib.figure import Figure
 from tricycle_workbench.design import derivation, placement
+from tricycle_workbench.design.linear import lane_change_ss
+from tricycle_workbench.design.robustness import LoopModel, fixed_gain_interval
+from tricycle_workbench.design.thresholds import Thresholds
+from tricycle_workbench.plant.robot import default_robot
 
 from tricycle_workbench.core.errors import input_error
 
 __all__ = [
-    "closed_loop_system",
     "fig_gain_table",
     "fig_placement",
     "fig_pole_map",
@@ -36,8 +44,6 @@ _STATE_LABELS = ("ε_G [m]", "ξ [rad]", "γ [rad]")
 
 
 def _figure(w=8.0, h=4.5):
-    from matplotlib.figure import Figure
-
     return Figure(figsize=(w, h), dpi=100, layout="constrained")
 
 
@@ -47,53 +53,8 @@ def _distance_axis(ax, speed):
     return ax.secondary_xaxis("top", functions=(lambda t: t * k, lambda d: d / k))
 
 
-def _guide_offset(variant, wheelbase):
-    return float(wheelbase) if derivation.guide_point_of(variant) == "C" else 0.0
-
-
-def closed_loop_system(variant, a, b, c, v, wheelbase, wheelbase_plant=None):
-    """Linearised closed loop of one law at one speed, as a python-control state space.
-
-    The state is (ε_O, ξ, γ) (SPEC §3), the plant is :func:`design.derivation.plant_matrices`
-    (wheelbase L′) and the law the row :func:`design.derivation.feedback_row` (wheelbase L),
-    so ẋ = (A_p − B_p K) x + B_p k_ε r. The input r [m] shifts the reference line to the
-    left (a lane change: every law sees ε_G − r), the outputs are ε_G = ε_O + ℓ ξ (ℓ = L for
-    C, 0 for O), ξ and γ.
-
-    Parameters
-    ----------
-    variant : str
-        Law variant ``"11"`` … ``"22"``.
-    a, b : float
-        Gains.
-    c : float or None
-        Third gain (``None`` for the simple law).
-    v : float
-        Speed of C [m/s].
-    wheelbase : float
-        The controller's wheelbase L [m].
-    wheelbase_plant : float, optional
-        The vehicle's true wheelbase L′ [m] (default L).
-
-    Returns
-    -------
-    control.StateSpace
-        One input (r), three outputs (ε_G, ξ, γ).
-    """
-    import control
-
-    lp = wheelbase if wheelbase_plant is None else wheelbase_plant
-    A_p, B_p = derivation.plant_matrices(float(v), float(lp))
-    K = derivation.feedback_row(variant, a, b, c, float(v), float(wheelbase))
-    ell = _guide_offset(variant, wheelbase)
-    A = A_p - B_p @ K[None, :]
-    B = B_p * K[0]
-    C = np.array([[1.0, ell, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    return control.ss(A, B, C, np.zeros((3, 1)))
-
-
 def _horizon(variant, a, b, c, v, wheelbase):
-    poles = placement.closed_loop_poles(variant, a, b, c, v, wheelbase)
+    poles = placement.poles_of_gains(variant, a, b, c, v, wheelbase)
     decay = float(np.min(-poles.real))
     if not np.isfinite(decay) or decay <= 0.05:
         return 60.0
@@ -106,7 +67,8 @@ def responses(variant, a, b, c, v, wheelbase, *, offset=0.11, horizon=None, n=40
     Parameters
     ----------
     variant, a, b, c, v, wheelbase
-        As :func:`closed_loop_system` (``wheelbase_plant`` may be passed by keyword).
+        As :func:`tricycle_workbench.design.linear.lane_change_ss` (``wheelbase_plant`` may be
+        passed by keyword).
     offset : float
         Initial lateral offset of the guide point, and size of the lane change [m].
     horizon : float, optional
@@ -121,9 +83,7 @@ def responses(variant, a, b, c, v, wheelbase, *, offset=0.11, horizon=None, n=40
         ξ [rad], γ [rad] after an initial offset ε_G(0) = ``offset`` (ξ = γ = 0), and after a
         step of the reference line by ``offset`` from rest on the old line.
     """
-    import control
-
-    sys = closed_loop_system(variant, a, b, c, v, wheelbase, **kw)
+    sys = lane_change_ss(variant, a, b, c, v, wheelbase, **kw)
     if horizon is None:
         horizon = _horizon(variant, a, b, c, v, wheelbase)
     t = np.linspace(0.0, float(horizon), int(n))
@@ -313,19 +273,23 @@ def fig_stable_speed_interval(variant, a, b, c, wheelbase, speeds, *, design_spe
     speeds : array_like
         Speeds to scan [m/s].
     design_speed : float, optional
-        The speed the gains were placed at (marked).
+        The speed the gains were placed at (marked; the shaded interval is the one around it,
+        by default the one around the scanned speed with the most stable slowest pole).
     ax : matplotlib Axes, optional
 
     Returns
     -------
     matplotlib.figure.Figure
         max Re(s) of the closed loop versus v; the interval of
-        :func:`tricycle_workbench.design.placement.stable_speed_interval` shaded.
+        :func:`tricycle_workbench.design.robustness.fixed_gain_interval` (ideal loop: no servo
+        lag, plant wheelbase L) shaded.
     """
     v = np.asarray(speeds, dtype=float)
     v = v[v != 0.0]
-    poles = placement.closed_loop_poles(variant, a, b, c, v, wheelbase)
-    lo, hi = (float(x) for x in placement.stable_speed_interval(variant, a, b, c, wheelbase))
+    poles = placement.poles_of_gains(variant, a, b, c, v, wheelbase)
+    slowest = np.max(poles.real, axis=-1)
+    ref = float(v[np.argmin(slowest)]) if design_speed is None else float(design_speed)
+    lo, hi = fixed_gain_interval(LoopModel(str(variant), float(wheelbase)), a, b, c, ref)
     if ax is None:
         fig = _figure(6.0, 3.6)
         ax = fig.add_subplot()
@@ -333,7 +297,7 @@ def fig_stable_speed_interval(variant, a, b, c, wheelbase, speeds, *, design_spe
         fig = ax.figure
     for sign in (v > 0, v < 0):
         if np.any(sign):
-            ax.plot(v[sign], np.max(poles.real, axis=-1)[sign], color="C0")
+            ax.plot(v[sign], slowest[sign], color="C0")
     ax.axhline(0.0, color="k", lw=0.8)
     vmin, vmax = float(v.min()), float(v.max())
     if hi > lo:
@@ -377,16 +341,14 @@ def fig_root_locus_speed(variant, poles, speeds, wheelbase, *, domain="time", de
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib import colors
-
     v = np.asarray(speeds, dtype=float)
     v = v[v != 0.0] if domain == "time" else v
     if design_speed is None:
         design_speed = float(np.median(v[v != 0.0]))
     a, b, c = placement.place(variant, poles, v, wheelbase, domain)
-    sched = placement.closed_loop_poles(variant, a, b, c, v, wheelbase)
+    sched = placement.poles_of_gains(variant, a, b, c, v, wheelbase)
     a0, b0, c0 = placement.place(variant, poles, design_speed, wheelbase, domain)
-    fixed = placement.closed_loop_poles(variant, a0, b0, c0, v, wheelbase)
+    fixed = placement.poles_of_gains(variant, a0, b0, c0, v, wheelbase)
     fig = _figure(10.0, 4.2)
     axes = fig.subplots(1, 2)
     norm = colors.Normalize(float(v.min()), float(v.max()))
@@ -506,7 +468,7 @@ def fig_placement(
     a, b, c = placement.place(variant, poles, speed, wheelbase, domain)
     a, b = float(a), float(b)
     c = None if c is None else float(c)
-    achieved = placement.closed_loop_poles(variant, a, b, c, speed, wheelbase)
+    achieved = placement.poles_of_gains(variant, a, b, c, speed, wheelbase)
     requested = np.asarray(
         placement.validate_poles(derivation.law_of(variant), poles), dtype=complex
     )
@@ -605,16 +567,16 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
     The scheduled gains (SPEC §10 rule) are evaluated on a fine speed grid with the robot's
     steering-servo lag in the loop (:class:`design.robustness.LoopModel`, the check's own
     loop model); the table's entries are marked, the gate's thresholds drawn, and the worst
-    points of the failed schedule criteria of a :class:`design.check.CheckReport` marked.
+    points of the failed schedule criteria of a :class:`design.check_report.CheckReport` marked.
 
     Parameters
     ----------
     table : tricycle_workbench.design.gains.GainTable
     robot : tricycle_workbench.plant.robot.Robot, optional
         Servo lag and control period (default: the embedded default robot).
-    thresholds : tricycle_workbench.design.check.Thresholds, optional
+    thresholds : tricycle_workbench.design.thresholds.Thresholds, optional
         Default thresholds of the gate.
-    report : tricycle_workbench.design.check.CheckReport, optional
+    report : tricycle_workbench.design.check_report.CheckReport, optional
         Its failed criteria are marked.
     query : array_like, optional
         Speeds [m/s] (default: the table's range, each direction widened by 10 %).
@@ -623,10 +585,6 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
     -------
     matplotlib.figure.Figure
     """
-    from tricycle_workbench.design.check import Thresholds
-    from tricycle_workbench.design.robustness import LoopModel
-    from tricycle_workbench.plant.robot import default_robot
-
     robot = default_robot() if robot is None else robot
     thresholds = Thresholds() if thresholds is None else thresholds
     v = np.asarray(table.speeds, dtype=float)

@@ -7,8 +7,10 @@ Owns the numeric loop model used by ``tricycle check`` (SPEC §4.4):
   :func:`design.derivation.derive` ``(variant, mismatch=True)`` (nothing typed in by hand);
 - :class:`LoopModel`: that loop plus the steering-servo lag τ and the control period T, with
   every criterion of :mod:`design.margins` evaluated at once over arrays of gains and speeds;
-- :func:`fixed_gain_interval`: the exact stable speed interval of FIXED gains (the Hurwitz
-  conditions are polynomials in v; their real roots are the Routh boundaries);
+- :func:`fixed_gain_interval` (one entry) and :func:`fixed_gain_intervals` (many): THE stable
+  speed interval of FIXED gains, exact (the Hurwitz conditions are polynomials in v; their real
+  roots are the Routh boundaries); with τ = 0 and L′ = L it is the ideal loop's interval of
+  Routh–Hurwitz (18)/(19), e.g. 0 < v < b c / a for the general law;
 - :func:`envelope_pieces` and :func:`schedule_unstable_ranges`: the speed envelope of a table
   (its range per direction widened by the speed tolerance, plus the held region toward zero)
   split where the schedule changes form, and the exact unstable speed ranges of the scheduled
@@ -24,7 +26,9 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
+import sympy as sp
 from tricycle_workbench.design import margins as mg
+from tricycle_workbench.design.derivation import derive
 
 __all__ = [
     "LoopModel",
@@ -64,9 +68,6 @@ def coefficient_function(variant):
         is ignored by the simple law (pass 0 or NaN). ``wheelbase`` is the controller's L
         (its gains, ε_C, ξ_r and (v/L) γ), ``wheelbase_plant`` the vehicle's L′.
     """
-    import sympy as sp
-    from tricycle_workbench.design.derivation import derive
-
     model = derive(variant, mismatch=True)
     S = model.symbols
     args = (S["a"], S["b"], S["c"], S["v"], S["L"], S["Lp"])

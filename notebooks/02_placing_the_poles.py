@@ -35,7 +35,7 @@ notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without
 
 import ipywidgets as widgets
 import numpy as np
-from tricycle_workbench.design import derivation, placement, plots
+from tricycle_workbench.design import derivation, placement, plots, robustness
 from tricycle_workbench.plant.robot import default_robot
 
 from tricycle_workbench.core.errors import TricycleInputError
@@ -100,13 +100,13 @@ for domain in placement.DOMAINS:
 # ## Fixed gains are stable only on a speed interval
 #
 # Placed at v = 0.5 m/s, the gains a = 4, b = 5.2, c = 2.6 satisfy (18) only for
-# 0 < v < b c / a = 3.38 m/s. `placement.stable_speed_interval` gives the interval from
-# the Routh conditions; the curve is the slowest closed-loop pole computed independently
-# from the roots.
+# 0 < v < b c / a = 3.38 m/s. `robustness.fixed_gain_interval` gives the interval from
+# the Routh conditions (here of the ideal loop: no servo lag, plant wheelbase L); the curve is
+# the slowest closed-loop pole computed independently from the roots.
 
 # %%
 a0, b0, c0 = placement.place("12", poles, 0.5, L)
-lo, hi = placement.stable_speed_interval("12", a0, b0, c0, L)
+lo, hi = robustness.fixed_gain_interval(robustness.LoopModel("12", L), a0, b0, c0, 0.5)
 print(
     f"a = {float(a0):.3f}, b = {float(b0):.3f}, c = {float(c0):.3f}: stable for "
     f"{float(lo):.3f} < v < {float(hi):.3f} m/s"

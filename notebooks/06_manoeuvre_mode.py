@@ -28,7 +28,7 @@ notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without
 
 import numpy as np
 import sympy as sp
-from tricycle_workbench.design import check, derivation, gains, placement, plots
+from tricycle_workbench.design import check, derivation, gains, placement, plots, robustness
 from tricycle_workbench.validation import campaign, report
 from tricycle_workbench.validation import plots as vplots
 
@@ -121,7 +121,7 @@ for what, attempt in attempts.items():
 # −0.3 m/s. Two things go wrong: a v < 0 puts one root of the pair s² + b s + a v in the
 # right half-plane, and the zero-dynamics pole −v/L = +0.3 1/s is there too. The first
 # could be repaired by flipping the sign of a; the second cannot — no gain appears in it.
-# `placement.stable_speed_interval` gives 0 < v < ∞ for any a, b > 0: no reverse speed is
+# `robustness.fixed_gain_interval` gives 0 < v < ∞ for any a, b > 0: no reverse speed is
 # stable.
 
 # %%
@@ -129,16 +129,16 @@ a_s, b_s, _ = placement.place("22", pair, 0.3, L)
 print(f"simple-law gains at +0.3 m/s: a = {float(a_s):.3f}, b = {float(b_s):.3f}")
 print(
     "closed-loop poles at +0.3 m/s:",
-    np.round(placement.closed_loop_poles("22", a_s, b_s, None, 0.3, L), 3),
+    np.round(placement.poles_of_gains("22", a_s, b_s, None, 0.3, L), 3),
 )
 print(
     "closed-loop poles at −0.3 m/s:",
-    np.round(placement.closed_loop_poles("22", a_s, b_s, None, -0.3, L), 3),
+    np.round(placement.poles_of_gains("22", a_s, b_s, None, -0.3, L), 3),
 )
-lo, hi = placement.stable_speed_interval("22", a_s, b_s, None, L)
+lo, hi = robustness.fixed_gain_interval(robustness.LoopModel("22", L), a_s, b_s, None, 0.3)
 print(f"stable speed interval of these gains: {float(lo)} < v < {float(hi)} m/s")
 plots.fig_pole_map(
-    [placement.closed_loop_poles("22", a_s, b_s, None, -0.3, L)],
+    [placement.poles_of_gains("22", a_s, b_s, None, -0.3, L)],
     labels=["simple law (22) at v = −0.3 m/s"],
     zero_dynamics=0.3 / L,
     title="Simple law in reverse",

@@ -1,13 +1,16 @@
-"""Tests of design.check: verdicts on tables built to pass or to fail one criterion, malformed
-input (exit 2 with file/field), thresholds from TOML, CLI help/JSON, and an independent check
-of the verdicts with python-control."""
+"""Tests of design.check (and its criteria table, thresholds and report): verdicts on tables
+built to pass or to fail one criterion, rows against design.criteria.CRITERIA and the generated
+docs/check-criteria.md, malformed input (exit 2 with file/field), thresholds from TOML, CLI
+help/JSON, and an independent check of the verdicts with python-control."""
 
 import dataclasses
 import json
+from pathlib import Path
 
 import control as ct
 import numpy as np
 import pytest
+from tricycle_workbench.design import criteria
 from tricycle_workbench.design.check import CheckReport, Thresholds, check_table, load_config
 from tricycle_workbench.design.gains import gain_table_from_dict, tune
 from tricycle_workbench.plant.robot import default_robot
@@ -48,28 +51,67 @@ def test_good_table_passes_every_criterion(good):
     rep = check_table(good, ROBOT)
     assert isinstance(rep, CheckReport)
     assert rep.passed and rep.exit_code == 0 and not rep.failures
-    names = {r.criterion for r in rep.results}
-    for crit in (
-        "routh",
-        "speed_tolerance",
-        "damping",
-        "decay",
-        "wheelbase_damping",
-        "wheelbase_decay",
-        "discrete_stability",
-        "discrete_damping",
-        "discrete_decay",
-        "gain_reduction_margin",
-        "phase_margin",
-        "crossover",
-        "delay_margin",
-        "delay_margin_pose",
-    ):
-        assert crit in names
-    # every entry appears with every per-entry criterion
+    # every entry appears with every per-entry criterion of the table, in the table's order
     per_entry = [r for r in rep.results if r.where.startswith("entry")]
-    assert len(per_entry) == 14 * len(SPEEDS)
-    assert {r.where for r in rep.results if r.where.startswith("schedule")} == {"schedule forward"}
+    assert len(per_entry) == len(criteria.names("entry")) * len(SPEEDS)
+    first = [r.criterion for r in per_entry if r.speed == per_entry[0].speed]
+    assert tuple(first) == criteria.names("entry")
+    schedule = [r for r in rep.results if r.where.startswith("schedule")]
+    assert {r.where for r in schedule} == {"schedule forward"}
+    assert tuple(r.criterion for r in schedule) == criteria.names("schedule")
+
+
+@pytest.mark.parametrize("domain", ["time", "distance"])
+def test_report_rows_come_from_the_criteria_table(domain):
+    # Rows of a full report (both directions, a standstill entry in the distance domain) carry
+    # only names of CRITERIA, at a place the criterion is evaluated, with its requirement and
+    # unit; every gated criterion of each place appears in the report of a passing table.
+    speeds = [-0.5, -0.3, -0.1, 0.1, 0.3, 0.5] if domain == "time" else [-0.5, 0.0, 0.5]
+    t = tune("manoeuvre", "general", None, POLES, speeds, 1.0, domain)
+    th = Thresholds(min_decay=0.01)
+    rep = check_table(t, ROBOT, th)
+    assert rep.passed, rep.to_text(verbose=False)
+    table = {c.name: c for c in criteria.CRITERIA}
+    for r in rep.results:
+        crit = table[r.criterion]
+        assert r.where.split()[0] in crit.places
+        assert r.threshold == crit.requirement(th) and r.gated == crit.gated
+        assert r.unit == crit.unit_in(domain)
+    for place in criteria.PLACES:
+        seen = {r.criterion for r in rep.results if r.where.startswith(place)}
+        assert set(criteria.names(place, gated=True)) <= seen
+        assert seen <= set(criteria.names(place))
+
+
+def test_criteria_table_is_consistent():
+    names = [c.name for c in criteria.CRITERIA]
+    assert len(names) == len(set(names))
+    fields = {f.name for f in dataclasses.fields(Thresholds)}
+    for c in criteria.CRITERIA:
+        assert c.places and set(c.places) <= set(criteria.PLACES)
+        assert c.threshold is None or c.threshold in fields
+        assert c.gated or (c.threshold is None and "reported" in c.guards)
+        assert c.measured and c.guards
+    # every threshold but the tolerances (which shape the loop, not a bound) is some bound
+    assert {c.threshold for c in criteria.CRITERIA} - {None} == fields - {"wheelbase_tolerance"}
+    # the per-entry table's columns, in order, with their headers at the default thresholds
+    heads = [c.header(Thresholds()) for c in criteria.CRITERIA if c.column]
+    assert heads[:4] == ["gm<1", "dv>0.1", "ζ>=0.4", "decay>0"]
+    assert heads[-1] == "DMpose>=0.02"
+    assert criteria.criterion("decay").header(Thresholds(min_decay=0.5)) == "decay>=0.5"
+
+
+def test_criteria_doc_is_generated_from_the_table():
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "check-criteria.md").read_text(
+        encoding="utf-8"
+    )
+    assert doc == criteria.markdown_table(), (
+        "docs/check-criteria.md is stale: regenerate it with "
+        "python -c 'from tricycle_workbench.design.criteria import markdown_table; "
+        'print(markdown_table(), end="")\' > docs/check-criteria.md'
+    )
+    for c in criteria.CRITERIA:
+        assert f"| `{c.name}` |" in doc
 
 
 def test_margins_in_report_match_python_control(good):

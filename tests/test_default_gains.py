@@ -39,7 +39,7 @@ from tricycle_workbench.design.gains import load_gain_table
 from tricycle_workbench.plant import paths
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation.cli import main
-from tricycle_workbench.validation.controllers import make_controller
+from tricycle_workbench.validation.controller_factory import make_controller
 
 COMMANDS = {
     "gains_cruise.json": (

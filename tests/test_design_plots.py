@@ -1,4 +1,5 @@
-"""Tests of design.plots: the numbers behind the figures, against independent computations."""
+"""Tests of design.plots and of design.linear.lane_change_ss (the loop behind the response
+figures): the numbers behind the figures, against independent computations."""
 
 import matplotlib
 
@@ -11,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from tricycle_workbench.design import gains, placement, plots
+from tricycle_workbench.design.linear import lane_change_ss
 
 POLES = [-1.0, -0.8 + 0.6j, -0.8 - 0.6j]
 PAIR = [-0.8 + 0.6j, -0.8 - 0.6j]
@@ -24,10 +26,10 @@ PAIR = [-0.8 + 0.6j, -0.8 - 0.6j]
     sigma=st.floats(0.3, 2.0),
     omega=st.floats(0.0, 2.0),
 )
-def test_closed_loop_system_has_the_requested_poles(variant, v, lam, sigma, omega):
+def test_lane_change_ss_has_the_requested_poles(variant, v, lam, sigma, omega):
     poles = [-lam, complex(-sigma, omega), complex(-sigma, -omega)]
     a, b, c = placement.place(variant, poles, v, 1.0)
-    sys = plots.closed_loop_system(variant, float(a), float(b), float(c), v, 1.0)
+    sys = lane_change_ss(variant, float(a), float(b), float(c), v, 1.0)
     # det(sI − A) of python-control's matrix against the polynomial of the requested poles
     # (compared as coefficients: repeated poles make eigenvalues ill-conditioned)
     got = np.poly(np.asarray(sys.A))
@@ -38,7 +40,7 @@ def test_closed_loop_system_has_the_requested_poles(variant, v, lam, sigma, omeg
 def test_simple_law_system_keeps_the_zero_dynamics_pole():
     v, L = 0.4, 1.2
     a, b, _ = placement.place("20", PAIR, v, L)
-    sys = plots.closed_loop_system("20", float(a), float(b), None, v, L)
+    sys = lane_change_ss("20", float(a), float(b), None, v, L)
     got = np.sort_complex(np.linalg.eigvals(sys.A))
     want = np.sort_complex(np.array([*PAIR, -v / L]))
     assert np.allclose(got, want, atol=1e-9)
@@ -50,9 +52,7 @@ def test_lane_change_dc_gain_is_one_for_the_guide_point(variant):
 
     poles = PAIR if variant in ("20", "22") else POLES
     a, b, c = placement.place(variant, poles, 0.5, 1.0)
-    sys = plots.closed_loop_system(
-        variant, float(a), float(b), None if c is None else float(c), 0.5, 1.0
-    )
+    sys = lane_change_ss(variant, float(a), float(b), None if c is None else float(c), 0.5, 1.0)
     dc = np.asarray(control.dcgain(sys)).ravel()
     assert dc[0] == pytest.approx(1.0, abs=1e-9)  # ε_G follows the shifted line
     assert dc[1] == pytest.approx(0.0, abs=1e-9)  # ξ → 0
@@ -62,7 +62,7 @@ def test_lane_change_dc_gain_is_one_for_the_guide_point(variant):
 def test_initial_response_matches_the_matrix_exponential():
     a, b, c = placement.place("12", POLES, 0.7, 1.0)
     res = plots.responses("12", float(a), float(b), float(c), 0.7, 1.0, offset=0.11, n=201)
-    sys = plots.closed_loop_system("12", float(a), float(b), float(c), 0.7, 1.0)
+    sys = lane_change_ss("12", float(a), float(b), float(c), 0.7, 1.0)
     x0 = np.array([0.11, 0.0, 0.0])
     for k in (0, 50, 120, 200):
         x = scipy.linalg.expm(np.asarray(sys.A) * res["t"][k]) @ x0
@@ -81,6 +81,13 @@ def test_distance_domain_responses_coincide_against_distance():
         r = plots.responses("12", float(a), float(b), float(c), v, 1.0, horizon=3.0 / v, n=601)
         curves.append(np.interp(grid, r["distance"], r["initial"][0]))
     assert np.allclose(curves[0], curves[1], atol=2e-4)
+
+
+def test_stable_speed_interval_figure_shades_spec_18():
+    # Fixed gains a = 4, b = 5.2, c = 2.6 (general law): stable for 0 < v < b c / a = 3.38 m/s
+    fig = plots.fig_stable_speed_interval("12", 4.0, 5.2, 2.6, 1.0, np.linspace(-1, 4, 51))
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert f"stable for 0 < v < {5.2 * 2.6 / 4.0:.3g} m/s" in labels
 
 
 def test_figures_are_figures():

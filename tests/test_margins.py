@@ -81,6 +81,7 @@ def test_hurwitz_matches_roots(coeffs, tau):
     if abs(margin) < 1e-6:
         return  # numerically marginal
     assert bool(m.is_stable(p, tau)) == (margin < 0)
+    assert bool(np.all(m.hurwitz_values(p, tau) > 0)) == (margin < 0)
     ours = np.sort_complex(m.closed_loop_poles(p, tau))
     assert np.allclose(ours, np.sort_complex(r), atol=1e-6 * max(1.0, np.abs(r).max()))
 
@@ -95,6 +96,20 @@ def test_damping_and_decay_known_poles():
     assert decay_m == pytest.approx(1.6)  # 0.8 1/s at 0.5 m/s = 1.6 1/m
     z, d = m.damping_and_decay(np.array([0.1 + 1j, -2.0]))
     assert z < 0 and d == pytest.approx(-0.1)
+
+
+def test_damping_and_decay_batch_against_definition():
+    # Batches of pole sets (the former placement twin's test): ζ = min −Re/|s|, decay =
+    # min −Re, against the definition evaluated pole by pole.
+    poles = np.array([[-1, -0.8 + 0.6j, -0.8 - 0.6j], [-2, -3, 0.5]])
+    zeta, decay = m.damping_and_decay(poles)
+    np.testing.assert_allclose(zeta, [0.8, -1.0])
+    np.testing.assert_allclose(decay, [0.8, -0.5])
+    ref = [min(-p.real / abs(p) for p in row) for row in poles]
+    np.testing.assert_allclose(zeta, ref)
+    # a pole at the origin counts as undamped (ζ = 0) and not decaying
+    zeta0, decay0 = m.damping_and_decay(np.array([0.0, -1.0 + 1.0j, -1.0 - 1.0j]))
+    assert zeta0 == 0.0 and decay0 == 0.0
 
 
 @settings(max_examples=40, deadline=None)

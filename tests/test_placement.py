@@ -16,12 +16,10 @@ from hypothesis import strategies as st
 from test_derivation import numeric_jacobian
 from tricycle_workbench.design.placement import (
     characteristic_coefficients,
-    closed_loop_poles,
-    damping_and_decay,
     pair_zeta_wn,
     place,
     poles_from_spec,
-    stable_speed_interval,
+    poles_of_gains,
     validate_poles,
 )
 
@@ -74,7 +72,7 @@ def _check(variant, law, poles, v, L, domain):
     # the package's own coefficient function agrees with the SPEC formulas
     np.testing.assert_allclose(characteristic_coefficients(variant, a, b, c, v, L), got, rtol=1e-13)
     _match(time_poles, np.roots(got), 1e-9)
-    _match(time_poles, closed_loop_poles(variant, a, b, c, v, L), 1e-9)
+    _match(time_poles, poles_of_gains(variant, a, b, c, v, L), 1e-9)
     # independent numeric linearisation of the nonlinear closed loop
     sep = min(abs(p - q) for i, p in enumerate(time_poles) for q in time_poles[i + 1 :])
     if sep >= 1e-2:
@@ -181,33 +179,6 @@ def test_descriptive_spec_round_trip(zeta, wn, k):
         poles_from_spec("simple", zeta, wn, real_ratio=k)
 
 
-def test_damping_and_decay():
-    zeta, decay = damping_and_decay(np.array([[-1, -0.8 + 0.6j, -0.8 - 0.6j], [-2, -3, 0.5]]))
-    np.testing.assert_allclose(zeta, [0.8, -1.0])
-    np.testing.assert_allclose(decay, [0.8, -0.5])
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    a=st.floats(-2, 3),
-    b=st.floats(-3, 3),
-    c=st.floats(-2, 3),
-    L=st.floats(0.3, 3.0),
-    variant=st.sampled_from(GENERAL + SIMPLE),
-)
-def test_stable_speed_interval_vs_roots(a, b, c, L, variant):
-    lo, hi = stable_speed_interval(variant, a, b, c, L)
-    law = "general" if variant in GENERAL else "simple"
-    for v in np.linspace(-4, 4, 41):
-        if v == 0:
-            continue
-        r = np.roots(_spec_coefficients(law, a, b, c, v, L))
-        margin = np.max(r.real)
-        if abs(margin) < 1e-6 or min(abs(v - lo), abs(v - hi)) < 1e-6:
-            continue
-        assert (lo < v < hi) == (margin < 0), (v, lo, hi, r)
-
-
 @settings(max_examples=40, deadline=None)
 @given(
     variant=st.sampled_from(GENERAL),
@@ -257,11 +228,11 @@ def test_statespace_outputs_and_step_response():
     v=st.floats(-3, 3),
     L=st.floats(0.3, 3.0),
 )
-def test_closed_loop_poles_vs_numpy_roots(a, b, c, v, L):
+def test_poles_of_gains_vs_numpy_roots(a, b, c, v, L):
     """Closed-form cubic roots (any gains, stable or not) against numpy.roots."""
     coeffs = _spec_coefficients("general", a, b, c, v, L)
     want = np.roots(coeffs)
-    got = closed_loop_poles("11", a, b, c, v, L)
+    got = poles_of_gains("11", a, b, c, v, L)
     assert got.shape == (3,)
     sep = min(abs(x - y) for i, x in enumerate(want) for y in want[i + 1 :])
     if sep > 1e-3:

@@ -2,7 +2,8 @@
 
 Independent references: eigenvalues of A_p(v, L′) − B_p K(v, L) from design.derivation's
 plant and feedback row (numeric matrices, not our coefficient function); numpy.roots scans;
-design.placement.stable_speed_interval; the SPEC closed forms; brute-force dense minimisation.
+the SPEC closed forms ((18)/(19) for the fixed gains' speed interval); brute-force dense
+minimisation.
 """
 
 import numpy as np
@@ -75,15 +76,57 @@ def test_loop_transfer_functions_match_physical_plant(variant):
         assert np.polyval(n, s) / np.polyval(d, s) == pytest.approx(pose, rel=1e-9)
 
 
-def test_fixed_gain_interval_matches_placement_without_lag():
-    from tricycle_workbench.design.placement import stable_speed_interval
-
+def test_fixed_gain_interval_without_lag_is_spec_18_19():
+    # The ideal loop (τ = 0, L′ = L): SPEC (18) 0 < v < b c / a for b > 0, (19) b c / a < v < 0
+    # for b < 0 (general law); the simple law with a, b > 0: every v > 0.
     model = rb.LoopModel("12", 1.0)
     for a, b, c, v in ((0.6, 1.2, 0.7, 0.5), (0.6, -1.2, 0.7, -0.5), (2.0, 0.5, 3.0, 0.2)):
         lo, hi = rb.fixed_gain_interval(model, a, b, c, v)
-        ref = stable_speed_interval("12", a, b, c, 1.0)
-        assert lo == pytest.approx(float(np.asarray(ref[0])), abs=1e-9)
-        assert hi == pytest.approx(float(np.asarray(ref[1])), rel=1e-9)
+        ref = sorted((0.0, b * c / a))
+        assert lo == pytest.approx(ref[0], abs=1e-9)
+        assert hi == pytest.approx(ref[1], rel=1e-9, abs=1e-9)
+    assert rb.fixed_gain_interval(rb.LoopModel("20", 1.3), 0.7, 1.1, None, 0.4) == (0.0, np.inf)
+
+
+def _spec_cubic(law, a, b, c, v, L):
+    """The ideal closed loop's cubic typed from the SPEC (independent of the derivation)."""
+    if law == "general":
+        return np.array([1.0, c, b * v / L, a * v * v / L])
+    return np.polymul([1.0, b, a * v], [1.0, v / L])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    a=st.floats(-2, 3),
+    b=st.floats(-3, 3),
+    c=st.floats(-2, 3),
+    L=st.floats(0.3, 3.0),
+    variant=st.sampled_from(VARIANTS),
+    k=st.integers(0, 39),
+)
+def test_fixed_gain_interval_without_lag_vs_roots(a, b, c, L, variant, k):
+    # numpy roots on a speed scan: every speed inside the interval is stable, and the run of
+    # stable speeds around the reference speed (same sign) lies inside it.
+    law = "general" if variant[0] == "1" else "simple"
+    v = np.array([x for x in np.linspace(-4, 4, 41) if x != 0])
+    v0 = float(v[k])
+    lo, hi = rb.fixed_gain_interval(
+        rb.LoopModel(variant, L), a, b, None if law == "simple" else c, v0
+    )
+    margin = np.array([np.roots(_spec_cubic(law, a, b, c, x, L)).real.max() for x in v])
+    clear = (np.abs(margin) > 1e-6) & (np.minimum(np.abs(v - lo), np.abs(v - hi)) > 1e-6)
+    inside = (v > lo) & (v < hi)
+    assert np.all(margin[inside & clear] < 0), (lo, hi)
+    if margin[k] < -1e-6:
+        assert lo < v0 < hi
+        j = k
+        while j >= 0 and margin[j] < 0 and v[j] * v0 > 0:
+            assert not clear[j] or inside[j], (v[j], lo, hi)
+            j -= 1
+        j = k
+        while j < v.size and margin[j] < 0 and v[j] * v0 > 0:
+            assert not clear[j] or inside[j], (v[j], lo, hi)
+            j += 1
 
 
 @pytest.mark.parametrize("variant", ["12", "20"])
