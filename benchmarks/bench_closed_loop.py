@@ -6,7 +6,7 @@ Three measurements, side by side in this process:
    loop): seconds of simulated time per wall second;
 2. the same path's continuous-time closed loop (law (20) evaluated continuously, exact pose
    feedback, no localizer, no sampling, in Frenet coordinates from ``design.curvature``)
-   integrated by our code (:class:`validation.closed_loop.ContinuousLoop`: fixed-step RK4
+   integrated by our code (:class:`tricycle_workbench.design.frenet_loop.ContinuousLoop`: RK4
    compiled as one CasADi ``mapaccum``, built once like python-control's ``nlsys``; its build
    time is reported too) and by python-control (``nlsys`` +
    ``input_output_response``, RK45) with the loosest tolerance of a ladder whose ε(t) agrees
@@ -62,7 +62,7 @@ def _one_run(inputs):
 
 def _continuous(inputs, path, repeats):
     import control as ct
-    from tricycle_workbench.validation.closed_loop import ContinuousLoop, frenet_closed_loop
+    from tricycle_workbench.design.frenet_loop import ContinuousLoop, frenet_closed_loop
 
     table = inputs["gains"]["cruise"]
     speed = 0.2

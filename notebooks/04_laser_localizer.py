@@ -39,6 +39,7 @@ from tricycle_workbench.plant.error_model import default_error_model
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import localizer_plots as lp
+from tricycle_workbench.validation import localizer_studies as ls
 
 robot = default_robot()
 lab = default_lab_map()
@@ -90,7 +91,7 @@ triangle_widget = widgets.interact(
 # SPEC §7.1), and all follow the linearised floor. They differ only near the circle.
 
 # %%
-maps = lp.accuracy_maps(lab, triple=triple, robot=robot, spacing=0.5, samples=8)
+maps = ls.accuracy_maps(lab, triple=triple, robot=robot, spacing=0.5, samples=8)
 lp.fig_accuracy_maps(maps)
 
 # %% [markdown]
@@ -99,7 +100,7 @@ lp.fig_accuracy_maps(maps)
 # error stays near the floor everywhere in the hall (SPEC §7.5: ≈ 0.3 mm at 10 m):
 
 # %%
-best = lp.accuracy_maps(lab, triple=None, robot=robot, spacing=0.5, samples=8)
+best = ls.accuracy_maps(lab, triple=None, robot=robot, spacing=0.5, samples=8)
 lp.fig_accuracy_maps(best, methods=("hybrid",), vmin=5e-5, vmax=5e-3)
 
 # %% [markdown]
@@ -113,7 +114,7 @@ lp.fig_accuracy_maps(best, methods=("hybrid",), vmin=5e-5, vmax=5e-3)
 # ToTal's cost elsewhere.
 
 # %%
-profile = lp.critical_circle_profile(lab.xy[triple], robot=robot, samples=64)
+profile = ls.critical_circle_profile(lab.xy[triple], robot=robot, samples=64)
 for m in ("absolute", "relative", "total", "hybrid"):
     print(f"{m:9s}: worst RMS error on the line {np.nanmax(profile['rms'][m]) * 1e3:9.1f} mm")
 lp.fig_critical_circle(profile)
@@ -133,7 +134,7 @@ lp.fig_critical_circle(profile)
 # millimetre), the inconsistent one is tens of millimetres and grows with speed.
 
 # %%
-ideal = lp.dynamic_consistency(robot, lab, [0.25, 0.5, 1.0, 1.5], duration=6.0, runs=4, ekf=True)
+ideal = ls.dynamic_consistency(robot, lab, [0.25, 0.5, 1.0, 1.5], duration=6.0, runs=4, ekf=True)
 for key in ("hybrid/consistent", "hybrid/inconsistent", "ekf"):
     print(f"{key:20s} RMS [mm]:", np.round(ideal[key]["rms"] * 1e3, 2))
 lp.fig_dynamic_consistency(ideal)
@@ -147,7 +148,7 @@ lp.fig_dynamic_consistency(ideal)
 # stays one to two orders of magnitude worse.
 
 # %%
-realistic = lp.dynamic_consistency(
+realistic = ls.dynamic_consistency(
     robot,
     lab,
     [0.25, 0.5, 1.0, 1.5],

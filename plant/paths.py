@@ -1,6 +1,7 @@
 """Reference paths: lines, arcs and clothoids chained with tangent continuity (SPEC §4.1, §4.3).
 
-Owns the :class:`Path` (arc-length parametrised, vectorised evaluation and projection), the
+Owns the :class:`Path` (arc-length parametrised, vectorised evaluation and projection: a
+search, :meth:`Path.project`, or Newton near a known arc length, :meth:`Path.project_near`), the
 segment builders (:func:`line`, :func:`arc`, :func:`clothoid`, :func:`chain`), the paper's
 validation track (:func:`paper_track`), the feasibility check against a robot
 (:func:`check_feasible`) and the ``tricycle-path/1`` file format (:func:`load_path`,
@@ -299,7 +300,54 @@ class Path:
                 np.arange(px.shape[0]),
                 np.argmin((cx - px[:, None]) ** 2 + (cy - py[:, None]) ** 2, axis=1),
             ]
-        for _ in range(6):  # Newton on (P(s) - X)·T(s) = 0
+        return self._projection(self._newton(s, px, py, 6), px, py, psi)
+
+    def project_near(self, x, y, s0, psi=None, iterations=4, tol=1e-9):
+        """Project points known to lie near arc length ``s0`` (vectorised, no search).
+
+        Newton iterations on (P(s) − X)·T(s) = 0 started at ``s0`` (clamped to the path);
+        wherever they do not converge (an interior projection with a tangential residual of
+        ``tol`` or more) the point is re-projected by :meth:`project` with ``s_hint=s0``
+        (windowed search). Same result as :meth:`project` for points near ``s0`` (e.g. the
+        truth near a controller's projection of its estimate), without its 51-candidate
+        search on every point.
+
+        Parameters
+        ----------
+        x, y : array_like (K,)
+            Points [m].
+        s0 : array_like (K,)
+            Arc lengths the projections are known to be near [m] (finite).
+        psi : array_like (K,), optional
+            Chassis headings [rad], to get the heading error ``xi``.
+        iterations : int
+            Newton iterations before the convergence test.
+        tol : float
+            Largest tangential residual |(X − P(s))·T(s)| of a converged projection [m].
+
+        Returns
+        -------
+        Projection
+        """
+        px = np.atleast_1d(np.asarray(x, dtype=float))
+        py = np.atleast_1d(np.asarray(y, dtype=float))
+        px, py = np.broadcast_arrays(px, py)
+        hint = np.broadcast_to(np.asarray(s0, dtype=float), px.shape)
+        s = self._newton(np.clip(hint, 0.0, self.length), px, py, iterations)
+        out = self._projection(s, px, py, psi)
+        resid = (px - out.x) * np.cos(out.heading) + (py - out.y) * np.sin(out.heading)
+        bad = (s > 0.0) & (s < self.length) & ~(np.abs(resid) < tol)
+        if np.any(bad):
+            sub = None if psi is None else np.broadcast_to(np.asarray(psi, float), px.shape)[bad]
+            fb = self.project(px[bad], py[bad], s_hint=hint[bad], psi=sub)
+            names = ["s", "x", "y", "heading", "curvature", "theta_p", "kappa", "lateral"]
+            for name in names + ([] if psi is None else ["xi"]):
+                getattr(out, name)[bad] = getattr(fb, name)
+        return out
+
+    def _newton(self, s, px, py, iterations):
+        """``iterations`` Newton steps on (P(s) − X)·T(s) = 0 from ``s``, clamped to the path."""
+        for _ in range(iterations):
             qx, qy = self.point(s)
             th = self.heading(s)
             k = self.curvature(s)
@@ -309,6 +357,10 @@ class Path:
             fp = 1.0 + k * (-dx * sn + dy * c)
             fp = np.where(fp > 0.2, fp, 0.2)
             s = np.clip(s - f / fp, 0.0, self.length)
+        return s
+
+    def _projection(self, s, px, py, psi):
+        """The :class:`Projection` of points ``(px, py)`` at arc lengths ``s``."""
         qx, qy = self.point(s)
         th = self.heading(s)
         k = self.curvature(s)

@@ -172,41 +172,6 @@ def test_runs_are_vectorised_and_common_random_numbers_reproduce():
     assert not np.allclose(a.x[0], a.x[1])  # two different randomised runs
 
 
-def test_fast_truth_projection_equals_plant_projection():
-    sc = named_scenario("lab-tour")
-    (path,) = build_paths(sc, ROBOT)
-    rng = np.random.default_rng(5)
-    s_true = rng.uniform(0.0, path.length, 400)
-    px, py = path.point(s_true)
-    th = path.heading(s_true)
-    off = rng.uniform(-0.2, 0.2, 400)
-    x, y = px - off * np.sin(th), py + off * np.cos(th)
-    psi = th + rng.normal(0, 0.1, 400)
-    hint = np.clip(s_true + rng.normal(0, 0.01, 400), 0, path.length)
-    got = CL._project_near(path, x, y, hint, psi)
-    ref = path.project(x, y, s_hint=hint, psi=psi)
-    np.testing.assert_allclose(got.s, ref.s, atol=1e-9)
-    np.testing.assert_allclose(got.lateral, ref.lateral, atol=1e-9)
-    np.testing.assert_allclose(got.xi, ref.xi, atol=1e-9)
-    np.testing.assert_allclose(got.lateral, off, atol=1e-6)  # the offsets put there
-
-
-def test_continuous_loop_small_offset_matches_closed_form():
-    # straight line, law (20) exact: ε'' + b ε' + a v ε = 0 for small ε (poles -σ ± jω)
-    sigma, omega, v = 0.8, 0.6, 0.5
-    table = tune(
-        "cruise", "simple", "20", [complex(-sigma, omega), complex(-sigma, -omega)], SPEEDS, 1.0
-    )
-    sc = _line_scenario(v, 0.0, length=20.0)
-    (path,) = build_paths(sc, ROBOT)
-    e0 = 1e-4
-    t, q = CL.continuous_closed_loop(table, path, v, [e0, 0.0, 0.0, 0.0], 8.0, dt=0.01)
-    # ξ_r(0) = 0 -> ε'(0) = 0
-    closed = e0 * np.exp(-sigma * t) * (np.cos(omega * t) + sigma / omega * np.sin(omega * t))
-    np.testing.assert_allclose(q[:, 0], closed, atol=1e-9)
-    assert q[-1, 3] == pytest.approx(v * 8.0, rel=1e-6)  # s advances at v (ξ ≈ 0)
-
-
 def test_error_budget_floor_single_sources_and_all():
     from tricycle_workbench.validation.budget import _only, budget, sources_of
 

@@ -22,11 +22,11 @@ from tricycle_workbench.design.derivation import plant_matrices
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant import paths, vehicle
 from tricycle_workbench.plant.robot import Robot, default_robot
+from tricycle_workbench.validation.controller_factory import make_controller
 from tricycle_workbench.validation.controllers import (
     Controller,
     ControlOutput,
     LawParams,
-    make_controller,
     saturate_rate,
 )
 

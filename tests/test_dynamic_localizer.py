@@ -27,9 +27,12 @@ LAB = default_lab_map()
 
 
 def simulate(localizers, speeds, per_speed=6, duration=2.5, warmup=0.5, gamma=0.0, seed=0,
-             odo=None, laser=None, lab=LAB, filt=None):  # fmt: skip
+             odo=None, laser=None, lab=LAB, filt=None, ids=None):  # fmt: skip
     """Drive the plant (vehicle.step + goniometer + odometry) for N = len(speeds)·per_speed
     runs at constant speed and steering, feeding every localizer the same data.
+
+    ``ids`` maps a localizer's name to a function of the detections giving the reflector ids
+    that localizer is handed (its ``use_ids`` path); the others associate by bearing.
 
     Returns, per localizer name, the position errors of O after every detection (after the
     warm-up), the statuses, the speed of each row's run and the DetectionResults rows."""
@@ -59,7 +62,8 @@ def simulate(localizers, speeds, per_speed=6, duration=2.5, warmup=0.5, gamma=0.
         xt, yt, _ = traj.pose_at(ks, det.run, det.t - traj.t[ks])
         for name, loc in locs.items():
             loc.set_odometry(vm, gm)
-            res = loc.process(det.run, det.t, det.bearing)
+            refl = None if ids is None or name not in ids else ids[name](det)
+            res = loc.process(det.run, det.t, det.bearing, refl)
             if k * period >= warmup:
                 o = out[name]
                 o["err"].append(np.hypot(res.x - xt, res.y - yt))
@@ -194,11 +198,36 @@ def test_association_spurious_and_missed():
 
 
 def test_use_ids_matches_association_on_clean_data():
-    rng = np.random.default_rng(3)
-    out, locs = simulate({"a": _consistent}, [1.0], per_speed=3, duration=1.0, seed=3)
-    res, det = out["a"]["rows"][-1]
-    assert (res.reflector == det.reflector).all()
-    del rng, locs
+    """Clean data: association by bearing finds the true reflector of every detection, and the
+    localizer handed the true ids (``use_ids``) gives the same fixes; handed an id of −1
+    (spurious) it rejects that detection, which association would have accepted."""
+
+    def spurious_every_fifth(det):
+        r = det.reflector.copy()
+        r[::5] = -1
+        return r
+
+    out, _ = simulate(
+        {"assoc": _consistent, "ids": _consistent, "spurious": _consistent}, [1.0],
+        per_speed=3, duration=1.0, seed=3,
+        ids={"ids": lambda det: det.reflector, "spurious": spurious_every_fifth},
+    )  # fmt: skip
+    rows = {name: o["rows"] for name, o in out.items()}
+    assert sum(len(det.t) for _, det in rows["assoc"]) > 30
+    fixes = 0
+    for (ra, det), (ri, _), (rs, _) in zip(rows["assoc"], rows["ids"], rows["spurious"],
+                                           strict=True):  # fmt: skip
+        np.testing.assert_array_equal(ra.reflector, det.reflector)  # association is right
+        np.testing.assert_array_equal(ri.reflector, det.reflector)  # the ids are used
+        np.testing.assert_array_equal(ri.status, ra.status)
+        np.testing.assert_allclose(ri.x, ra.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ri.y, ra.y, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ri.psi, ra.psi, rtol=0, atol=1e-12)
+        fixes += int((ri.status == EST_FIX).sum())
+        told = np.arange(len(det.t)) % 5 == 0
+        assert (rs.reflector[told] == -1).all() and (rs.status[told] == EST_REJECTED).all()
+        assert (ra.status[told] != EST_REJECTED).all()  # association accepted them
+    assert fixes > 10
 
 
 def test_fewer_than_three_dead_reckoning_and_failsafe():

@@ -174,3 +174,46 @@ def test_file_round_trip_and_errors(tmp_path):
     f.write_text(json.dumps(bad))
     with pytest.raises(TricycleInputError, match="unknown field"):
         load_path(f)
+
+
+def _clothoid_track(reverse=False):
+    return chain(
+        (1.0, 2.0), 0.4, [line(1.0), clothoid(1.0, 0.0, 1.2), arc(0.8, 2.5), line(1.5)],
+        reverse=reverse,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_project_near_equals_project(reverse):
+    # points near a known arc length (the truth near a controller's own projection)
+    path = _clothoid_track(reverse)
+    rng = np.random.default_rng(5)
+    s_true = rng.uniform(0.0, path.length, 400)
+    px, py = path.point(s_true)
+    th = path.heading(s_true)
+    off = rng.uniform(-0.2, 0.2, 400)
+    x, y = px - off * np.sin(th), py + off * np.cos(th)
+    psi = th + rng.normal(0, 0.1, 400)
+    hint = np.clip(s_true + rng.normal(0, 0.01, 400), 0, path.length)
+    got = path.project_near(x, y, hint, psi)
+    ref = path.project(x, y, s_hint=hint, psi=psi)
+    np.testing.assert_allclose(got.s, ref.s, atol=1e-9)
+    np.testing.assert_allclose(got.lateral, ref.lateral, atol=1e-9)
+    np.testing.assert_allclose(got.xi, ref.xi, atol=1e-9)
+    np.testing.assert_allclose(np.abs(got.lateral), np.abs(off), atol=1e-6)  # offsets put there
+
+
+def test_project_near_falls_back_to_the_search():
+    # hints 0.4 m off: four Newton steps do not converge, the windowed search takes over
+    path = _clothoid_track()
+    s_true = np.linspace(0.5, path.length - 0.5, 50)
+    x, y = path.point(s_true)
+    hint = s_true + 0.4
+    newton_only = path.project_near(x, y, hint, iterations=1, tol=np.inf)
+    far = np.abs(newton_only.s - s_true) > 1e-6
+    assert far.sum() > 10  # one step alone is not enough there
+    got = path.project_near(x, y, hint, iterations=1)
+    ref = path.project(x, y, s_hint=hint)
+    np.testing.assert_array_equal(got.s[far], ref.s[far])  # bitwise: re-projected by project
+    np.testing.assert_allclose(got.s, s_true, atol=1e-9)
+    assert got.xi is None

@@ -17,7 +17,7 @@ from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant import paths, vehicle
 from tricycle_workbench.plant.robot import Robot, default_robot
 from tricycle_workbench.validation import peers
-from tricycle_workbench.validation.controllers import make_controller
+from tricycle_workbench.validation.controller_factory import make_controller
 
 from tricycle_workbench.core.errors import TricycleInputError
 

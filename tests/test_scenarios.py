@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from tricycle_workbench.plant.paths import Path, check_feasible
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import scenarios as S
 
@@ -150,17 +151,28 @@ def test_relative_files_resolved_against_scenario_folder(tmp_path):
 
 
 def test_build_paths_of_every_embedded_scenario_are_feasible_and_continue():
-    paths_mod = pytest.importorskip("tricycle_workbench.plant.paths")
     robot = default_robot()
+    continued = 0
     for name, _ in S.list_scenarios():
         sc = S.named_scenario(name)
         paths = S.build_paths(sc, robot)
         assert len(paths) == len(sc.legs)
-        for leg, path in zip(sc.legs, paths, strict=True):
-            assert path.reverse == leg.path.reverse
+        for k, (leg, path) in enumerate(zip(sc.legs, paths, strict=True)):
+            assert isinstance(path, Path) and path.reverse == leg.path.reverse
+            feasibility = check_feasible(path, robot, leg.guide_point)
+            assert feasibility.ok and feasibility.guide_point == leg.guide_point, (name, k)
             x, y = path.point(np.linspace(0.0, path.length, 200))
             # inside the 20 m x 12 m hall with 1 m clearance
             assert np.all((x > 1.0) & (x < 19.0) & (y > 1.0) & (y < 11.0)), name
+            if leg.path.start is None:  # "continue": starts where the vehicle stopped
+                continued += 1
+                xe, ye, _ = paths[k - 1].end_pose
+                x0, y0 = (float(np.asarray(c).reshape(-1)[0]) for c in path.point([0.0]))
+                same = leg.guide_point == sc.legs[k - 1].guide_point
+                # the same guided point, or the other one: C and O are L apart
+                gap = 0.0 if same else robot.wheelbase
+                assert math.isclose(math.hypot(x0 - xe, y0 - ye), gap, abs_tol=1e-9), (name, k)
+    assert continued >= 1
     pp = S.named_scenario("pallet-pick")
     a, b = S.build_paths(pp, robot)
     # leg 2 starts at O of the nominal stop pose: C end - L * (chassis direction)
@@ -169,11 +181,9 @@ def test_build_paths_of_every_embedded_scenario_are_feasible_and_continue():
     xo, yo = (float(np.asarray(c).reshape(-1)[0]) for c in b.point(np.array([0.0])))
     assert math.isclose(xo, xc - robot.wheelbase * math.cos(h), abs_tol=1e-6)
     assert math.isclose(yo, yc - robot.wheelbase * math.sin(h), abs_tol=1e-6)
-    assert paths_mod is not None
 
 
 def test_infeasible_arc_is_refused(tmp_path):
-    pytest.importorskip("tricycle_workbench.plant.paths")
     obj = copy.deepcopy(MINIMAL)
     obj["legs"][0]["path"]["segments"] = [{"type": "arc", "radius_m": 0.5, "angle_deg": 45}]
     sc = S.scenario_from_dict(obj, "tight.json")

@@ -20,6 +20,9 @@ import dataclasses
 import math
 
 import numpy as np
+from tricycle_workbench.plant.error_model import ideal_error_model
+from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+from tricycle_workbench.validation.metrics import transient_end_index
 
 __all__ = ["SOURCES", "budget", "format_budget", "sources_of"]
 
@@ -53,8 +56,6 @@ _KEYS = (
 
 def sources_of(model):
     """Names of the sources that are on in ``model`` (quantisation always is)."""
-    from tricycle_workbench.plant.error_model import ideal_error_model
-
     ideal = ideal_error_model()
     on = ["quantisation"]
     for name, (section, fields) in SOURCES.items():
@@ -68,8 +69,6 @@ def sources_of(model):
 
 def _only(model, robot, name):
     """(ErrorModel, Robot) with only source ``name`` of ``model`` on (None = all off)."""
-    from tricycle_workbench.plant.error_model import ideal_error_model
-
     ideal = ideal_error_model()
     fine = dataclasses.replace(robot, encoder_counts=_FINE_COUNTS)
     if name is None:
@@ -109,8 +108,6 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
         row is ε(t) of that row minus ε(t) of the ``none`` row (same seeds, same initial
         conditions) on the common post-transient samples: rms and max, median over runs.
     """
-    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
-
     rows = []
     base = None
     configs = [("none", None)] + [(s, s) for s in sources_of(model)] + [("all", "all")]
@@ -156,8 +153,6 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
 
 def _eps_after(res):
     """True ε of the guided point over every leg (N, T) and the post-transient window mask."""
-    from tricycle_workbench.validation.metrics import transient_end_index
-
     n, t_len = res.x.shape
     eps = np.full((n, t_len), np.nan)
     window = np.zeros((n, t_len), bool)

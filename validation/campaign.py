@@ -16,11 +16,21 @@ every run already on disk (and refuses a folder written with different settings,
 """
 
 import json
+import multiprocessing as mp
 import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+from importlib import resources
 from pathlib import Path
+
+from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
+from tricycle_workbench.plant.error_model import load_error_model
+from tricycle_workbench.plant.maps import default_lab_map, load_map
+from tricycle_workbench.plant.robot import load_robot
+from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+from tricycle_workbench.validation.scenarios import resolve_scenario
 
 from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
@@ -87,8 +97,6 @@ class CampaignSpec:
 
 
 def _default_gains_file(mode):
-    from importlib import resources
-
     return str(resources.files("tricycle_workbench.validation").joinpath(f"data/gains_{mode}.json"))
 
 
@@ -105,12 +113,6 @@ def load_inputs(spec):
     TricycleInputError
         Any bad file, or a gain table whose wheelbase differs from the robot's (SPEC §10).
     """
-    from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
-    from tricycle_workbench.plant.error_model import load_error_model
-    from tricycle_workbench.plant.maps import default_lab_map, load_map
-    from tricycle_workbench.plant.robot import load_robot
-    from tricycle_workbench.validation.scenarios import resolve_scenario
-
     scenario = resolve_scenario(spec.scenario)
     robot = load_robot(spec.robot)
     map_spec = spec.map if spec.map is not None else scenario.map
@@ -144,8 +146,6 @@ def run_batch(spec, controller, batch, runs, inputs=None):
 
     The result dict of a run holds ``metrics`` (whole scenario) and ``legs`` (per leg).
     """
-    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
-
     inp = load_inputs(spec) if inputs is None else inputs
     rng = run_rng(spec.seed, batch)
     res = simulate(
@@ -328,9 +328,6 @@ def run_campaign(
 
 
 def _run_processes(workers, tasks, collect):
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "fork")
     keep = {}
     with ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx) as pool:

@@ -4,7 +4,8 @@ This module owns the discrete-time loop that ties the plant (vehicle, goniometer
 the robot's software (dynamic localizer, guidance controller) and a :class:`Scenario`
 together, and the ground-truth error signals the metrics are computed from. It implements no
 physics, no localizer and no guidance law: those come from :mod:`plant`,
-:mod:`validation.localizer` and :func:`validation.controllers.make_controller`.
+:mod:`tricycle_workbench.validation.localizer` and
+:func:`tricycle_workbench.validation.controller_factory.make_controller`.
 
 Loop (every control period T = ``robot.control_period``, zero-order hold, all runs at once):
 
@@ -33,20 +34,29 @@ metrics.
 """
 
 import math
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from tricycle_workbench.design.curvature import arc_reference
+from tricycle_workbench.plant import goniometer, odometry, vehicle
+from tricycle_workbench.plant.error_model import load_error_model
+from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.validation import metrics as M
+from tricycle_workbench.validation.controller_factory import make_controller
+from tricycle_workbench.validation.localizer.dynamic import (
+    DynamicLocalizer,
+    LocalizerConfig,
+)
+from tricycle_workbench.validation.scenarios import build_paths
 
+from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "ClosedLoopResult",
-    "ContinuousLoop",
     "LegTruth",
     "SimulationOptions",
-    "continuous_closed_loop",
-    "frenet_closed_loop",
     "initial_poses",
     "run_rng",
     "simulate",
@@ -204,17 +214,13 @@ class ClosedLoopResult:
         if flat.any():
             hint = self.ctrl_s.reshape(-1)[flat]
             hint = np.where(np.isfinite(hint), hint, 0.0)
-            proj = _project_near(
-                path, gx.reshape(-1)[flat], gy.reshape(-1)[flat], hint, self.psi.reshape(-1)[flat]
+            proj = path.project_near(
+                gx.reshape(-1)[flat], gy.reshape(-1)[flat], hint, self.psi.reshape(-1)[flat]
             )
             kappa = np.clip(proj.kappa, -0.999 / max(off, 1e-9), 0.999 / max(off, 1e-9))
-            from tricycle_workbench.design.curvature import arc_reference
-
             g_ref, xi_ref = arc_reference(kappa, L, leg.guide_point)
             gam = self.gamma.reshape(-1)[flat]
             xi = proj.xi
-            from tricycle_workbench.core.angles import wrap_angle
-
             eps.reshape(-1)[flat] = proj.lateral
             wheel.reshape(-1)[flat] = wrap_angle(xi + gam - (xi_ref + g_ref))
             head.reshape(-1)[flat] = wrap_angle(xi - xi_ref)
@@ -274,45 +280,6 @@ class ClosedLoopResult:
         return runs, per_leg
 
 
-def _project_near(path, x, y, s0, psi):
-    """Projection of points known to lie near arc length ``s0`` (the controller's own
-    projection of its estimate, within millimetres of the truth): Newton iterations on
-    (P(s) − X)·T(s) = 0 started at ``s0``, with :meth:`plant.paths.Path.project` (windowed
-    search) as the fallback wherever they do not converge. Same result as ``path.project``,
-    without its 51-candidate search on every sample."""
-    from tricycle_workbench.plant.paths import Projection
-
-    from tricycle_workbench.core.angles import wrap_angle
-
-    s = np.clip(np.asarray(s0, float), 0.0, path.length)
-    for _ in range(4):
-        qx, qy = path.point(s)
-        th = path.heading(s)
-        kap = path.curvature(s)
-        c, sn = np.cos(th), np.sin(th)
-        dx, dy = x - qx, y - qy
-        g = dx * c + dy * sn
-        gp = 1.0 - kap * (-dx * sn + dy * c)
-        s = np.clip(s + g / np.where(gp > 0.2, gp, 0.2), 0.0, path.length)
-    qx, qy = path.point(s)
-    th = path.heading(s)
-    kap = path.curvature(s)
-    resid = (x - qx) * np.cos(th) + (y - qy) * np.sin(th)
-    interior = (s > 0.0) & (s < path.length)
-    bad = interior & ~(np.abs(resid) < 1e-9)
-    lat = np.cos(th) * (y - qy) - np.sin(th) * (x - qx)
-    if path.reverse:
-        theta_p, kappa, lat = wrap_angle(th + np.pi), -kap, -lat
-    else:
-        theta_p, kappa = th, kap
-    out = Projection(s, qx, qy, th, kap, theta_p, kappa, lat, wrap_angle(psi - theta_p))
-    if np.any(bad):
-        fb = path.project(x[bad], y[bad], s_hint=s0[bad], psi=psi[bad])
-        for name in ("s", "x", "y", "heading", "curvature", "theta_p", "kappa", "lateral", "xi"):
-            getattr(out, name)[bad] = getattr(fb, name)
-    return out
-
-
 def run_rng(seed, batch=0):
     """The random generator of one batch of runs: independent of the number of workers.
 
@@ -339,8 +306,6 @@ def initial_poses(scenario, path, robot, n, rng=None, randomise=False):
     tuple of ndarray (N,)
         ``(x_O, y_O, psi, gamma)`` [m, m, rad, rad].
     """
-    from tricycle_workbench.design.curvature import arc_reference
-
     leg = scenario.legs[0]
     ini = scenario.initial
     L = robot.wheelbase
@@ -369,8 +334,6 @@ def initial_poses(scenario, path, robot, n, rng=None, randomise=False):
 
 def _resolve_errors(spec):
     """The :class:`plant.error_model.ErrorModel` named by a scenario's ``errors`` entry."""
-    from tricycle_workbench.plant.error_model import load_error_model
-
     return load_error_model("ideal" if spec == "none" else spec)
 
 
@@ -410,13 +373,6 @@ def simulate(
     -------
     ClosedLoopResult
     """
-    import time
-
-    from tricycle_workbench.plant import goniometer, odometry, vehicle
-    from tricycle_workbench.plant.maps import default_lab_map, load_map
-    from tricycle_workbench.validation.controllers import make_controller
-    from tricycle_workbench.validation.scenarios import build_paths
-
     t_wall = time.perf_counter()
     opts = SimulationOptions() if options is None else options
     rng = np.random.default_rng(0) if rng is None else rng
@@ -601,8 +557,6 @@ _REC_KEYS = (
 
 def _sanitize(out):
     """Replace non-finite controller outputs by safe values (the run is already flagged)."""
-    from dataclasses import replace
-
     fields = {}
     for name in ("u_cmd", "lateral", "xi", "xi_r", "s"):
         v = np.asarray(getattr(out, name), float)
@@ -638,11 +592,6 @@ class _LocalizerLink:
     """
 
     def __init__(self, robot, reflector_map, state, v_meas, g_meas, opts):
-        from tricycle_workbench.validation.localizer.dynamic import (
-            DynamicLocalizer,
-            LocalizerConfig,
-        )
-
         cfg = LocalizerConfig(
             **{"failsafe_distance": opts.failsafe_distance, **opts.localizer_options}
         )
@@ -676,144 +625,3 @@ class _LocalizerLink:
     def estimate(self, t):
         e = self.loc.estimate()
         return e.x, e.y, e.psi, e.distance_since_fix
-
-
-# -- continuous-time closed loop (exact pose feedback, no localizer, no actuator limits) --------
-
-
-def _curvature_pieces(path):
-    """Segment starts, start curvatures and curvature slopes of a path (public Segment data)."""
-    starts, k0, dk = [], [], []
-    s = 0.0
-    for seg in path.segments:
-        starts.append(s)
-        k0.append(seg.k0)
-        dk.append((seg.k1 - seg.k0) / seg.length)
-        s += seg.length
-    sign = -1.0 if path.reverse else 1.0  # curvature relative to the chassis-forward direction
-    return starts, [sign * k for k in k0], [sign * d for d in dk]
-
-
-def frenet_closed_loop(table, path, speed, *, exact=True, backend="casadi"):
-    """The continuous-time closed loop in Frenet coordinates, as a function of the state.
-
-    State ``q = (ε, ξ, γ, s)`` of the table's guide point on ``path`` at constant speed
-    ``speed``; the rates are :func:`tricycle_workbench.design.curvature.frenet_rates` with the law
-    :func:`design.curvature.arc_law` of the table's variant substituted for ``u`` (gains
-    scheduled at ``speed``), κ(s) the path's curvature (chassis-forward sign). This is the
-    exact closed loop with exact pose feedback (no localizer), no sampling and no actuator
-    limits; both our integrator and the python-control reference integrate it.
-
-    Parameters
-    ----------
-    table : tricycle_workbench.design.gains.GainTable
-    path : tricycle_workbench.plant.paths.Path
-    speed : float
-        Signed speed of C [m/s].
-    exact : bool
-        Simple law's exact variant.
-    backend : {"casadi", "math"}
-        ``"casadi"``: a ``casadi.Function`` of an SX vector (4,); ``"math"``: a Python function
-        of four floats returning a list (the fastest form for a scalar ODE solver).
-
-    Returns
-    -------
-    callable
-        ``rhs(q) -> q̇``.
-    """
-    import sympy as sp
-    from tricycle_workbench.design.curvature import arc_law, frenet_rates, symbols
-
-    sy = symbols()
-    a, b, c = table.schedule(np.asarray([float(speed)]))
-    subs = {
-        sy["a"]: float(np.asarray(a)[0]),
-        sy["b"]: float(np.asarray(b)[0]),
-        sy["v"]: float(speed),
-        sy["L"]: float(table.wheelbase),
-    }
-    if c is not None:
-        subs[sy["c"]] = float(np.asarray(c)[0])
-    eps_dot, xi_dot, s_dot = frenet_rates(table.guide_point)
-    u = arc_law(str(table.variant), exact=exact)
-    rates = [e.subs(sy["u"], u).subs(subs) for e in (eps_dot, xi_dot, u)]
-    rates = [*rates, s_dot.subs(subs)]
-    args = [sy["eps"], sy["xi"], sy["gamma"], sy["kappa"]]
-    starts, k0, dk = _curvature_pieces(path)
-    if backend == "casadi":
-        import casadi as ca
-
-        mods = [{n: getattr(ca, n) for n in ("sin", "cos", "tan", "asin", "atan", "sqrt")}, "math"]
-        f = sp.lambdify(args, rates, modules=mods)
-        q = ca.SX.sym("q", 4)
-        kap = k0[0] + dk[0] * (q[3] - starts[0])
-        for i in range(1, len(starts)):
-            kap = ca.if_else(q[3] >= starts[i], k0[i] + dk[i] * (q[3] - starts[i]), kap)
-        out = f(q[0], q[1], q[2], kap)
-        return ca.Function("frenet_rhs", [q], [ca.vertcat(*out)])
-    if backend == "math":
-        import bisect
-
-        f = sp.lambdify(args, rates, modules="math")
-
-        def rhs(e, x, g, s):
-            i = max(bisect.bisect_right(starts, s) - 1, 0)
-            return f(e, x, g, k0[i] + dk[i] * (s - starts[i]))
-
-        return rhs
-    raise input_error("frenet_closed_loop", "backend", backend, "'casadi' or 'math'")
-
-
-class ContinuousLoop:
-    """The continuous-time closed loop (:func:`frenet_closed_loop`) with its integrator built
-    once: classical RK4 at a fixed step compiled as one CasADi ``mapaccum`` (all steps in one
-    call of CasADi's virtual machine), reusable for many initial states.
-
-    Parameters
-    ----------
-    table, path, speed, exact
-        See :func:`frenet_closed_loop`.
-    t_end : float
-        Duration [s].
-    dt : float
-        RK4 step [s] (20 ms: ε within ~1e-9 m of a 1 ms RK4 solution on the paper track; the
-        ``closed_loop`` benchmark measures it).
-    rhs : casadi.Function, optional
-        A prebuilt :func:`frenet_closed_loop` (``backend="casadi"``) to reuse.
-    """
-
-    def __init__(self, table, path, speed, t_end, *, dt=2e-2, exact=True, rhs=None):
-        import casadi as ca
-
-        f = frenet_closed_loop(table, path, speed, exact=exact) if rhs is None else rhs
-        x = ca.SX.sym("x", 4)
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        step = ca.Function("rk4", [x], [x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)])
-        self.n_steps = round(t_end / dt)
-        self.dt = dt
-        self.t = dt * np.arange(self.n_steps + 1)
-        self._traj = step.mapaccum("rk4_all", self.n_steps)
-
-    def run(self, q0):
-        """Integrate from ``q0 = (ε, ξ, γ, s)`` -> ``q`` of shape (K+1, 4) at ``self.t``."""
-        import casadi as ca
-
-        q0 = np.asarray(q0, float)
-        q = np.asarray(self._traj(ca.DM(q0))).T
-        return np.vstack([q0[None, :], q])
-
-
-def continuous_closed_loop(table, path, speed, q0, t_end, *, dt=2e-2, exact=True, rhs=None):
-    """One integration of the continuous-time closed loop (see :class:`ContinuousLoop`).
-
-    Returns
-    -------
-    t : ndarray (K+1,)
-    q : ndarray (K+1, 4)
-        ``(ε, ξ, γ, s)`` [m, rad, rad, m].
-    """
-    loop = ContinuousLoop(table, path, speed, t_end, dt=dt, exact=exact, rhs=rhs)
-    return loop.t, loop.run(q0)

@@ -1,9 +1,10 @@
-"""Runtime guidance controllers: our laws (11)–(13), (20)–(22) and the factory of every kind.
+"""Runtime guidance controllers: our laws (11)–(13), (20)–(22).
 
 Owns :class:`ControlOutput`, the :class:`Controller` protocol, the shared error measurement
 (:func:`guide_errors`, SPEC §4.1 sign conventions), the steering-rate saturation
-(:func:`saturate_rate`), :class:`LawParams`, :class:`LawController` and
-:func:`make_controller` (which also builds the peers of :mod:`tricycle_workbench.validation.peers`).
+(:func:`saturate_rate`), :class:`LawParams` and :class:`LawController`. The factory of every
+kind (our law and the peers of :mod:`tricycle_workbench.validation.peers`) is
+:func:`tricycle_workbench.validation.controller_factory.make_controller`.
 
 A controller runs in discrete time: the harness calls :meth:`Controller.command` once per
 control period T with the localizer's pose estimate of O (propagated by odometry) and the
@@ -43,7 +44,7 @@ Saturation (documented behaviour, :func:`saturate_rate`): the demand is clipped 
 no internal state (γ is measured), so saturation causes no wind-up; ``ControlOutput.saturated``
 flags the periods where a limit was active.
 
-The simple law refuses reverse travel: :func:`make_controller` raises
+The simple law refuses reverse travel: the controller raises
 :class:`TricycleInputError` for a reversed path or a table with v < 0 entries,
 and :meth:`LawController.command` raises when a measured speed is below
 ``-LawParams.reverse_speed_tolerance`` (speeds in [−tol, 0] count as 0).
@@ -56,10 +57,9 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from tricycle_workbench.design import curvature
 
-from tricycle_workbench.core.errors import TricycleInputError, input_error
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
-    "KINDS",
     "ControlOutput",
     "Controller",
     "GuideErrors",
@@ -67,11 +67,9 @@ __all__ = [
     "LawParams",
     "guide_errors",
     "guide_offset_of",
-    "make_controller",
     "saturate_rate",
 ]
 
-KINDS = ("law", "pure-pursuit", "stanley")
 _SOURCE = "tricycle_workbench.validation.controllers"
 
 
@@ -425,50 +423,3 @@ def _feasible(kappa, offset):
         return kappa
     lim = (1.0 - 1e-6) / offset
     return np.clip(kappa, -lim, lim)
-
-
-def make_controller(kind, path, robot, *, gains=None, guide_point=None, params=None):
-    """Build a controller of any kind for ``path``.
-
-    Parameters
-    ----------
-    kind : {"law", "pure-pursuit", "stanley"}
-    path : tricycle_workbench.plant.paths.Path
-    robot : tricycle_workbench.plant.robot.Robot
-    gains : tricycle_workbench.design.gains.GainTable
-        Required for "law"; for the peers, the table whose closed-loop poles their fair
-        tuning matches when ``params`` is None (:mod:`tricycle_workbench.validation.peers`).
-    guide_point : {"C", "O"}, optional
-        "law": must agree with the table. Peers: see :mod:`tricycle_workbench.validation.peers`.
-    params : LawParams or peer params, optional
-
-    Returns
-    -------
-    Controller
-
-    Raises
-    ------
-    TricycleInputError
-        Unknown kind, missing table, simple law in reverse, inconsistent guide point.
-    """
-    if kind == "law":
-        if gains is None:
-            raise input_error(_SOURCE, "gains", None, "a design.gains.GainTable for kind 'law'")
-        if guide_point is not None and guide_point != gains.guide_point:
-            raise input_error(
-                _SOURCE, "guide_point", guide_point, f"{gains.guide_point!r} (the table's)"
-            )
-        if params is not None and not isinstance(params, LawParams):
-            raise input_error(_SOURCE, "params", type(params).__name__, "LawParams")
-        return LawController(path, robot, gains, params)
-    if kind in ("pure-pursuit", "stanley"):
-        from tricycle_workbench.validation import peers
-
-        return peers.make_peer(kind, path, robot, gains=gains, guide_point=guide_point,
-                               params=params)  # fmt: skip
-    raise TricycleInputError(
-        f"{_SOURCE}: field 'kind': got {kind!r}, expected one of {', '.join(KINDS)}",
-        source=_SOURCE,
-        field="kind",
-        value=kind,
-    )

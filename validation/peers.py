@@ -4,7 +4,7 @@ their fair tuning against our law.
 Owns the peer controllers (:class:`PurePursuit`, :class:`Stanley`), their parameter
 dataclasses, the fair-tuning fit (:func:`fair_params`), the peers' linearisation on a straight
 line (:func:`peer_linear_coefficients`) and :func:`make_peer` (called by
-:func:`tricycle_workbench.validation.controllers.make_controller`).
+:func:`tricycle_workbench.validation.controller_factory.make_controller`).
 
 Both peers compute a steering-ANGLE demand γ_des (clipped to ±γ_max) and turn it into the
 steering-RATE demand of the rate-commanded actuator through a proportional steering servo
@@ -59,6 +59,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize
 from tricycle_workbench.validation.controllers import ControlOutput, guide_errors, saturate_rate
 
 from tricycle_workbench.core.errors import input_error
@@ -216,7 +217,6 @@ def _mismatch(p, q):
 
 def _fit(law, target, v, wheelbase, softening):
     """Best (p1, p2) of a two-parameter peer for the target poles at speed v."""
-    from scipy.optimize import minimize
 
     def cost(z):
         p1, p2 = np.exp(z)

@@ -6,7 +6,14 @@ Every function returns a :class:`matplotlib.figure.Figure` built with the object
 All figures show run 0 of the results they are given.
 """
 
+import io
+from pathlib import Path
+
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from tricycle_workbench.core.fileio import atomic_write_bytes
 
 __all__ = [
     "FIGURE_FILES",
@@ -35,8 +42,6 @@ def _label(kind):
 
 
 def _figure(w=8.0, h=4.5):
-    from matplotlib.figure import Figure
-
     return Figure(figsize=(w, h), dpi=110, layout="constrained")
 
 
@@ -220,13 +225,6 @@ def write_figures(results, out_dir, run=0):
     run : int
         Run shown.
     """
-    import io
-    from pathlib import Path
-
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    from tricycle_workbench.core.fileio import atomic_write_bytes
-
     out = Path(out_dir)
     ours = results.get("law", next(iter(results.values())))
     figs = {

@@ -48,6 +48,8 @@ from importlib import resources
 from pathlib import Path as FsPath
 
 import numpy as np
+from tricycle_workbench.design.curvature import arc_reference
+from tricycle_workbench.plant import paths as paths_mod
 
 from tricycle_workbench.core.errors import TricycleInputError, input_error
 from tricycle_workbench.core.fileio import check_fields, load_json, require_number
@@ -222,8 +224,8 @@ class Scenario:
     source: str = "<scenario>"
 
     def modes(self):
-        """The set of modes the legs use."""
-        return {leg.mode for leg in self.legs}
+        """The modes the legs use, each once, in the order of their first leg (a tuple)."""
+        return tuple(dict.fromkeys(leg.mode for leg in self.legs))
 
     def default_time_limit(self, lengths):
         """Time limit [s] from the leg lengths [m]: twice the nominal time plus 20 s per leg."""
@@ -558,8 +560,6 @@ def steer_reference(kappa, guide_point, wheelbase):
     Thin wrapper of :func:`design.curvature.arc_reference` (C: sin γ_ref = L κ; O: tan γ_ref =
     L κ).
     """
-    from tricycle_workbench.design.curvature import arc_reference
-
     return arc_reference(kappa, wheelbase, guide_point)[0]
 
 
@@ -603,8 +603,6 @@ def build_paths(scenario, robot):
     TricycleInputError
         An arc too tight for the guide point and the robot's steering limit.
     """
-    from tricycle_workbench.plant import paths as paths_mod
-
     built = []
     L = robot.wheelbase
     for i, leg in enumerate(scenario.legs):

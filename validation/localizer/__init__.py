@@ -15,14 +15,15 @@ Modules: :mod:`~tricycle_workbench.validation.localizer.geometry` (statuses, sha
 :mod:`~validation.localizer.dynamic` (the vectorised dynamic localizer of N runs: consistent
 triangulation, association, health, least squares, inconsistent baseline; its docstring
 documents the ``reset / set_odometry / propagate / update / process / estimate`` API),
-:mod:`~validation.localizer.ekf` (EKF variant), :mod:`~validation.localizer.logs` (CSV logs),
-:mod:`~tricycle_workbench.validation.localizer.cli` (``tricycle localize``).
+:mod:`~validation.localizer.ekf` (EKF variant), :mod:`~validation.localizer.sequence` (the
+factory ``make_localizer`` and one vehicle's logs in sequence, the path of ``tricycle
+localize``), :mod:`~validation.localizer.logs` (CSV logs).
 """
 
 from collections import namedtuple
 
 import numpy as np
-from tricycle_workbench.validation.localizer import absolute, hybrid, relative, total
+from tricycle_workbench.validation.localizer import absolute, hybrid, relative, scalar, total
 from tricycle_workbench.validation.localizer.geometry import (
     FIX_STATUSES,
     STATUS_ALIGNED,
@@ -33,8 +34,11 @@ from tricycle_workbench.validation.localizer.geometry import (
     STATUS_NAMES,
     STATUS_OK,
     STATUS_SINGULAR,
+    check_inputs,
     is_fix,
 )
+
+from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "FIX_STATUSES",
@@ -98,8 +102,6 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         Unknown method, wrong shapes, missing heading. Bad *data* (NaN, degenerate
         geometry) never raises: it gives a status.
     """
-    from tricycle_workbench.core.errors import input_error
-
     if method not in METHODS:
         raise input_error("triangulate", "method", method, " | ".join(METHODS))
     func = METHODS[method]
@@ -117,8 +119,6 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         options = {}  # relative-angle methods take no options
     if n <= CHUNK:
         return func(r, b, h, **options) if h is not None else func(r, b)
-    from tricycle_workbench.validation.localizer.geometry import check_inputs
-
     check_inputs(r, b, h)  # shape errors before any work
     out = [np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int8)]
     for lo in range(0, n, CHUNK):
@@ -152,8 +152,6 @@ def triangulate_one(method, reflectors, bearings, heading=None, **options):
     Fix
         ``(x, y, psi, status)`` as Python floats and int.
     """
-    from tricycle_workbench.validation.localizer import scalar
-
     if method == "total":
         return Fix(*scalar.total_one(reflectors, bearings))
     if method == "hybrid" and heading is not None:

@@ -19,8 +19,10 @@ decision rule of the absolute and hybrid methods ("chosen by predicted error").
 """
 
 import math
+from itertools import combinations
 
 import numpy as np
+from tricycle_workbench.validation.localizer.geometry import collinear_rows
 
 __all__ = [
     "HEADING_SIGMA",
@@ -309,8 +311,6 @@ def best_triples(
     drms : ndarray, shape (N,)
         Its predicted DRMS [m]; ``inf`` where none.
     """
-    from itertools import combinations
-
     xy = np.asarray(xy, dtype=float)
     p = np.asarray(p, dtype=float)
     m = xy.shape[0]
@@ -324,8 +324,6 @@ def best_triples(
         d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
         w = (1.0 / (sigma_bearing**2 + sigma_survey**2 / d2))[:, combos]
     d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh, weights=w)  # (N, T)
-    from tricycle_workbench.validation.localizer.geometry import collinear_rows
-
     d = np.where(collinear_rows(xy[combos]), np.inf, d)  # the methods refuse collinear triples
     if visible is not None:
         vis = np.asarray(visible, dtype=bool)[:, combos].all(axis=-1)

@@ -1,10 +1,11 @@
 """Shared geometry of three-reflector resection: fix statuses, input checks, small kernels.
 
 Owns the status codes every triangulation method returns, the validation of the batch inputs
-of :func:`validation.localizer.triangulate`, and the vectorised helpers the methods share
-(row-wise degeneracy tests, cotangent with the published clipping, the cheap
-critical-circle screen). Angles are radians, lengths metres; all arrays have a leading axis N
-(one independent configuration per row).
+of :func:`tricycle_workbench.validation.localizer.triangulate`, and the vectorised helpers the
+methods share (row-wise degeneracy tests, cotangent with the published clipping, the count of
+aligned pairs, :func:`count_aligned`, and the status assignment of the relative-angle
+methods, :func:`status_and_finish`). Angles are radians, lengths metres; all arrays have a
+leading axis N (one independent configuration per row).
 
 Statuses (small integers, ``STATUS_NAMES`` maps them to words):
 
@@ -30,6 +31,7 @@ A row whose status is not a fix (``status > STATUS_CRITICAL``) has ``x = y = psi
 
 import numpy as np
 
+from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
 
 __all__ = [
@@ -48,9 +50,11 @@ __all__ = [
     "check_inputs",
     "clipped_cot",
     "collinear_rows",
+    "count_aligned",
     "finalize",
     "inconsistent_rows",
     "is_fix",
+    "status_and_finish",
 ]
 
 STATUS_OK = 0
@@ -237,8 +241,6 @@ def finalize(x, y, psi, status):
         ``(x, y, psi, status)``, with NaN pose where the status is not a fix and
         non-finite results of a "fix" downgraded to ``STATUS_DEGENERATE``.
     """
-    from tricycle_workbench.core.angles import wrap_angle
-
     status = np.asarray(status, dtype=np.int8)
     finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(psi)
     with np.errstate(invalid="ignore"):
@@ -250,3 +252,65 @@ def finalize(x, y, psi, status):
     ok = status <= STATUS_CRITICAL
     nan = np.nan
     return np.where(ok, x, nan), np.where(ok, y, nan), np.where(ok, psi, nan), status
+
+
+def count_aligned(any_aligned, a12, a23, a31, lim2):
+    """Number of aligned pairs per row (cot² > ``lim2``), counted only where any is.
+
+    Parameters
+    ----------
+    any_aligned : ndarray of bool, shape (N,)
+        Rows where at least one pair may be aligned (the others count 0).
+    a12, a23, a31 : ndarray, shape (N,)
+        cot² of the bearing differences of the pairs 12, 23, 31.
+    lim2 : float
+        Threshold on cot² (``1 / ALIGN_TOL²``).
+
+    Returns
+    -------
+    ndarray of int8, shape (N,)
+    """
+    n = np.zeros(a12.shape[0], dtype=np.int8)
+    if any_aligned.any():
+        i = np.flatnonzero(any_aligned)
+        n[i] = (a12[i] > lim2).astype(np.int8) + (a23[i] > lim2) + (a31[i] > lim2)
+    return n
+
+
+def status_and_finish(r, b, bad, x, y, psi, singular, n_aligned=None):
+    """Statuses of a relative-angle method's candidate fixes, then :func:`finalize`.
+
+    Parameters
+    ----------
+    r : ndarray, shape (N, 3, 2)
+        Reflector positions [m].
+    b : ndarray, shape (N, 3)
+        Bearings [rad].
+    bad : ndarray of bool, shape (N,)
+        Rows with non-finite input (``STATUS_INVALID``).
+    x, y, psi : ndarray, shape (N,)
+        Candidate pose of P [m, m, rad].
+    singular : ndarray of bool, shape (N,)
+        Rows on the critical circle (``STATUS_SINGULAR``).
+    n_aligned : ndarray of int, shape (N,), optional
+        Aligned pairs per row (:func:`count_aligned`); computed from the bearings if None.
+
+    Returns
+    -------
+    tuple
+        ``(x, y, psi, status)`` as :func:`finalize`. Precedence, lowest first: aligned,
+        inconsistent (degenerate), singular, two aligned pairs (degenerate), collinear,
+        invalid.
+    """
+    if n_aligned is None:
+        s = np.sin(b[:, [1, 2, 2]] - b[:, [0, 0, 1]])
+        n_aligned = (np.abs(s) < ALIGN_TOL).sum(axis=1)
+    status = np.full(r.shape[0], STATUS_OK, dtype=np.int8)
+    status[n_aligned == 1] = STATUS_ALIGNED
+    wrong = inconsistent_rows(r, x, y, np.sin(b[:, 1] - b[:, 0]), np.sin(b[:, 2] - b[:, 0]))
+    status[wrong] = STATUS_DEGENERATE
+    status[singular] = STATUS_SINGULAR
+    status[n_aligned >= 2] = STATUS_DEGENERATE
+    status[collinear_rows(r)] = STATUS_COLLINEAR
+    status[bad] = STATUS_INVALID
+    return finalize(x, y, psi, status)

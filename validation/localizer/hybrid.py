@@ -22,12 +22,13 @@ from tricycle_workbench.validation.localizer.covariance import (
     QUANTISATION_SIGMA,
     prefer_fallback,
 )
-from tricycle_workbench.validation.localizer.geometry import ALIGN_TOL, check_inputs
-from tricycle_workbench.validation.localizer.total import (
-    SINGULAR_TOL,
-    _status_and_finish,
-    total_core,
+from tricycle_workbench.validation.localizer.geometry import (
+    ALIGN_TOL,
+    check_inputs,
+    count_aligned,
+    status_and_finish,
 )
+from tricycle_workbench.validation.localizer.total import SINGULAR_TOL, total_core
 
 __all__ = ["hybrid"]
 
@@ -78,11 +79,11 @@ def hybrid(
         k = SCREEN_FACTOR * sigma_bearing / sigma_heading
         cand = ~(0.25 * side2 > k * k * dmax2 * (1.0 + mid)) | (mid > 1.0 / 0.05**2 - 1.0)
     lim2 = 1.0 / ALIGN_TOL**2
-    n_aligned = _count_aligned(amax > lim2, a12, a23, a31, lim2)
+    n_aligned = count_aligned(amax > lim2, a12, a23, a31, lim2)
     cand |= ~(np.abs(d) > SINGULAR_TOL * scale2)
     cand &= ~bad
     singular = np.zeros(r.shape[0], dtype=bool)
-    x, y, psi, status = _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
+    x, y, psi, status = status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
     sh = np.asarray(sigma_heading, dtype=float)
     if cand.any():
         # the band needs the fallback preferred at the exact fix too (absolute's rule): test
@@ -103,12 +104,3 @@ def hybrid(
         )
         x[cand], y[cand], psi[cand], status[cand] = xa, ya, pa, sa
     return x, y, psi, status
-
-
-def _count_aligned(any_aligned, a12, a23, a31, lim2):
-    """Number of aligned pairs per row (cot² > lim2), counted only where any is."""
-    n = np.zeros(a12.shape[0], dtype=np.int8)
-    if any_aligned.any():
-        i = np.flatnonzero(any_aligned)
-        n[i] = (a12[i] > lim2).astype(np.int8) + (a23[i] > lim2) + (a31[i] > lim2)
-    return n

@@ -9,8 +9,11 @@ critical circle the centres coincide and the method is indeterminate (``STATUS_S
 """
 
 import numpy as np
-from tricycle_workbench.validation.localizer.geometry import check_inputs, clipped_cot
-from tricycle_workbench.validation.localizer.total import _status_and_finish
+from tricycle_workbench.validation.localizer.geometry import (
+    check_inputs,
+    clipped_cot,
+    status_and_finish,
+)
 
 __all__ = ["circle_centres", "relative"]
 
@@ -83,4 +86,4 @@ def relative(reflectors, bearings, heading=None):
         psi = np.angle(w.sum(axis=1))
     scale2 = np.abs(ca - zk) ** 2 + np.abs(cb - zk) ** 2
     singular = ~(uu > 1e-14 * scale2)
-    return _status_and_finish(r, b, bad, p.real, p.imag, psi, singular)
+    return status_and_finish(r, b, bad, p.real, p.imag, psi, singular)

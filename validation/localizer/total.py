@@ -12,17 +12,10 @@ the method's reliability figure; D = 0 on the critical circle (status ``STATUS_S
 import numpy as np
 from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
-    STATUS_ALIGNED,
-    STATUS_COLLINEAR,
-    STATUS_DEGENERATE,
-    STATUS_INVALID,
-    STATUS_OK,
-    STATUS_SINGULAR,
     check_inputs,
     clipped_cot,
-    collinear_rows,
-    finalize,
-    inconsistent_rows,
+    count_aligned,
+    status_and_finish,
 )
 
 __all__ = ["SINGULAR_TOL", "reliability", "total", "total_core"]
@@ -114,28 +107,11 @@ def total(reflectors, bearings, heading=None):
     """
     r, b, _, bad = check_inputs(reflectors, bearings)
     x, y, psi, d, scale2, _, t12, t23, t31, _, _ = total_core(r, b, extras=True)
-    from tricycle_workbench.validation.localizer.hybrid import _count_aligned
-
     a12, a23, a31 = t12 * t12, t23 * t23, t31 * t31
     lim2 = 1.0 / ALIGN_TOL**2
-    n_aligned = _count_aligned(np.maximum(np.maximum(a12, a23), a31) > lim2, a12, a23, a31, lim2)
+    n_aligned = count_aligned(np.maximum(np.maximum(a12, a23), a31) > lim2, a12, a23, a31, lim2)
     singular = ~(np.abs(d) > SINGULAR_TOL * scale2)
-    return _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
-
-
-def _status_and_finish(r, b, bad, x, y, psi, singular, n_aligned=None):
-    if n_aligned is None:
-        s = np.sin(b[:, [1, 2, 2]] - b[:, [0, 0, 1]])
-        n_aligned = (np.abs(s) < ALIGN_TOL).sum(axis=1)
-    status = np.full(r.shape[0], STATUS_OK, dtype=np.int8)
-    status[n_aligned == 1] = STATUS_ALIGNED
-    wrong = inconsistent_rows(r, x, y, np.sin(b[:, 1] - b[:, 0]), np.sin(b[:, 2] - b[:, 0]))
-    status[wrong] = STATUS_DEGENERATE
-    status[singular] = STATUS_SINGULAR
-    status[n_aligned >= 2] = STATUS_DEGENERATE
-    status[collinear_rows(r)] = STATUS_COLLINEAR
-    status[bad] = STATUS_INVALID
-    return finalize(x, y, psi, status)
+    return status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
 
 
 @np.errstate(all="ignore")
