@@ -3,8 +3,10 @@ six sub-commands are registered, each with its own parser, help and handler."""
 
 import argparse
 import re
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 from tricycle_workbench.validation.cli import build_parser, main
@@ -85,3 +87,46 @@ def test_help_does_not_import_the_heavy_modules():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout
     assert out.strip() == ""
+
+
+@pytest.mark.parametrize(("sig", "code", "word"), [(signal.SIGINT, 130, "interrupted"),
+                                                   (signal.SIGTERM, 143, "terminated")])
+def test_signal_ends_cleanly_in_one_line(tmp_path, sig, code, word):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tricycle_workbench.validation.cli", "validate", "--scenario",
+         "lab-tour", "--runs", "40", "--batch-size", "4", "--no-figures", "--no-progress",
+         "--out", str(tmp_path / "campaign")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "campaign").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)  # the campaign has started working
+    time.sleep(1.0)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0] and "--resume" in lines[0], err
+    assert "Traceback" not in err
+
+
+def test_internal_error_is_one_line_exit_3(monkeypatch, capsys):
+    from tricycle_workbench.validation.cli import derive
+
+    def broken(args):
+        raise RuntimeError("something\nwent wrong")
+
+    real = derive.register
+
+    def register(sub):
+        real(sub)
+        sub.choices["derive"].set_defaults(func=broken)
+
+    monkeypatch.setattr(derive, "register", register)
+    assert main(["derive"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "internal error: RuntimeError: something went wrong" in err[0]
+    monkeypatch.setenv("TRICYCLE_DEBUG", "1")
+    with pytest.raises(RuntimeError):
+        main(["derive"])

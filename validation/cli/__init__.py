@@ -14,12 +14,17 @@ Imports: the library modules import at the top; only the modules of this package
 imports (sympy, python-control, casadi, matplotlib, the simulation and everything that pulls
 them in) into their handlers, so that building the parser, and so ``tricycle --help``, stays
 fast. At module level they import only argparse, the standard library, the core
-(``tricycle_workbench.core``) and light library modules. Exit codes: 0 success, 1 check
-failed, 2 bad input or usage (a :class:`TricycleInputError`, i.e. any ``ValueError`` raised at
-the boundary, is printed as one line).
+(``tricycle_workbench.core``) and light library modules.
+
+Exit codes: 0 success, 1 check failed, 2 bad input or usage (a :class:`TricycleInputError`
+raised at the boundary is printed as one line), 3 internal error (any other exception: one
+line naming it, never a traceback unless ``TRICYCLE_DEBUG=1``), 130 interrupted by SIGINT and
+143 terminated by SIGTERM (one line saying what was kept and how to resume).
 """
 
 import argparse
+import os
+import signal
 import sys
 
 from tricycle_workbench.validation.cli import check, derive, localize, simulate, tune, validate
@@ -28,7 +33,22 @@ from tricycle_workbench.core.errors import TricycleInputError
 
 __all__ = ["build_parser", "main"]
 
-EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+
+_KEPT = (
+    "every output file is written atomically, so what exists is complete and nothing half "
+    "written is left; a campaign run with --out DIR keeps its finished runs: resume it with "
+    "the same command and --resume"
+)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that the command unwinds like on SIGINT."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated
 
 
 def build_parser():
@@ -45,7 +65,8 @@ def build_parser():
             "the error dynamics, tune gain tables, gate them on stability margins, and validate "
             "them in a closed-loop simulation with the laser localizer in the loop."
         ),
-        epilog="Exit codes: 0 success, 1 check failed, 2 bad input or usage.",
+        epilog="Exit codes: 0 success, 1 check failed, 2 bad input or usage, 3 internal error, "
+        "130 interrupted (SIGINT), 143 terminated (SIGTERM).",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     derive.register(sub)
@@ -69,17 +90,42 @@ def main(argv=None):
     Returns
     -------
     int
-        0 success, 1 check failed, 2 bad input (usage errors exit 2 from argparse).
+        0 success, 1 check failed, 2 bad input (usage errors exit 2 from argparse), 3 internal
+        error, 130 SIGINT, 143 SIGTERM.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        previous = None
+    name = f"tricycle {args.command}"
+    try:
         code = args.func(args)
     except TricycleInputError as exc:
-        print(f"tricycle {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         code = EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `tricycle derive | head`
         code = EXIT_OK
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted (SIGINT); {_KEPT}", file=sys.stderr)
+        code = EXIT_SIGINT
+    except _Terminated:
+        print(f"{name}: terminated (SIGTERM); {_KEPT}", file=sys.stderr)
+        code = EXIT_SIGTERM
+    except Exception as exc:
+        if os.environ.get("TRICYCLE_DEBUG") == "1":
+            raise
+        message = " ".join(str(exc).split())[:300]
+        print(
+            f"{name}: internal error: {type(exc).__name__}: {message} (a bug in the workbench: "
+            "please report it with the command line; TRICYCLE_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        code = EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     if argv is None:
         sys.exit(code)
     return code
