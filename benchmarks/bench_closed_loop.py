@@ -62,6 +62,7 @@ def _one_run(inputs):
 
 def _continuous(inputs, path, repeats):
     import control as ct
+
     from tricycle_workbench.design.frenet_loop import ContinuousLoop, frenet_closed_loop
 
     table = inputs["gains"]["cruise"]

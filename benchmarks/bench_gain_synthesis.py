@@ -30,6 +30,7 @@ def _best_of(fn, repeat):
 def run(quick=False):
     """Measure; returns the figures, ``baseline`` and ``ratio``."""
     import control
+
     from tricycle_workbench.design.derivation import feedback_row, plant_matrices
     from tricycle_workbench.design.gains import tune
 

@@ -13,6 +13,7 @@ import time
 
 import control as ct
 import numpy as np
+
 from tricycle_workbench.design.check import Thresholds, check_table
 from tricycle_workbench.design.criteria import names
 from tricycle_workbench.design.gains import tune

@@ -19,6 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
+
 from tricycle_workbench.plant.goniometer import Goniometer
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot

@@ -15,6 +15,7 @@ import math
 import time
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer import triangulate, triangulate_one
 
 

@@ -24,6 +24,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design import robustness as rb
 from tricycle_workbench.design.check_report import CheckReport, CriterionResult
 from tricycle_workbench.design.criteria import criterion
@@ -31,8 +33,6 @@ from tricycle_workbench.design.gains import load_gain_table, require_matching_wh
 from tricycle_workbench.design.margins import loop_margins_control
 from tricycle_workbench.design.thresholds import Thresholds, load_config
 from tricycle_workbench.plant.robot import default_robot, load_robot
-
-from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "CheckReport",

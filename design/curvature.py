@@ -41,9 +41,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 from scipy.optimize import brentq
-from tricycle_workbench.plant import kinematics
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.plant import kinematics
 
 __all__ = [
     "ArcModel",

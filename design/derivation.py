@@ -34,9 +34,9 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
-from tricycle_workbench.plant import kinematics as kin
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.plant import kinematics as kin
 
 __all__ = [
     "LAWS",

@@ -17,9 +17,9 @@ import bisect
 import casadi as ca
 import numpy as np
 import sympy as sp
-from tricycle_workbench.design.curvature import arc_law, frenet_rates, symbols
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.design.curvature import arc_law, frenet_rates, symbols
 
 __all__ = ["ContinuousLoop", "continuous_closed_loop", "frenet_closed_loop"]
 

@@ -23,11 +23,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
-from tricycle_workbench.design.placement import DOMAINS, place, poles_of_gains, validate_poles
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
+from tricycle_workbench.design.placement import DOMAINS, place, poles_of_gains, validate_poles
 
 __all__ = [
     "DEFAULT_VARIANT",

@@ -18,9 +18,9 @@ Units: metres, radians, seconds; ``v`` [m/s], wheelbases [m].
 
 import control
 import numpy as np
-from tricycle_workbench.design.derivation import feedback_row, guide_point_of, plant_matrices
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.design.derivation import feedback_row, guide_point_of, plant_matrices
 
 __all__ = ["INPUT", "STATES", "closed_loop_ss", "lane_change_ss", "law_ss", "plant_ss"]
 

@@ -25,9 +25,9 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
-from tricycle_workbench.design.derivation import derive, law_of
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.design.derivation import derive, law_of
 
 __all__ = [
     "DOMAINS",

@@ -20,13 +20,13 @@ import control
 import numpy as np
 from matplotlib import colors
 from matplotlib.figure import Figure
+
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design import derivation, placement
 from tricycle_workbench.design.linear import lane_change_ss
 from tricycle_workbench.design.robustness import LoopModel, fixed_gain_interval
 from tricycle_workbench.design.thresholds import Thresholds
 from tricycle_workbench.plant.robot import default_robot
-
-from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "fig_gain_table",

@@ -9,6 +9,7 @@ The characteristic polynomial is printed highest power first.
 """
 
 import sympy as sp
+
 from tricycle_workbench.design.derivation import LAWS, derive
 from tricycle_workbench.design.placement import placement_formulas
 from tricycle_workbench.design.routh import hurwitz_conditions, routh_array

@@ -27,6 +27,7 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
+
 from tricycle_workbench.design import margins as mg
 from tricycle_workbench.design.derivation import derive
 

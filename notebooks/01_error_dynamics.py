@@ -30,6 +30,7 @@ from tricycle_workbench import notebook
 notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without ipympl
 
 import sympy as sp
+
 from tricycle_workbench.design import derivation, routh
 from tricycle_workbench.plant import kinematics
 

@@ -35,10 +35,10 @@ notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without
 
 import ipywidgets as widgets
 import numpy as np
-from tricycle_workbench.design import derivation, placement, plots, robustness
-from tricycle_workbench.plant.robot import default_robot
 
 from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.design import derivation, placement, plots, robustness
+from tricycle_workbench.plant.robot import default_robot
 
 robot = default_robot()
 L = robot.wheelbase

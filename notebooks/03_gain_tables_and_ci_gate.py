@@ -35,11 +35,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design import check, export, gains, placement, plots
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation.cli import build_parser
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 robot = default_robot()
 print(robot)

@@ -35,6 +35,7 @@ notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without
 
 import ipywidgets as widgets
 import numpy as np
+
 from tricycle_workbench.plant.error_model import default_error_model
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot

@@ -28,11 +28,11 @@ notebook.setup()  # interactive ipympl figures in JupyterLab, static PNG without
 
 import numpy as np
 import sympy as sp
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design import check, derivation, gains, placement, plots, robustness
 from tricycle_workbench.validation import campaign, report
 from tricycle_workbench.validation import plots as vplots
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 spec = campaign.CampaignSpec(
     scenario="reverse-docking", controllers=("law", "pure-pursuit", "stanley")

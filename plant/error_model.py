@@ -23,11 +23,10 @@ import math
 from dataclasses import dataclass, field, replace
 from importlib import resources
 
-from tricycle_workbench.plant.goniometer import DETECTION_MODES, LaserErrors
-from tricycle_workbench.plant.odometry import OdometryErrors
-
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.plant.goniometer import DETECTION_MODES, LaserErrors
+from tricycle_workbench.plant.odometry import OdometryErrors
 
 __all__ = [
     "ERRORS_SCHEMA",

@@ -18,9 +18,9 @@ nearest multiple of the quantum (0 = no quantisation). The default is exact odom
 from dataclasses import dataclass
 
 import numpy as np
-from tricycle_workbench.plant.vehicle import arc_step
 
 from tricycle_workbench.core.fileio import require_number
+from tricycle_workbench.plant.vehicle import arc_step
 
 __all__ = ["OdometryErrors", "OdometryRun", "dead_reckon", "sample_odometry"]
 

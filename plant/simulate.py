@@ -20,10 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tricycle_workbench.plant.error_model import ideal_error_model
-from tricycle_workbench.plant.goniometer import Detections, Goniometer
-from tricycle_workbench.plant.odometry import sample_odometry
-from tricycle_workbench.plant.vehicle import initial_state, step
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import (
@@ -34,6 +30,10 @@ from tricycle_workbench.core.fileio import (
     dumps_json,
     read_csv_table,
 )
+from tricycle_workbench.plant.error_model import ideal_error_model
+from tricycle_workbench.plant.goniometer import Detections, Goniometer
+from tricycle_workbench.plant.odometry import sample_odometry
+from tricycle_workbench.plant.vehicle import initial_state, step
 
 __all__ = [
     "INPUT_COLUMNS",

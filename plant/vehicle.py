@@ -33,10 +33,10 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from tricycle_workbench.plant import kinematics
 
 from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.plant import kinematics
 
 __all__ = [
     "DEFAULT_PLANT_STEP",

@@ -5,12 +5,12 @@ import json
 
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design.export import write_gain_table
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import campaign as C
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 SPEEDS = np.round(np.arange(0.1, 1.51, 0.1), 10)
 

@@ -10,13 +10,13 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design import criteria
 from tricycle_workbench.design.check import CheckReport, Thresholds, check_table, load_config
 from tricycle_workbench.design.gains import gain_table_from_dict, tune
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation.cli import main
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 ROBOT = default_robot()
 NO_LAG = dataclasses.replace(ROBOT, steer_lag=0.0)

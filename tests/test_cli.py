@@ -9,6 +9,7 @@ import sys
 import time
 
 import pytest
+
 from tricycle_workbench.validation.cli import build_parser, main
 
 #: A minimal valid command line of each sub-command (parsed only, never run).

@@ -4,6 +4,7 @@ real command-line entry point."""
 import json
 
 import pytest
+
 from tricycle_workbench.validation.cli import main
 
 

@@ -3,6 +3,7 @@ simulated logs, and its strict log validation."""
 
 import numpy as np
 import pytest
+
 from tricycle_workbench.plant.error_model import default_error_model
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot

@@ -4,6 +4,8 @@ import argparse
 import math
 
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.validation.cli._options import (
     HelpFormatter,
     add_initial,
@@ -12,8 +14,6 @@ from tricycle_workbench.validation.cli._options import (
     require_suffix,
     writable_output,
 )
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 POSE = ("X", "Y", "PSI")
 STATE = ("X", "Y", "PSI", "GAMMA")

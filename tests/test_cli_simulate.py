@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation.cli import main

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+
 from tricycle_workbench.design.gains import load_gain_table
 from tricycle_workbench.validation.cli import main
 from tricycle_workbench.validation.cli.tune import parse_poles, parse_speeds

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from tricycle_workbench.design.export import write_gain_table
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.robot import default_robot

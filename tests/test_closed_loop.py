@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
+
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.error_model import ideal_error_model, load_error_model
 from tricycle_workbench.plant.robot import default_robot

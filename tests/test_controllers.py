@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design import curvature
 from tricycle_workbench.design.derivation import plant_matrices
 from tricycle_workbench.design.gains import tune
@@ -29,8 +31,6 @@ from tricycle_workbench.validation.controllers import (
     LawParams,
     saturate_rate,
 )
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 ROBOT = default_robot()
 L = ROBOT.wheelbase

@@ -10,8 +10,6 @@ import subprocess
 import sys
 
 import pytest
-from tricycle_workbench.design.gains import load_gain_table
-from tricycle_workbench.plant.robot import load_robot
 
 from tricycle_workbench.core import fileio
 from tricycle_workbench.core.errors import TricycleInputError
@@ -23,6 +21,8 @@ from tricycle_workbench.core.fileio import (
     read_csv_table,
     require_number,
 )
+from tricycle_workbench.design.gains import load_gain_table
+from tricycle_workbench.plant.robot import load_robot
 
 
 def _tricycle(*args, cwd):

@@ -5,6 +5,7 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.validation.localizer import STATUS_OK, triangulate
 from tricycle_workbench.validation.localizer.covariance import (

@@ -15,9 +15,9 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tricycle_workbench.design import curvature as cv
 
 from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.design import curvature as cv
 
 L = 1.0
 
@@ -310,6 +310,7 @@ def test_exact_reference_rate_and_profile():
     assert sp.simplify(rate_o - sy["L"] * ks / (1 + sy["L"] ** 2 * sy["kappa"] ** 2)) == 0
 
     from scipy.integrate import solve_ivp
+
     from tricycle_workbench.plant import paths
 
     path = paths.chain(

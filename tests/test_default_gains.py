@@ -35,6 +35,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+
 from tricycle_workbench.design.gains import load_gain_table
 from tricycle_workbench.plant import paths
 from tricycle_workbench.plant.robot import default_robot

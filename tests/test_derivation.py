@@ -13,6 +13,8 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design.derivation import (
     LAWS,
     derive,
@@ -22,8 +24,6 @@ from tricycle_workbench.design.derivation import (
     plant_matrices,
 )
 from tricycle_workbench.plant import kinematics as kin
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 VARIANTS = ("11", "12", "13", "20", "21", "22")
 THETA = 0.7  # direction of the reference line: arbitrary, the error model must not depend on it

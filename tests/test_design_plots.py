@@ -11,6 +11,7 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
+
 from tricycle_workbench.design import gains, placement, plots
 from tricycle_workbench.design.linear import lane_change_ss
 

@@ -2,14 +2,13 @@
 
 import json
 
+from tricycle_workbench.core.fileio import dumps_json
 from tricycle_workbench.design.report import (
     derive_report,
     report_json,
     report_text,
     same_polynomial,
 )
-
-from tricycle_workbench.core.fileio import dumps_json
 
 
 def test_general_law_report_has_the_facts():

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+
 from tricycle_workbench.plant.error_model import default_error_model
 from tricycle_workbench.plant.goniometer import Goniometer, LaserErrors
 from tricycle_workbench.plant.maps import ReflectorMap, default_lab_map

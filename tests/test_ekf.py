@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+
 from tricycle_workbench.plant.goniometer import Goniometer, LaserErrors
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot

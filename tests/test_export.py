@@ -7,10 +7,10 @@ import subprocess
 
 import numpy as np
 import pytest
-from tricycle_workbench.design.export import c_header, csv_text, table_text, write_gain_table
-from tricycle_workbench.design.gains import load_gain_table, tune
 
 from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.design.export import c_header, csv_text, table_text, write_gain_table
+from tricycle_workbench.design.gains import load_gain_table, tune
 
 POLES3 = [-1, -0.8 + 0.6j, -0.8 - 0.6j]
 POLES2 = [-0.8 + 0.6j, -0.8 - 0.6j]

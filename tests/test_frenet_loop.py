@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design.frenet_loop import (
     ContinuousLoop,
     continuous_closed_loop,
@@ -9,8 +11,6 @@ from tricycle_workbench.design.frenet_loop import (
 )
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.paths import chain, line, paper_track
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 SPEEDS = np.round(np.arange(0.1, 1.51, 0.1), 10)
 

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design.gains import (
     GAINS_SCHEMA,
     gain_table_from_dict,
@@ -18,8 +20,6 @@ from tricycle_workbench.design.gains import (
     tune,
 )
 from tricycle_workbench.plant.robot import default_robot
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 POLES3 = [-1, -0.8 + 0.6j, -0.8 - 0.6j]
 POLES2 = [-0.8 + 0.6j, -0.8 - 0.6j]

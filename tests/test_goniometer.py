@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.plant.goniometer import Detections, Goniometer, LaserErrors
 from tricycle_workbench.plant.maps import ReflectorMap, default_lab_map
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.vehicle import initial_state, step
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 ROBOT = replace(default_robot(), accel_max=None, steer_lag=0.0)
 RES = ROBOT.encoder_resolution

@@ -6,6 +6,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 from matplotlib.figure import Figure
+
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.validation import localizer_plots as lp
 from tricycle_workbench.validation import localizer_studies as ls

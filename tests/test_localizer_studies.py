@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import localizer_studies as ls
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 TRIPLE = np.array([[0.0, 2.0], [5.0, 12.0], [12.0, 0.0]])
 

@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
-from tricycle_workbench.plant.maps import ReflectorMap, default_lab_map, load_map
-from tricycle_workbench.plant.robot import default_robot
 
 from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.core.fileio import dumps_json
+from tricycle_workbench.plant.maps import ReflectorMap, default_lab_map, load_map
+from tricycle_workbench.plant.robot import default_robot
 
 
 def _track_points_c(n=300):

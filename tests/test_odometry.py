@@ -2,11 +2,11 @@ import math
 
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.plant.odometry import OdometryErrors, dead_reckon, sample_odometry
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.vehicle import initial_state, step
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 
 def test_default_odometry_is_exact():

@@ -7,6 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
+
+from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.core.fileio import dumps_json
 from tricycle_workbench.plant.paths import (
     arc,
     chain,
@@ -18,9 +21,6 @@ from tricycle_workbench.plant.paths import (
     path_to_file_dict,
 )
 from tricycle_workbench.plant.robot import default_robot
-
-from tricycle_workbench.core.errors import TricycleInputError
-from tricycle_workbench.core.fileio import dumps_json
 
 S_ARC = 1.24 * math.pi / 2
 

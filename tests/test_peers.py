@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design.derivation import plant_matrices
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant import paths, vehicle
 from tricycle_workbench.plant.robot import Robot, default_robot
 from tricycle_workbench.validation import peers
 from tricycle_workbench.validation.controller_factory import make_controller
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 ROBOT = default_robot()
 L = ROBOT.wheelbase

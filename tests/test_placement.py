@@ -14,6 +14,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from test_derivation import numeric_jacobian
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design.placement import (
     characteristic_coefficients,
     pair_zeta_wn,
@@ -22,8 +24,6 @@ from tricycle_workbench.design.placement import (
     poles_of_gains,
     validate_poles,
 )
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 GENERAL = ("11", "12", "13")
 SIMPLE = ("20", "21", "22")
@@ -189,6 +189,7 @@ def test_descriptive_spec_round_trip(zeta, wn, k):
 def test_python_control_place_agrees(variant, poles, v, L):
     """python-control's place on the named StateSpace model gives our feedback row."""
     import control
+
     from tricycle_workbench.design.derivation import feedback_row
     from tricycle_workbench.design.linear import closed_loop_ss, plant_ss
 
@@ -208,6 +209,7 @@ def test_python_control_place_agrees(variant, poles, v, L):
 
 def test_statespace_outputs_and_step_response():
     import control
+
     from tricycle_workbench.design.linear import closed_loop_ss
 
     a, b, c = place("12", [-1, -0.8 + 0.6j, -0.8 - 0.6j], 0.5, 1.0)

@@ -2,9 +2,9 @@ import json
 import math
 
 import pytest
-from tricycle_workbench.plant.robot import Robot, default_robot, load_robot
 
 from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.plant.robot import Robot, default_robot, load_robot
 
 
 def test_default_robot_matches_spec_section_9():

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from tricycle_workbench.design import margins as mg
 from tricycle_workbench.design import robustness as rb
 from tricycle_workbench.design.derivation import feedback_row, plant_matrices

@@ -5,6 +5,7 @@ import pytest
 import sympy as sp
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
 from tricycle_workbench.design.derivation import derive
 from tricycle_workbench.design.routh import EPSILON, hurwitz_conditions, rhp_root_count, routh_array
 

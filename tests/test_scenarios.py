@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.plant.paths import Path, check_feasible
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import scenarios as S
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 MINIMAL = {
     "schema": "tricycle-scenario/1",

@@ -4,6 +4,8 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
+
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.plant.error_model import (
     _LASER,
     _ODO,
@@ -16,8 +18,6 @@ from tricycle_workbench.plant.maps import default_lab_map
 from tricycle_workbench.plant.odometry import OdometryErrors
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.simulate import read_inputs_csv, simulate
-
-from tricycle_workbench.core.errors import TricycleInputError
 
 HEADER = "t_s,v_mps,gamma_rate_radps\n"
 

@@ -10,6 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pygeodesy import Vector3d
 from pygeodesy.resections import ResectionError, pierlot
+
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.validation.localizer import (
     CHUNK,
     METHODS,
@@ -31,9 +34,6 @@ from tricycle_workbench.validation.localizer.covariance import (
     fix_covariance,
     prefer_fallback,
 )
-
-from tricycle_workbench.core.angles import wrap_angle
-from tricycle_workbench.core.errors import TricycleInputError
 
 ALL = ("absolute", "relative", "total", "hybrid")
 

@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
+
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.vehicle import arc_step, initial_state, step
 
@@ -223,6 +224,7 @@ def test_vectorised_equals_one_by_one():
 
 def test_integrator_agrees_with_the_symbolic_model_at_random_states():
     import sympy as sp
+
     from tricycle_workbench.plant import kinematics
 
     psi, gam, v, lw = sp.symbols("psi gamma v L", real=True)

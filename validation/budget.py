@@ -20,6 +20,7 @@ import dataclasses
 import math
 
 import numpy as np
+
 from tricycle_workbench.plant.error_model import ideal_error_model
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.metrics import transient_end_index

@@ -25,15 +25,14 @@ from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
 from tricycle_workbench.plant.error_model import load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.plant.robot import load_robot
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.scenarios import resolve_scenario
-
-from tricycle_workbench.core.errors import TricycleInputError
-from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
 
 __all__ = [
     "CampaignResult",

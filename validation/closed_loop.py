@@ -38,6 +38,9 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design.curvature import arc_reference
 from tricycle_workbench.plant import goniometer, odometry, vehicle
 from tricycle_workbench.plant.error_model import load_error_model
@@ -49,9 +52,6 @@ from tricycle_workbench.validation.localizer.dynamic import (
     LocalizerConfig,
 )
 from tricycle_workbench.validation.scenarios import build_paths
-
-from tricycle_workbench.core.angles import wrap_angle
-from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "ClosedLoopResult",

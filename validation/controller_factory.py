@@ -6,10 +6,9 @@ Owns :data:`KINDS` and :func:`make_controller`, the one place that knows every k
 the peers can share the law's error measurement and saturation without an import cycle.
 """
 
+from tricycle_workbench.core.errors import TricycleInputError, input_error
 from tricycle_workbench.validation import peers
 from tricycle_workbench.validation.controllers import LawController, LawParams
-
-from tricycle_workbench.core.errors import TricycleInputError, input_error
 
 __all__ = ["KINDS", "make_controller"]
 

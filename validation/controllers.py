@@ -55,9 +55,9 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from tricycle_workbench.design import curvature
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.design import curvature
 
 __all__ = [
     "ControlOutput",

@@ -20,6 +20,7 @@ object-oriented API (no pyplot state, no ``show``).
 import numpy as np
 from matplotlib import colors
 from matplotlib.figure import Figure
+
 from tricycle_workbench.validation.localizer_studies import critical_circle, error_triangle
 
 __all__ = [

@@ -29,6 +29,8 @@ implemented here: the methods come from :mod:`tricycle_workbench.validation.loca
 """
 
 import numpy as np
+
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.simulate import CommandSeries, simulate
 from tricycle_workbench.validation.localizer import is_fix, triangulate, triangulate_one
@@ -43,8 +45,6 @@ from tricycle_workbench.validation.localizer.covariance import (
 from tricycle_workbench.validation.localizer.dynamic import DynamicLocalizer, LocalizerConfig
 from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 from tricycle_workbench.validation.localizer.relative import circle_centres
-
-from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "accuracy_maps",

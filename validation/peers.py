@@ -60,9 +60,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
-from tricycle_workbench.validation.controllers import ControlOutput, guide_errors, saturate_rate
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.validation.controllers import ControlOutput, guide_errors, saturate_rate
 
 __all__ = [
     "PEER_KINDS",

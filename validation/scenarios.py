@@ -48,11 +48,11 @@ from importlib import resources
 from pathlib import Path as FsPath
 
 import numpy as np
-from tricycle_workbench.design.curvature import arc_reference
-from tricycle_workbench.plant import paths as paths_mod
 
 from tricycle_workbench.core.errors import TricycleInputError, input_error
 from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.design.curvature import arc_reference
+from tricycle_workbench.plant import paths as paths_mod
 
 __all__ = [
     "SCENARIO_SCHEMA",

@@ -27,9 +27,8 @@ import os
 import signal
 import sys
 
-from tricycle_workbench.validation.cli import check, derive, localize, simulate, tune, validate
-
 from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.validation.cli import check, derive, localize, simulate, tune, validate
 
 __all__ = ["build_parser", "main"]
 

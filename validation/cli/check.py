@@ -9,10 +9,9 @@ report's (0 pass, 1 a check failed; bad input raises and the main maps it to 2).
 import sys
 from dataclasses import fields
 
-from tricycle_workbench.design.thresholds import Thresholds, load_config
-
 from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.core.fileio import dumps_json
+from tricycle_workbench.design.thresholds import Thresholds, load_config
 
 __all__ = ["register"]
 

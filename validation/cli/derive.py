@@ -11,10 +11,9 @@ sympy and the design core are imported inside the handler.
 import math
 import sys
 
-from tricycle_workbench.validation.cli._options import VARIANTS, HelpFormatter
-
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import dumps_json
+from tricycle_workbench.validation.cli._options import VARIANTS, HelpFormatter
 
 __all__ = ["register"]
 

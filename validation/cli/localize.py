@@ -12,9 +12,8 @@ written by :mod:`tricycle_workbench.validation.localizer.logs`, the localizer is
 inside the handler.
 """
 
-from tricycle_workbench.validation.cli._options import add_initial, parse_initial
-
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.validation.cli._options import add_initial, parse_initial
 
 __all__ = ["register"]
 
@@ -87,6 +86,7 @@ def register(subparsers):
 
 def _handler(args):
     import numpy as np
+
     from tricycle_workbench.plant.maps import load_map
     from tricycle_workbench.plant.robot import load_robot
     from tricycle_workbench.validation.localizer.dynamic import EST_NAMES, LocalizerConfig

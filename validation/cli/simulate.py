@@ -8,14 +8,13 @@ imported inside the handler.
 
 import math
 
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.validation.cli._options import (
     add_initial,
     add_seed,
     parse_initial,
     writable_output,
 )
-
-from tricycle_workbench.core.errors import input_error
 
 __all__ = ["register"]
 

@@ -12,10 +12,9 @@ imported inside the handler.
 import math
 import sys
 
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design.export import FORMATS, table_text, write_gain_table
 from tricycle_workbench.validation.cli._options import VARIANTS, HelpFormatter, require_suffix
-
-from tricycle_workbench.core.errors import input_error
 
 __all__ = ["parse_poles", "parse_speeds", "register"]
 

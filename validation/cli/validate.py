@@ -25,10 +25,9 @@ The simulation, the campaign, matplotlib and the report are imported inside the 
 import argparse
 import sys
 
-from tricycle_workbench.validation.cli._options import add_seed
-
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
+from tricycle_workbench.validation.cli._options import add_seed
 
 __all__ = ["register"]
 

@@ -23,6 +23,8 @@ localize``), :mod:`~validation.localizer.logs` (CSV logs).
 from collections import namedtuple
 
 import numpy as np
+
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.validation.localizer import absolute, hybrid, relative, scalar, total
 from tricycle_workbench.validation.localizer.geometry import (
     FIX_STATUSES,
@@ -37,8 +39,6 @@ from tricycle_workbench.validation.localizer.geometry import (
     check_inputs,
     is_fix,
 )
-
-from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "FIX_STATUSES",

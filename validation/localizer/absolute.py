@@ -39,6 +39,7 @@ configurations that can be in the band.
 """
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,

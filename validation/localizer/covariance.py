@@ -22,6 +22,7 @@ import math
 from itertools import combinations
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer.geometry import collinear_rows
 
 __all__ = [

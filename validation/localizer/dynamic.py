@@ -58,6 +58,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.plant.odometry import dead_reckon
 from tricycle_workbench.validation.localizer import STATUS_CRITICAL, is_fix, triangulate
 from tricycle_workbench.validation.localizer.covariance import (
@@ -67,9 +70,6 @@ from tricycle_workbench.validation.localizer.covariance import (
     fix_covariance,
     quantisation_sigma,
 )
-
-from tricycle_workbench.core.angles import wrap_angle
-from tricycle_workbench.core.errors import input_error
 
 __all__ = [
     "EST_CRITICAL",

@@ -15,9 +15,9 @@ Statuses: every associated detection that updates the filter is reported as ``ES
 """
 
 import numpy as np
-from tricycle_workbench.validation.localizer.dynamic import EST_FIX, DynamicLocalizer
 
 from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.validation.localizer.dynamic import EST_FIX, DynamicLocalizer
 
 __all__ = ["EKFLocalizer"]
 

@@ -16,6 +16,7 @@ close to ToTal's cost.
 """
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer.absolute import SCREEN_FACTOR, absolute
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,

@@ -9,6 +9,7 @@ critical circle the centres coincide and the method is indeterminate (``STATUS_S
 """
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer.geometry import (
     check_inputs,
     clipped_cot,

@@ -9,6 +9,7 @@ inherit the dynamic localizer without an import cycle.
 """
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer.dynamic import (
     DetectionResults,
     DynamicLocalizer,

@@ -10,6 +10,7 @@ the method's reliability figure; D = 0 on the critical circle (status ``STATUS_S
 """
 
 import numpy as np
+
 from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
     check_inputs,
