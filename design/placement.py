@@ -31,6 +31,8 @@ from tricycle_workbench.design.derivation import derive, law_of
 
 __all__ = [
     "DOMAINS",
+    "MAX_GAIN",
+    "MAX_SPEED",
     "characteristic_coefficients",
     "desired_coefficients",
     "pair_zeta_wn",
@@ -42,6 +44,10 @@ __all__ = [
 ]
 
 DOMAINS = ("time", "distance")
+#: Largest speed magnitude a table may be tuned for [m/s] (pallet trucks run below 3 m/s).
+MAX_SPEED = 10.0
+#: Largest gain magnitude :func:`place` returns (beyond it the poles are absurd for the speed).
+MAX_GAIN = 1e12
 _E = sp.symbols("e1 e2 e3", real=True)
 
 
@@ -257,6 +263,10 @@ def _coefficient_function(variant):
     return sp.lambdify((S["a"], S["b"], S["c"], S["v"], S["L"]), model.coefficients, "numpy")
 
 
+def _fmt_poles(p):
+    return ", ".join(_fmt_complex(z) for z in p)
+
+
 def _finite(values, source, field):
     arr = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(arr)):
@@ -326,10 +336,24 @@ def place(variant, poles, speeds, wheelbase, domain="time", *, source=None):
             "v > 0 for the simple law (in reverse its zero-"
             "dynamics pole −v/L is unstable whatever a, b; use the general law)",
         )
-    e1, e2, e3 = _elementary(p)
-    gains = _solution(variant, domain)[1](e1, e2, e3, v, wb)
-    shape = np.broadcast_shapes(v.shape, wb.shape)
-    gains = [np.broadcast_to(np.asarray(g, dtype=float), shape).copy() for g in gains]
+    if np.any(np.abs(v) > MAX_SPEED):
+        raise input_error(
+            source, "speeds", float(v.flat[np.argmax(np.abs(v))]),
+            f"speeds within ±{MAX_SPEED:g} m/s (a pallet truck)",
+        )
+    with np.errstate(all="ignore"):
+        e1, e2, e3 = _elementary(p)
+        gains = _solution(variant, domain)[1](e1, e2, e3, v, wb)
+        shape = np.broadcast_shapes(v.shape, wb.shape)
+        gains = [np.broadcast_to(np.asarray(g, dtype=float), shape).copy() for g in gains]
+    bad = ~np.all([np.isfinite(g) & (np.abs(g) <= MAX_GAIN) for g in gains], axis=0)
+    if np.any(bad):
+        at = float(np.broadcast_to(v, shape)[bad].flat[0])
+        raise input_error(
+            source, "poles", _fmt_poles(p),
+            f"poles that give gains of at most {MAX_GAIN:g} in magnitude (at v = {at:g} m/s "
+            "they overflow: poles too fast for this speed, or a speed too close to 0)",
+        )
     if law == "simple":
         return gains[0], gains[1], None
     return gains[0], gains[1], gains[2]

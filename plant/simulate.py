@@ -45,6 +45,8 @@ __all__ = [
 ]
 
 INPUT_COLUMNS = ("t_s", "v_mps", "gamma_rate_radps")
+#: Longest open-loop run [s]: an hour of truck operation (3.6 million plant steps).
+MAX_DURATION = 3600.0
 
 
 @dataclass(frozen=True)
@@ -94,6 +96,11 @@ def read_inputs_csv(path):
     if t[0] != 0.0:
         raise csv_error(src, body[0][0], cols["t_s"] + 1, "t_s", t[0], "0 in the first row")
     check_csv_times(src, body, t, cols["t_s"], strict=True)
+    if t[-1] > MAX_DURATION:
+        raise csv_error(
+            src, body[-1][0], cols["t_s"] + 1, "t_s", body[-1][1][cols["t_s"]].strip(),
+            f"a run of at most {MAX_DURATION:g} s (the plant steps at 1 kHz)",
+        )
     return CommandSeries(t, vals["v_mps"], vals["gamma_rate_radps"])
 
 

@@ -32,6 +32,7 @@ __all__ = [
     "atomic_write_text",
     "check_csv_times",
     "check_fields",
+    "check_output",
     "csv_error",
     "csv_numbers",
     "dumps_json",
@@ -85,6 +86,42 @@ def atomic_write_bytes(path, data):
         except FileNotFoundError:
             pass
         raise
+
+
+def check_output(path, source, *, folder=False):
+    """Refuse, before any work, an output location that cannot be written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output file (or folder, with ``folder``).
+    source : str
+        The option or argument that gave it, for messages (e.g. ``"-o"``).
+    folder : bool
+        ``path`` is a folder to create or fill (else a file to create or replace).
+
+    Raises
+    ------
+    TricycleInputError
+        An empty name; a file where a folder is wanted or the other way round; a path through
+        an existing file; a location that is not writable.
+    """
+    kind = "folder" if folder else "file"
+    if str(path) == "":
+        raise input_error(source, None, "", f"a {kind} name")
+    p = Path(path)
+    if folder and p.exists() and not p.is_dir():
+        raise input_error(source, None, str(path), "a folder (it is an existing file)")
+    if not folder and p.is_dir():
+        raise input_error(source, None, str(path), "a file name (it is an existing folder)")
+    anc = p if folder else p.parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise input_error(source, None, str(path), f"a path through folders ({anc} is a file)")
+    target = p if p.exists() else anc
+    if not os.access(target, os.W_OK) or not os.access(anc, os.W_OK | os.X_OK):
+        raise input_error(source, None, str(path), f"a writable location ({target} is not)")
 
 
 def atomic_write_text(path, text):

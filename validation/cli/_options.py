@@ -127,7 +127,18 @@ def add_seed(parser, help):
     help : str
         The option's help text.
     """
-    parser.add_argument("--seed", type=int, default=0, help=help)
+    parser.add_argument("--seed", type=_seed, default=0, help=help)
+
+
+def _seed(text):
+    """An integer seed in [0, 2**63): numpy's generators take no negative or larger seed."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"got {text!r}, expected an integer") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"got {text}, expected an integer in [0, 2**63)")
+    return value
 
 
 # ---------------------------------------------------------------------------------------------

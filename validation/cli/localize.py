@@ -13,6 +13,7 @@ inside the handler.
 """
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_output
 from tricycle_workbench.validation.cli._options import add_initial, parse_initial
 
 __all__ = ["register"]
@@ -85,6 +86,7 @@ def register(subparsers):
 
 
 def _handler(args):
+    check_output(args.output, "-o")
     import numpy as np
 
     from tricycle_workbench.plant.maps import load_map

@@ -9,6 +9,7 @@ imported inside the handler.
 import math
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_output
 from tricycle_workbench.validation.cli._options import (
     add_initial,
     add_seed,
@@ -68,6 +69,7 @@ def register(subparsers):
 
 
 def _handler(args):
+    check_output(args.out, "--out", folder=True)
     from tricycle_workbench.plant.error_model import load_error_model
     from tricycle_workbench.plant.maps import load_map
     from tricycle_workbench.plant.robot import load_robot

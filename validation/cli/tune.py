@@ -13,6 +13,7 @@ import math
 import sys
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.fileio import check_output
 from tricycle_workbench.design.export import FORMATS, table_text, write_gain_table
 from tricycle_workbench.validation.cli._options import VARIANTS, HelpFormatter, require_suffix
 
@@ -190,7 +191,10 @@ def parse_speeds(text, source="--speeds"):
         start, stop, step = (_float(p, source) for p in parts)
         if step == 0 or (stop - start) * step < 0:
             raise input_error(source, None, text, "a STEP != 0 that goes from START towards STOP")
-        count = math.floor((stop - start) / step + 1e-9) + 1
+        steps = (stop - start) / step
+        if not math.isfinite(steps) or steps > _MAX_SPEEDS:
+            raise input_error(source, None, text, f"at most {_MAX_SPEEDS} speeds")
+        count = math.floor(steps + 1e-9) + 1
         if count > _MAX_SPEEDS:
             raise input_error(source, None, text, f"at most {_MAX_SPEEDS} speeds")
         return [round(start + k * step, 12) + 0.0 for k in range(count)]
@@ -238,6 +242,7 @@ def _poles_and_design(args):
 def _handler(args):
     if args.out is not None:
         require_suffix("-o", args.out, FORMATS, "a file name ending in .json, .csv or .h")
+        check_output(args.out, "-o")
     if args.prefix is not None and (args.out is None or not args.out.lower().endswith(".h")):
         raise input_error("--prefix", None, args.prefix, "only with a .h output")
     poles, design = _poles_and_design(args)

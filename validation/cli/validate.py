@@ -26,7 +26,7 @@ import argparse
 import sys
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
+from tricycle_workbench.core.fileio import atomic_write_text, check_output, dumps_json
 from tricycle_workbench.validation.cli._options import add_seed
 
 __all__ = ["register"]
@@ -139,6 +139,8 @@ def _handler(args):
     _at_least_one("--batch-size", args.batch_size)
     if args.resume and args.out is None:
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
+    if args.out is not None:
+        check_output(args.out, "--out", folder=True)
     from tricycle_workbench.validation import campaign
     from tricycle_workbench.validation import report as R
 
