@@ -24,6 +24,12 @@ def test_error_triangle_is_the_scaled_triangle_of_centres(x, y, psi, delta):
     centre, radius = ls.critical_circle(TRIPLE)
     assume(abs(np.hypot(x - centre[0], y - centre[1]) - radius) > 0.5)
     assume(np.min(np.linalg.norm(TRIPLE - [x, y], axis=1)) > 0.5)
+    # P on the line through two reflectors: the circle through them and P is a line (the
+    # triangle of centres is undefined there)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        d = TRIPLE[j] - TRIPLE[i]
+        off = abs(d[0] * (y - TRIPLE[i][1]) - d[1] * (x - TRIPLE[i][0])) / np.hypot(*d)
+        assume(off > 0.2)
     g = ls.error_triangle(TRIPLE, (x, y), psi, delta)
     # SPEC §7.1 (1): similar triangles with ratio 2|sin δ|, and T_a − T_b = (1 − e^{2iδ})(C_a − C_b)
     assert g["ratio"] == pytest.approx(2 * abs(np.sin(delta)), rel=1e-6)
