@@ -70,14 +70,7 @@ def plant_ss(v, wheelbase, *, wheelbase_plant=None, extra_outputs=False, name="t
     control.StateSpace
         States ``eps_O`` [m], ``xi`` [rad], ``gamma`` [rad]; input ``gamma_dot`` [rad/s].
     """
-    v = _scalar(v, "v")
-    wheelbase = _scalar(wheelbase, "wheelbase", positive=True)
-    lp = (
-        wheelbase
-        if wheelbase_plant is None
-        else _scalar(wheelbase_plant, "wheelbase_plant", positive=True)
-    )
-    A, B = plant_matrices(v, lp)
+    _, wheelbase, A, B = _checked_plant(v, wheelbase, wheelbase_plant)
     C, outs = _outputs(wheelbase, extra_outputs)
     return control.ss(
         A,
@@ -101,6 +94,12 @@ def law_ss(variant, a, b, c, v, wheelbase, *, name="law"):
 
 def _loop(variant, a, b, c, v, wheelbase, wheelbase_plant):
     """Checked v and L, the plant (A_p, B_p) at wheelbase L′ and the law's row K at L."""
+    v, wheelbase, A, B = _checked_plant(v, wheelbase, wheelbase_plant)
+    return v, wheelbase, A, B, feedback_row(variant, a, b, c, v, wheelbase)
+
+
+def _checked_plant(v, wheelbase, wheelbase_plant):
+    """Checked v and L, and the plant (A_p, B_p) at the vehicle's wheelbase L′ (default L)."""
     v = _scalar(v, "v")
     wheelbase = _scalar(wheelbase, "wheelbase", positive=True)
     lp = (
@@ -109,7 +108,7 @@ def _loop(variant, a, b, c, v, wheelbase, wheelbase_plant):
         else _scalar(wheelbase_plant, "wheelbase_plant", positive=True)
     )
     A, B = plant_matrices(v, lp)
-    return v, wheelbase, A, B, feedback_row(variant, a, b, c, v, wheelbase)
+    return v, wheelbase, A, B
 
 
 def closed_loop_ss(

@@ -423,7 +423,13 @@ def _cubic_roots(coeffs):
             step = np.where(df != 0, f / np.where(df != 0, df, 1.0), 0.0)
             r = np.where(np.isfinite(step), r - step, r)
         q1 = p2 + r
-        q0 = np.where(r != 0, -p0 / np.where(r != 0, r, 1.0), p1)
+        # deflation by the constant term, except where it is subnormal (a few bits of
+        # precision): there forward synthetic division, exact to rounding for so small a root
+        q0 = np.where(
+            (r != 0) & (np.abs(p0) >= np.finfo(float).tiny),
+            -p0 / np.where(r != 0, r, 1.0),
+            p1 + r * q1,
+        )
     pair = _quadratic_roots(q1, q0)
     roots = np.concatenate([(r + 0j)[..., None], pair], axis=-1)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
