@@ -351,7 +351,9 @@ def test_first_order_hold_of_odometry_is_second_order():
     truth = solve_ivp(rhs, (0.0, period), [0.0, 0.0, 0.0], rtol=1e-12, atol=1e-14).y[:, -1]
     errors = {}
     for hold in ("zoh", "linear"):
-        loc = DynamicLocalizer(robot, default_lab_map(), 1, LocalizerConfig())
+        # the step of γ at the end is not physical: this test is about the hold, not the check
+        cfg = LocalizerConfig(odometry_check=False)
+        loc = DynamicLocalizer(robot, default_lab_map(), 1, cfg)
         loc.reset(0.0, 0.0, 0.0, t=0.0)
         if hold == "zoh":
             loc.set_odometry(v, g0)

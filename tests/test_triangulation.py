@@ -237,7 +237,10 @@ def test_degenerate_inputs_have_statuses(method):
 
     cases = {
         "ok": (good, bear(good, p_in), p_in),
-        "collinear": (collinear, bear(collinear, p_in), None),
+        # collinear reflectors seen from off their line are solvable (issue 11); from 0.1 mm
+        # off the line the predicted error is above 1 % of their spacing: refused
+        "collinear": (collinear, bear(collinear, p_in), p_in),
+        "collinear-near-line": (collinear, bear(collinear, np.array([[4.0, 0.8001]])), None),
         "coincident-reflectors": (coincident, bear(coincident, p_in), None),
         "between": (good, bear(good, p_between), p_between),
         "beyond": (good, bear(good, p_beyond), p_beyond),
@@ -254,9 +257,9 @@ def test_degenerate_inputs_have_statuses(method):
     for name, (refl, b, p_true) in cases.items():
         x, y, ps, s = _no_warnings(triangulate, method, refl[None], b, heading)
         s = int(s[0])
-        if name == "ok":
-            assert s == STATUS_OK
-        elif name in ("collinear", "coincident-reflectors"):
+        if name in ("ok", "collinear"):
+            assert s == STATUS_OK, (name, s)
+        elif name in ("collinear-near-line", "coincident-reflectors"):
             assert s == STATUS_COLLINEAR, name
         elif name in ("between", "beyond"):
             assert s == STATUS_ALIGNED, (name, s)

@@ -5,7 +5,9 @@ Reads a detection log (``t_s,bearing_rad[,reflector_id]``) and an odometry log
 the first logged instant) and writes one row per detection,
 ``t_s,x_m,y_m,psi_rad,n_reflectors,status``: the pose of O right after processing that
 detection, the number of reflectors of the fix (or of fresh bearings when there was none)
-and ``fix``, ``critical-circle``, ``dead-reckoning`` or ``rejected``. A ``reflector_id``
+and ``fix``, ``critical-circle``, ``dead-reckoning``, ``rejected`` or ``reacquired`` (the pose
+found again from the map after a revolution of rejected detections). Odometry samples outside
+the robot's limits are rejected and held; their count is printed. A ``reflector_id``
 column is simulation ground truth: it is ignored unless ``--use-ids``. The logs are read and
 written by :mod:`tricycle_workbench.validation.localizer.logs`, the localizer is
 :func:`~tricycle_workbench.validation.localizer.sequence.localize_sequence`; both are imported
@@ -37,8 +39,8 @@ def register(subparsers):
         description=(
             "Run the dynamic (consistent) laser localizer on a detection log and an odometry "
             "log; write one pose of O per detection with its status (fix, critical-circle, "
-            "dead-reckoning, rejected). Bad logs exit with code 2 naming file, line and "
-            "column."
+            "dead-reckoning, rejected, reacquired). Bad logs exit with code 2 naming file, "
+            "line and column."
         ),
     )
     p.add_argument("--detections", required=True, metavar="F", help="detection log CSV")
@@ -121,6 +123,12 @@ def _handler(args):
     names = [EST_NAMES[int(s)] for s in res.status]
     write_poses(args.output, res.t, res.x, res.y, res.psi, res.n_reflectors, names)
     counts = {n: names.count(n) for n in EST_NAMES.values()}
+    if not counts["reacquired"]:
+        del counts["reacquired"]  # the rare recovery event: named only when it happened
     summary = ", ".join(f"{v} {k}" for k, v in counts.items())
+    n_bad = int(np.count_nonzero(res.odometry_rejected))
+    if n_bad:
+        plural = "s" if n_bad > 1 else ""
+        summary += f"; {n_bad} odometry sample{plural} rejected (held the last plausible one)"
     print(f"tricycle localize: {len(names)} detections ({summary}) -> {args.output}")
     return 0

@@ -60,7 +60,7 @@ from tricycle_workbench.validation.localizer.geometry import (
     inconsistent_rows,
 )
 
-__all__ = ["SCREEN_FACTOR", "absolute", "critical_screen"]
+__all__ = ["HEADING_GATE", "SCREEN_FACTOR", "absolute", "critical_screen"]
 
 _I = np.array([0, 0, 1])
 _J = np.array([1, 2, 2])
@@ -71,6 +71,12 @@ _SIDE_B = np.array([2, 2, 1])
 #: Threshold of the critical-circle screen ratio (1.4× its largest value measured on fallback
 #: rows of 10⁶ random noisy configurations).
 SCREEN_FACTOR = 1.0
+#: An exact fix whose heading differs from the odometric heading by more than this many σ_ψ
+#: is inconsistent with the heading prior: inside the band (fallback preferred at the
+#: odometric-heading point) the fallback is then taken. On the critical circle the bearings
+#: fit every pose of the circle, and the exact fix can land metres away, where its own
+#: predicted error looks small; only the heading prior tells the two apart.
+HEADING_GATE = 5.0
 
 
 def critical_screen(side_c, sin2, dmax, sigma_bearing, sigma_heading):
@@ -180,7 +186,9 @@ def absolute(
             # both at the odometric-heading point and at the exact fix: when the
             # odometric heading is far off (a large error triangle) the former alone misleads
             use = prefer_fallback(r[cand], np.stack([x0, y0], -1), sigma_bearing, sh)
-            use &= prefer_fallback(r[cand], np.stack([px[cand], py[cand]], -1), sigma_bearing, sh)
+            use &= prefer_fallback(
+                r[cand], np.stack([px[cand], py[cand]], -1), sigma_bearing, sh
+            ) | ~(np.abs(h[cand] - psi[cand]) <= HEADING_GATE * sh)
             fb[cand] = use
             px[fb] = x0[use]
             py[fb] = y0[use]
@@ -195,7 +203,7 @@ def absolute(
     status[inconsistent_rows(r, px, py, g.sin[0], g.sin[1]) & ~fb] = STATUS_DEGENERATE
     status[fb] = STATUS_CRITICAL
     status[n_aligned >= 2] = STATUS_DEGENERATE
-    status[collinear_rows(r)] = STATUS_COLLINEAR
+    status[collinear_rows(r, px, py, exact=~fb)] = STATUS_COLLINEAR
     status[bad] = STATUS_INVALID
     return finalize(px, py, psi, status)
 

@@ -23,8 +23,6 @@ from itertools import combinations
 
 import numpy as np
 
-from tricycle_workbench.validation.localizer.geometry import collinear_rows
-
 __all__ = [
     "HEADING_SIGMA",
     "QUANTISATION_SIGMA",
@@ -325,7 +323,13 @@ def best_triples(
         d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
         w = (1.0 / (sigma_bearing**2 + sigma_survey**2 / d2))[:, combos]
     d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh, weights=w)  # (N, T)
-    d = np.where(collinear_rows(xy[combos]), np.inf, d)  # the methods refuse collinear triples
+    # coincident or exactly collinear reflector triples are never chosen (relative tolerance)
+    t = xy[combos]
+    cr = (t[:, 0, 0] - t[:, 1, 0]) * (t[:, 2, 1] - t[:, 1, 1]) - (t[:, 2, 0] - t[:, 1, 0]) * (
+        t[:, 0, 1] - t[:, 1, 1]
+    )
+    sc = ((t[:, 0] - t[:, 1]) ** 2).sum(-1) + ((t[:, 2] - t[:, 1]) ** 2).sum(-1)
+    d = np.where(~(np.abs(cr) > 1e-9 * sc), np.inf, d)
     if visible is not None:
         vis = np.asarray(visible, dtype=bool)[:, combos].all(axis=-1)
         d = np.where(vis, d, np.inf)

@@ -51,7 +51,29 @@ detections of the next control period, ``propagate`` to the next instant, read `
 Statuses of an estimate (``EST_NAMES``): ``EST_FIX`` (a fix at this detection),
 ``EST_CRITICAL`` (a fix inside the critical-circle band: heading from odometry),
 ``EST_DEAD_RECKONING`` (no fix: fewer than three fresh bearings, or a failed triangulation),
-``EST_REJECTED`` (the detection was not associated, or its fix failed the consistency gate).
+``EST_REJECTED`` (the detection was not associated, or its fix failed the consistency gate),
+``EST_REACQUIRED`` (the pose was re-acquired from the map at this detection, see below).
+
+Reliability (issue 11)
+----------------------
+*Odometry check.* Every sample given to :meth:`DynamicLocalizer.set_odometry` (or
+:meth:`~DynamicLocalizer.set_odometry_ramp`) is checked against the robot's limits
+(:mod:`validation.localizer.guard`: speed, steering angle, acceleration and steering rate
+against the last accepted sample, with a margin); a rejected sample is replaced by the last
+accepted one and counted in :attr:`Estimate.odometry_rejected`. A non-finite or absurd sample
+never reaches the dead reckoning.
+
+*Re-acquisition.* Every detection's raw reading is kept for a revolution with the
+dead-reckoned head pose it was taken at. When a run has had no fix for ``reacquire_after``
+(default one head revolution) while at least three of its detections were rejected (by the
+association gate or the fix gate: a persistently large innovation), the pose is searched from
+the map without reflector ids (:func:`validation.localizer.reacquire.reacquire`: reflector
+triples consistent with the bearings, the dead-reckoned pose as the prior, every reading of
+the revolution checked against the association gate). A pose found that differs from the dead
+reckoning by more than the fix gate (or ``gate_min`` in heading) replaces it: the matched
+readings become the stored bearings, the estimate's status is ``EST_REACQUIRED`` and
+:attr:`Estimate.reacquisitions` counts it; later detections go through the normal association
+and fix gates. A failed search is retried every half revolution.
 """
 
 import math
@@ -70,12 +92,15 @@ from tricycle_workbench.validation.localizer.covariance import (
     fix_covariance,
     quantisation_sigma,
 )
+from tricycle_workbench.validation.localizer.guard import OdometryLimits, plausible
+from tricycle_workbench.validation.localizer.reacquire import reacquire
 
 __all__ = [
     "EST_CRITICAL",
     "EST_DEAD_RECKONING",
     "EST_FIX",
     "EST_NAMES",
+    "EST_REACQUIRED",
     "EST_REJECTED",
     "DetectionResults",
     "DynamicLocalizer",
@@ -87,11 +112,13 @@ EST_FIX = 0
 EST_CRITICAL = 1
 EST_DEAD_RECKONING = 2
 EST_REJECTED = 3
+EST_REACQUIRED = 4
 EST_NAMES = {
     EST_FIX: "fix",
     EST_CRITICAL: "critical-circle",
     EST_DEAD_RECKONING: "dead-reckoning",
     EST_REJECTED: "rejected",
+    EST_REACQUIRED: "reacquired",
 }
 _METHODS = ("absolute", "relative", "total", "hybrid")
 
@@ -146,6 +173,26 @@ class LocalizerConfig:
     max_fix_drms : float
         Largest predicted DRMS of the best triple for a fix [m]; above it (poor geometry,
         e.g. the first three reflectors seen at start-up) the localizer keeps dead reckoning.
+    odometry_check : bool
+        Check every odometry sample against the robot's limits and hold the last accepted
+        one in place of a rejected sample (:mod:`validation.localizer.guard`).
+    max_speed : float
+        Largest plausible |v| of an odometry sample [m/s] (the robot file has no speed limit).
+    odometry_margin : float
+        Factor on the robot's acceleration and steering-rate limits in the check [-].
+    speed_slack, steer_slack : float
+        Allowed change of one sample beyond those limits (odometry noise) [m/s, rad]; the
+        steering slack also widens |γ| ≤ γ_max.
+    reacquire : bool
+        Re-acquire the pose from the map when lost (module docstring); not in the
+        inconsistent baseline.
+    reacquire_after : float or None
+        Time without a fix, with rejected detections, before a search [s]; None = one head
+        revolution.
+    reacquire_radius : float
+        Search radius around the dead-reckoned position [m] (at least 3 σ of its covariance).
+    reacquire_heading : float
+        Search window of the heading [rad] (at least 3 σ_ψ).
     """
 
     method: str = "hybrid"
@@ -165,6 +212,15 @@ class LocalizerConfig:
     failsafe_distance: float = 0.5
     band_sigma_heading: float = math.radians(0.2)
     max_fix_drms: float = 0.005
+    odometry_check: bool = True
+    max_speed: float = 5.0
+    odometry_margin: float = 1.5
+    speed_slack: float = 0.05
+    steer_slack: float = math.radians(1.0)
+    reacquire: bool = True
+    reacquire_after: float | None = None
+    reacquire_radius: float = 1.0
+    reacquire_heading: float = math.radians(10.0)
 
     def __post_init__(self):
         src = "LocalizerConfig"
@@ -172,7 +228,15 @@ class LocalizerConfig:
             raise input_error(src, "method", self.method, " | ".join((*_METHODS, "ekf")))
         if self.solver not in ("triple", "lsq"):
             raise input_error(src, "solver", self.solver, "'triple' or 'lsq'")
-        for name in ("gate_sigma", "gate_min", "fix_gate", "speed_sigma_rel", "steer_sigma"):
+        for name in (
+            "gate_sigma",
+            "gate_min",
+            "fix_gate",
+            "speed_sigma_rel",
+            "steer_sigma",
+            "speed_slack",
+            "steer_slack",
+        ):
             if not (getattr(self, name) >= 0.0):
                 raise input_error(src, name, getattr(self, name), "a number >= 0")
         for name in (
@@ -181,9 +245,15 @@ class LocalizerConfig:
             "failsafe_distance",
             "band_sigma_heading",
             "max_fix_drms",
+            "max_speed",
+            "odometry_margin",
+            "reacquire_radius",
+            "reacquire_heading",
         ):
             if not (getattr(self, name) > 0.0):
                 raise input_error(src, name, getattr(self, name), "a number > 0")
+        if self.reacquire_after is not None and not (self.reacquire_after > 0.0):
+            raise input_error(src, "reacquire_after", self.reacquire_after, "a time > 0 [s]")
 
 
 @dataclass(frozen=True)
@@ -208,6 +278,10 @@ class Estimate:
         Covariance of (x_O, y_O, ψ) [m², m², rad²].
     failsafe : ndarray of bool
         ``distance_since_fix > failsafe_distance``: the controller must stop the vehicle.
+    odometry_rejected : ndarray of int
+        Odometry samples rejected by the check since the reset.
+    reacquisitions : ndarray of int
+        Poses re-acquired from the map since the reset.
     """
 
     x: np.ndarray
@@ -220,6 +294,8 @@ class Estimate:
     distance_since_fix: np.ndarray
     cov: np.ndarray
     failsafe: np.ndarray = field(default=None)
+    odometry_rejected: np.ndarray = field(default=None)
+    reacquisitions: np.ndarray = field(default=None)
 
 
 @dataclass(frozen=True)
@@ -227,6 +303,9 @@ class DetectionResults:
     """One row per processed detection (arrays (K,)): the estimate right after it.
 
     ``reflector`` is the map index the detection was associated with (−1 = rejected).
+    ``odometry_rejected`` (from
+    :func:`~tricycle_workbench.validation.localizer.sequence.localize_sequence` only) marks
+    the odometry samples (S,) the check rejected.
     """
 
     run: np.ndarray
@@ -237,6 +316,7 @@ class DetectionResults:
     status: np.ndarray
     n_reflectors: np.ndarray
     reflector: np.ndarray
+    odometry_rejected: np.ndarray = None
 
 
 def _full(n, value, name):
@@ -285,6 +365,19 @@ class DynamicLocalizer:
         self.range = np.full((self.n, m), np.nan)
         self.t_det = np.full((self.n, m), -np.inf)
         self.innov = np.zeros((self.n, m))
+        self.limits = OdometryLimits.from_robot(
+            robot,
+            max_speed=cfg.max_speed,
+            margin=cfg.odometry_margin,
+            speed_slack=cfg.speed_slack,
+            steer_slack=cfg.steer_slack,
+        )
+        self.rev = 1.0 / robot.laser_rate
+        self.reacquire_after = cfg.reacquire_after if cfg.reacquire_after is not None else self.rev
+        nb = 4 * m + 8  # raw readings kept per run (more than a revolution's worth)
+        self._buf = {k: np.full((self.n, nb), np.nan) for k in ("z", "px", "py", "psi")}
+        self._buf["t"] = np.full((self.n, nb), -np.inf)
+        self._buf_pos = np.zeros(self.n, dtype=np.int64)
         self.reset(0.0, 0.0, 0.0)
 
     # -- state -------------------------------------------------------------------------------
@@ -314,6 +407,16 @@ class DynamicLocalizer:
             self.t_fix = np.full(n, -np.inf)
             self.dist = np.zeros(n)
             self.last_reflector = np.full(n, -1, dtype=np.int64)
+            self.odo_rejected = np.zeros(n, dtype=np.int64)
+            self.n_reacquired = np.zeros(n, dtype=np.int64)
+            self._v_ok = np.zeros(n)
+            self._g_ok = np.zeros(n)
+            self._t_ok = np.full(n, -np.inf)
+            self._t_bad = np.full(n, -np.inf)
+            self._last_bad = np.zeros(n, dtype=bool)
+            self.t_good = np.zeros(n)
+            self.n_rej = np.zeros(n, dtype=np.int64)
+            self.t_attempt = np.full(n, -np.inf)
         else:
             for arr, v in zip((self.x, self.y, self.psi, self.t), vals, strict=True):
                 arr[sel] = v[sel]
@@ -329,6 +432,31 @@ class DynamicLocalizer:
         self.theta[sel] = np.nan
         self.range[sel] = np.nan
         self.t_det[sel] = -np.inf
+        self._t_ok[sel] = -np.inf
+        self._last_bad[sel] = False
+        self.t_good[sel] = self.t[sel]
+        self.n_rej[sel] = 0
+        self.t_attempt[sel] = -np.inf
+        self._buf["t"][sel] = -np.inf
+        self._buf_pos[sel] = 0
+
+    def _check_odometry(self, idx, v, g, t_sample):
+        """The checked samples of runs ``idx`` at ``t_sample`` (rejected ones held)."""
+        if not self.config.odometry_check or idx.size == 0:
+            return v, g
+        ok = plausible(
+            self.limits, v, g, self._v_ok[idx], self._g_ok[idx], t_sample - self._t_ok[idx]
+        )
+        good, bad = idx[ok], idx[~ok]
+        self._v_ok[good], self._g_ok[good], self._t_ok[good] = v[ok], g[ok], t_sample[ok]
+        self._last_bad[idx] = ~ok
+        if bad.size:
+            new = t_sample[~ok] > self._t_bad[bad]  # count each bad sample once
+            self.odo_rejected[bad[new]] += 1
+            self._t_bad[bad] = np.maximum(self._t_bad[bad], t_sample[~ok])
+            v, g = v.copy(), g.copy()
+            v[~ok], g[~ok] = self._v_ok[bad], self._g_ok[bad]
+        return v, g
 
     def set_odometry(self, v, gamma, mask=None):
         """Store an odometry sample, held until the next one (zero-order hold).
@@ -345,6 +473,8 @@ class DynamicLocalizer:
         v = _full(self.n, v, "v")
         g = _full(self.n, gamma, "gamma")
         self._ramp = None
+        idx = np.arange(self.n) if mask is None else np.flatnonzero(np.asarray(mask, bool))
+        v[idx], g[idx] = self._check_odometry(idx, v[idx], g[idx], self.t[idx])
         if mask is None:
             self.v_hold, self.g_hold = v, g
         else:
@@ -373,15 +503,15 @@ class DynamicLocalizer:
         if not t1 > t0:
             raise input_error("set_odometry_ramp", "t1", t1, f"a time > t0 = {t0}")
         n = self.n
-        self._ramp = (
-            float(t0),
-            float(t1),
-            _full(n, v0, "v0"),
-            _full(n, gamma0, "gamma0"),
-            _full(n, v1, "v1"),
-            _full(n, gamma1, "gamma1"),
-        )
-        self.v_hold, self.g_hold = _full(n, v1, "v1"), _full(n, gamma1, "gamma1")
+        v0, g0 = _full(n, v0, "v0"), _full(n, gamma0, "gamma0")
+        v1, g1 = _full(n, v1, "v1"), _full(n, gamma1, "gamma1")
+        if self.config.odometry_check:
+            # the ramp starts from what was used for the previous sample (held if rejected)
+            lb = self._last_bad
+            v0, g0 = np.where(lb, self._v_ok, v0), np.where(lb, self._g_ok, g0)
+            v1, g1 = self._check_odometry(np.arange(n), v1, g1, np.full(n, float(t1)))
+        self._ramp = (float(t0), float(t1), v0, g0, v1, g1)
+        self.v_hold, self.g_hold = v1.copy(), g1.copy()
 
     def _odometry_over(self, idx, t_end):
         """Speed and steering angle to integrate the runs ``idx`` from their time to t_end."""
@@ -407,6 +537,9 @@ class DynamicLocalizer:
             return
         dt = np.maximum(t[idx] - self.t[idx], 0.0)
         v, g = self._odometry_over(idx, self.t[idx] + dt)
+        fin = np.isfinite(v) & np.isfinite(g)
+        if not fin.all():  # never into NaN, even with the odometry check off: stand still
+            v, g = np.where(fin, v, 0.0), np.where(fin, g, 0.0)
         lw = self.robot.wheelbase
         x0, y0, p0 = self.x[idx], self.y[idx], self.psi[idx]
         x1, y1, p1 = dead_reckon(x0, y0, p0, v, g, dt, lw)
@@ -468,6 +601,8 @@ class DynamicLocalizer:
             distance_since_fix=self.dist.copy(),
             cov=self.cov.copy(),
             failsafe=self.dist > self.config.failsafe_distance,
+            odometry_rejected=self.odo_rejected.copy(),
+            reacquisitions=self.n_reacquired.copy(),
         )
 
     # -- detections --------------------------------------------------------------------------
@@ -548,6 +683,8 @@ class DynamicLocalizer:
         z = np.asarray(bearing, dtype=float)[idx]
         if self.config.quantisation_correction:
             z = z + 0.5 * self.delta
+        hx, hy = self._head(idx)
+        h_psi = self.psi[idx].copy()
         ref = None if reflector is None else np.asarray(reflector)[idx]
         k, d_pred, h, theta_pred = self._associate(idx, z, ref)
         acc = k >= 0
@@ -557,7 +694,77 @@ class DynamicLocalizer:
         if ia.size:
             self.innov[ia, ka] = self._innov_now[acc]
             self._accept(ia, ka, t[ia], z[acc], d_pred[acc, ka], h[acc, ka], theta_pred[acc, ka])
+        self._remember(idx, t[idx], z, hx, hy, h_psi)
         return self.status.copy()
+
+    # -- re-acquisition ----------------------------------------------------------------------
+    def _remember(self, idx, t, z, hx, hy, h_psi):
+        """Keep the raw readings; count rejections since the last fix; search when lost."""
+        b, nb = self._buf, self._buf["t"].shape[1]
+        pos = self._buf_pos[idx] % nb
+        b["t"][idx, pos], b["z"][idx, pos] = t, z
+        b["px"][idx, pos], b["py"][idx, pos], b["psi"][idx, pos] = hx, hy, h_psi
+        self._buf_pos[idx] += 1
+        self.n_rej[idx] += self.status[idx] == EST_REJECTED
+        cfg = self.config
+        if not (cfg.reacquire and cfg.compensate):
+            return
+        lost = (
+            (t - self.t_good[idx] >= self.reacquire_after)
+            & (self.n_rej[idx] >= 3)
+            & (t - self.t_attempt[idx] >= 0.5 * self.rev)
+        )
+        for j in idx[lost]:  # a rare event: one search per lost run, each vectorised
+            self._reacquire_run(int(j))
+
+    def _reacquire_run(self, j):
+        cfg = self.config
+        t = self.t[j]
+        self.t_attempt[j] = t
+        b = self._buf
+        bt = b["t"][j]
+        use = (bt > self.t_good[j]) & (t - bt <= self.max_age) & np.isfinite(b["z"][j])
+        order = np.flatnonzero(use)[np.argsort(-bt[use], kind="stable")]  # newest first
+        if order.size < 3:
+            return
+        px, py = self._head(np.array([j]))
+        px, py, psi = float(px[0]), float(py[0]), float(self.psi[j])
+        c, s = math.cos(psi), math.sin(psi)
+        dx, dy = b["px"][j, order] - px, b["py"][j, order] - py
+        ax, ay = c * dx + s * dy, -s * dx + c * dy  # ray origins in the current chassis frame
+        phi = b["psi"][j, order] + b["z"][j, order] - psi
+        sig_xy = math.sqrt(max(self.cov[j, 0, 0] + self.cov[j, 1, 1], 0.0))
+        sig_psi = math.sqrt(max(self.cov[j, 2, 2], 0.0))
+        res = reacquire(
+            self.xy, ax, ay, phi, (px, py, psi),
+            radius=max(cfg.reacquire_radius, 3.0 * sig_xy),
+            heading_window=max(cfg.reacquire_heading, 3.0 * sig_psi),
+            range_limits=(self.robot.laser_min_range, self.robot.laser_range),
+            gate=max(cfg.gate_min, cfg.gate_sigma * self.sigma_bearing),
+        )  # fmt: skip
+        if not res.found:
+            return
+        moved = math.hypot(res.x - px, res.y - py) > cfg.fix_gate
+        turned = abs(wrap_angle(res.psi - psi)) > cfg.gate_min
+        if not (moved or turned):
+            return  # the dead reckoning agrees: nothing to re-acquire
+        matched = res.reflector >= 0
+        km = res.reflector[matched]
+        self.theta[j] = np.nan
+        self.range[j] = np.nan
+        self.t_det[j] = -np.inf
+        self.innov[j] = 0.0
+        self.theta[j, km] = res.bearing[matched]
+        self.range[j, km] = res.range[matched]
+        self.t_det[j, km] = bt[order][matched]
+        ig = np.array([j])
+        self._set_fix(
+            ig, np.array([res.x]), np.array([res.y]), np.array([res.psi]),
+            res.triple[None, :], np.zeros(1, bool), np.array([t]),
+        )  # fmt: skip
+        self.status[j] = EST_REACQUIRED
+        self.n_used[j] = res.inliers
+        self.n_reacquired[j] += 1
 
     def _accept(self, ia, ka, t, z, d_pred, h_row, theta_pred):
         """Store the fresh bearings and triangulate (overridden by the EKF)."""
@@ -649,6 +856,8 @@ class DynamicLocalizer:
         self.status[ig] = np.where(crit, EST_CRITICAL, EST_FIX)
         self.t_fix[ig] = t
         self.dist[ig] = 0.0
+        self.t_good[ig] = t
+        self.n_rej[ig] = 0
         # ranges of every known reflector from the fix (SPEC §7.3: d_i from the last fix)
         rx = self.xy[None, :, 0] - x[:, None]
         ry = self.xy[None, :, 1] - y[:, None]

@@ -11,7 +11,8 @@ H = [∂θ/∂x_P, ∂θ/∂y_P, −1 + p(−sin ψ ∂θ/∂x_P + cos ψ ∂θ/
 consistent triangulation.
 
 Statuses: every associated detection that updates the filter is reported as ``EST_FIX``
-(``n_reflectors`` = 1); a detection outside the gate is ``EST_REJECTED``.
+(``n_reflectors`` = 1); a detection outside the gate is ``EST_REJECTED``. The odometry check
+and the re-acquisition from the map (``EST_REACQUIRED``) are the base class's.
 """
 
 import numpy as np
@@ -51,3 +52,5 @@ class EKFLocalizer(DynamicLocalizer):
         self.n_used[ia] = 1
         self.t_fix[ia] = t
         self.dist[ia] = 0.0
+        self.t_good[ia] = t
+        self.n_rej[ia] = 0

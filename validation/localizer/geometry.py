@@ -19,7 +19,9 @@ name                      value  meaning
                                  odometric heading (absolute / hybrid only)
 ``STATUS_SINGULAR``       3      no fix: on the critical circle a relative-angle method
                                  (relative, ToTal) is indeterminate
-``STATUS_COLLINEAR``      4      no fix: the three reflectors are collinear or coincident
+``STATUS_COLLINEAR``      4      no fix: the three reflectors are coincident, or so nearly
+                                 collinear that the fix's predicted error exceeds
+                                 :data:`COLLINEAR_MAX_ERROR` of their spacing
 ``STATUS_DEGENERATE``     5      no fix: bearings impossible for any pose (all three
                                  coincident with non-collinear reflectors, or a solution
                                  that reproduces them only modulo π)
@@ -31,12 +33,14 @@ A row whose status is not a fix (``status > STATUS_CRITICAL``) has ``x = y = psi
 
 import numpy as np
 
-from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.validation.localizer.covariance import QUANTISATION_SIGMA, fix_covariance
 
 __all__ = [
     "ALIGN_TOL",
-    "COLLINEAR_TOL",
+    "COINCIDENT_TOL",
+    "COLLINEAR_MAX_ERROR",
+    "COLLINEAR_SCREEN",
     "COT_MAX",
     "FIX_STATUSES",
     "STATUS_ALIGNED",
@@ -51,6 +55,7 @@ __all__ = [
     "clipped_cot",
     "collinear_rows",
     "count_aligned",
+    "fast_status",
     "finalize",
     "inconsistent_rows",
     "is_fix",
@@ -81,8 +86,17 @@ FIX_STATUSES = (STATUS_OK, STATUS_ALIGNED, STATUS_CRITICAL)
 COT_MAX = 1e8
 #: |sin α_ij| below which P counts as aligned with reflectors i and j.
 ALIGN_TOL = 1e-7
-#: |cross| / (longest side)² below which three reflectors count as collinear.
-COLLINEAR_TOL = 1e-9
+#: Collinear reflectors are decided by predicted error, scale-relative (issue 11), not by a
+#: fixed cross-product tolerance. With L² = |R₁ − R₂|² + |R₃ − R₂|² (R₂ the middle reflector):
+#: rows with |cross(R₁ − R₂, R₃ − R₂)| ≤ COLLINEAR_SCREEN · L² are *nearly collinear* and
+#: evaluated; among them a pair closer than √COINCIDENT_TOL · L is coincident (always refused),
+#: and a fix whose predicted DRMS for the quantisation bearing noise
+#: (:func:`validation.localizer.covariance.fix_covariance` at the fix) exceeds
+#: COLLINEAR_MAX_ERROR · L is refused. Exactly collinear reflectors seen from off their line
+#: are solvable (their "critical circle" is the line), and are solved.
+COLLINEAR_SCREEN = 1e-3
+COINCIDENT_TOL = 1e-18
+COLLINEAR_MAX_ERROR = 1e-2
 
 
 def is_fix(status):
@@ -100,7 +114,7 @@ def is_fix(status):
     return np.asarray(status) <= STATUS_CRITICAL
 
 
-def check_inputs(reflectors, bearings, heading=None, need_heading=False):
+def check_inputs(reflectors, bearings, heading=None, need_heading=False, finite=True):
     """Validate and convert the batch inputs of a triangulation.
 
     Parameters
@@ -113,6 +127,10 @@ def check_inputs(reflectors, bearings, heading=None, need_heading=False):
         Odometric heading estimate ψ̂ [rad].
     need_heading : bool
         Raise if ``heading`` is missing.
+    finite : bool
+        Compute ``bad`` (False: the caller finds non-finite rows itself, e.g. from ToTal's
+        differences, :func:`validation.localizer.total.finite_rows`; ``bad`` is then only the
+        heading's).
 
     Returns
     -------
@@ -132,9 +150,17 @@ def check_inputs(reflectors, bearings, heading=None, need_heading=False):
     n = r.shape[0]
     if b.shape != (n, 3):
         raise input_error("triangulate", "bearings", b.shape, f"an array of shape ({n}, 3)")
-    # a NaN or ±inf anywhere in a row makes the row sum non-finite (one BLAS product)
-    with np.errstate(all="ignore"):
-        bad = ~np.isfinite(r.reshape(n, 6) @ np.ones(6) + b @ np.ones(3))
+    # a NaN or ±inf anywhere in a row makes the row sum non-finite; explicit column sums (a
+    # matrix product with ones would wake a BLAS helper thread for nothing)
+    if finite:
+        with np.errstate(all="ignore"):
+            rr = r.reshape(n, 6)
+            bad = ~np.isfinite(
+                ((rr[:, 0] + rr[:, 1]) + (rr[:, 2] + rr[:, 3]) + (rr[:, 4] + rr[:, 5]))
+                + (b[:, 0] + b[:, 1] + b[:, 2])
+            )
+    else:
+        bad = np.zeros(n, dtype=bool)
     h = None
     if heading is not None:
         h = (
@@ -150,26 +176,58 @@ def check_inputs(reflectors, bearings, heading=None, need_heading=False):
     return r, b, h, bad
 
 
-def collinear_rows(reflectors):
-    """Rows whose three reflectors are collinear or coincident (relative tolerance 1e-9).
+def collinear_rows(
+    reflectors, x, y, sigma_bearing=QUANTISATION_SIGMA, cross=None, scale2=None, exact=None
+):
+    """Rows refused as collinear: coincident reflectors, or nearly collinear ones whose fix
+    has a predicted error above :data:`COLLINEAR_MAX_ERROR` of their spacing.
 
     Parameters
     ----------
     reflectors : ndarray, shape (N, 3, 2)
         Reflector positions [m].
+    x, y : ndarray, shape (N,)
+        The candidate fix of P [m] (NaN where there is none).
+    sigma_bearing : float
+        Bearing noise of the predicted error [rad].
+    cross, scale2 : ndarray, shape (N,), optional
+        cross(R₁ − R₂, R₃ − R₂) [m²] and |R₁ − R₂|² + |R₃ − R₂|² [m²], if already computed.
+    exact : ndarray of bool, shape (N,), optional
+        Rows whose fix is an exact one (default all); the others (the absolute-angle
+        method's critical-circle fallback, whose error is the heading's) are refused only
+        for coincident reflectors.
 
     Returns
     -------
     ndarray of bool, shape (N,)
     """
-    x0, y0 = reflectors[:, 0, 0], reflectors[:, 0, 1]
-    ax, ay = reflectors[:, 1, 0] - x0, reflectors[:, 1, 1] - y0
-    bx, by = reflectors[:, 2, 0] - x0, reflectors[:, 2, 1] - y0
-    cross = ax * by - ay * bx
-    cx, cy = bx - ax, by - ay
-    scale = np.maximum(np.maximum(ax * ax + ay * ay, bx * bx + by * by), cx * cx + cy * cy)
-    with np.errstate(invalid="ignore", over="ignore"):
-        return ~(np.abs(cross) > COLLINEAR_TOL * scale)
+    with np.errstate(all="ignore"):
+        if cross is None or scale2 is None:
+            x1 = reflectors[:, 0, 0] - reflectors[:, 1, 0]
+            y1 = reflectors[:, 0, 1] - reflectors[:, 1, 1]
+            x3 = reflectors[:, 2, 0] - reflectors[:, 1, 0]
+            y3 = reflectors[:, 2, 1] - reflectors[:, 1, 1]
+            cross = x1 * y3 - x3 * y1
+            scale2 = x1 * x1 + y1 * y1 + x3 * x3 + y3 * y3
+        near = ~(np.abs(cross) > COLLINEAR_SCREEN * scale2)
+        out = np.zeros(near.shape[0], dtype=bool)
+        if not near.any():
+            return out
+        i = np.flatnonzero(near)
+        r = reflectors[i]
+        sc = scale2[i]
+        side2 = np.minimum.reduce(
+            [((r[:, a] - r[:, b]) ** 2).sum(-1) for a, b in ((0, 1), (1, 2), (0, 2))]
+        )
+        coincident = ~(side2 > COINCIDENT_TOL * sc)
+        p = np.stack([x[i], y[i]], -1)
+        cov = fix_covariance(r, p, sigma_bearing)
+        err = np.sqrt(cov[:, 0, 0] + cov[:, 1, 1])
+        big = ~(err <= COLLINEAR_MAX_ERROR * np.sqrt(sc))
+        if exact is not None:
+            big &= exact[i]
+        out[i] = coincident | big
+        return out
 
 
 def inconsistent_rows(reflectors, x, y, sin01, sin02):
@@ -242,9 +300,16 @@ def finalize(x, y, psi, status):
         non-finite results of a "fix" downgraded to ``STATUS_DEGENERATE``.
     """
     status = np.asarray(status, dtype=np.int8)
-    finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(psi)
-    with np.errstate(invalid="ignore"):
-        psi = wrap_angle(psi)
+    with np.errstate(invalid="ignore", over="ignore"):
+        finite = np.isfinite(x + y + psi)
+        # wrap to [−π, π), bit for bit as core.angles.wrap_angle, with fewer temporaries
+        two_pi = 2.0 * np.pi
+        psi = psi + np.pi
+        np.mod(psi, two_pi, out=psi)
+        psi -= np.pi
+        hi = psi >= np.pi
+        if hi.any():
+            psi[hi] -= two_pi
     ok = status <= STATUS_CRITICAL
     if (ok & finite).all():
         return x, y, psi, status
@@ -275,6 +340,82 @@ def count_aligned(any_aligned, a12, a23, a31, lim2):
         i = np.flatnonzero(any_aligned)
         n[i] = (a12[i] > lim2).astype(np.int8) + (a23[i] > lim2) + (a31[i] > lim2)
     return n
+
+
+def fast_status(r, b0, b1, b2, bad, x, y, psi, a12, a23, a31, singular, cross, scale2, amax=None):
+    """Statuses of a relative-angle fix from the quantities ToTal already has, then
+    :func:`finalize` -- without a sine (the fast path of ``total`` and ``hybrid``).
+
+    The inconsistency test of :func:`inconsistent_rows` needs only the *sign* of sin α, which
+    is the sign of α wrapped to [−π, π] (a rounding, not a transcendental); |sin α| > ALIGN_TOL
+    is cot² α < 1/ALIGN_TOL². Every rare condition is resolved on its rows only.
+
+    Parameters
+    ----------
+    r : ndarray, shape (N, 3, 2)
+        Reflector positions [m].
+    b0, b1, b2 : ndarray, shape (N,)
+        Bearings [rad].
+    bad : ndarray of bool, shape (N,)
+        Non-finite input.
+    x, y, psi : ndarray, shape (N,)
+        Candidate pose of P [m, m, rad].
+    a12, a23, a31 : ndarray, shape (N,)
+        cot² of the pairs 01, 12, 20 (θ₁ − θ₀, θ₂ − θ₁, θ₀ − θ₂).
+    singular : ndarray of bool, shape (N,)
+        Rows on the critical circle.
+    cross, scale2 : ndarray, shape (N,)
+        As :func:`collinear_rows`.
+    amax : ndarray, shape (N,), optional
+        max(a12, a23, a31), if already computed.
+
+    Returns
+    -------
+    tuple
+        ``(x, y, psi, status)`` as :func:`status_and_finish` (same precedence).
+    """
+    lim2 = 1.0 / ALIGN_TOL**2
+    two_pi = 2.0 * np.pi
+    with np.errstate(all="ignore"):
+        # cross(R₀ − P, R₁ − P) and cross(R₀ − P, R₂ − P)
+        ax = r[:, 0, 0] - x
+        ay = r[:, 0, 1] - y
+        bx = r[:, 1, 0] - x
+        by = r[:, 1, 1] - y
+        c01 = ax * by - ay * bx
+        bx = r[:, 2, 0] - x
+        by = r[:, 2, 1] - y
+        c02 = ax * by - ay * bx
+        w = b1 - b0
+        w -= two_pi * np.rint(w * (1.0 / two_pi))
+        wrong = (c01 * w < 0.0) & (a12 < lim2)
+        w = b2 - b0
+        w -= two_pi * np.rint(w * (1.0 / two_pi))
+        wrong |= (c02 * w < 0.0) & (a31 < lim2)
+        if amax is None:
+            amax = np.maximum(np.maximum(a12, a23), a31)
+        near = ~(np.abs(cross) > COLLINEAR_SCREEN * scale2)
+        rare = wrong | singular | (amax > lim2) | bad | near
+    status = np.zeros(x.shape[0], dtype=np.int8)
+    if rare.any():
+        i = np.flatnonzero(rare)
+        n_al = (a12[i] > lim2).astype(np.int8) + (a23[i] > lim2) + (a31[i] > lim2)
+        st = np.zeros(i.size, dtype=np.int8)
+        st[n_al == 1] = STATUS_ALIGNED
+        st[wrong[i]] = STATUS_DEGENERATE
+        st[singular[i]] = STATUS_SINGULAR
+        st[n_al >= 2] = STATUS_DEGENERATE
+        sub = near[i]
+        if sub.any():
+            j = i[sub]
+            st[sub] = np.where(
+                collinear_rows(r[j], x[j], y[j], cross=cross[j], scale2=scale2[j]),
+                STATUS_COLLINEAR,
+                st[sub],
+            )
+        st[bad[i]] = STATUS_INVALID
+        status[i] = st
+    return finalize(x, y, psi, status)
 
 
 def status_and_finish(r, b, bad, x, y, psi, singular, n_aligned=None):
@@ -311,6 +452,6 @@ def status_and_finish(r, b, bad, x, y, psi, singular, n_aligned=None):
     status[wrong] = STATUS_DEGENERATE
     status[singular] = STATUS_SINGULAR
     status[n_aligned >= 2] = STATUS_DEGENERATE
-    status[collinear_rows(r)] = STATUS_COLLINEAR
+    status[collinear_rows(r, x, y)] = STATUS_COLLINEAR
     status[bad] = STATUS_INVALID
     return finalize(x, y, psi, status)

@@ -17,19 +17,15 @@ close to ToTal's cost.
 
 import numpy as np
 
-from tricycle_workbench.validation.localizer.absolute import SCREEN_FACTOR, absolute
+from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.validation.localizer.absolute import HEADING_GATE, SCREEN_FACTOR, absolute
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,
     prefer_fallback,
 )
-from tricycle_workbench.validation.localizer.geometry import (
-    ALIGN_TOL,
-    check_inputs,
-    count_aligned,
-    status_and_finish,
-)
-from tricycle_workbench.validation.localizer.total import SINGULAR_TOL, total_core
+from tricycle_workbench.validation.localizer.geometry import check_inputs, fast_status
+from tricycle_workbench.validation.localizer.total import SINGULAR_TOL, _kernel, finite_rows
 
 __all__ = ["hybrid"]
 
@@ -65,34 +61,64 @@ def hybrid(
     status : ndarray of int8, shape (N,)
         As :func:`tricycle_workbench.validation.localizer.absolute.absolute`.
     """
-    r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True)
-    x, y, psi, d, scale2, sides2, t12, t23, t31, dist2sq, rmax2 = total_core(r, b, extras=True)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        a12, a23, a31 = t12 * t12, t23 * t23, t31 * t31  # cot² per pair
-        amax = np.maximum(np.maximum(a12, a23), a31)  # worst pair = largest |cot|
-        amin = np.minimum(np.minimum(a12, a23), a31)
-        mid = (a12 + a23 + a31) - amax - amin  # cot² of the second-worst pair
-        side2 = np.where(a12 == amax, sides2[0], np.where(a23 == amax, sides2[1], sides2[2]))
-        # squared upper bound of the largest reflector distance:
-        # (|P − R₂| + max|R_k − R₂|)² ≤ 2(|P − R₂|² + max|R_k − R₂|²)
-        dmax2 = 2.0 * (dist2sq + rmax2)
-        # the test of critical_screen, squared (no square roots): |sin α|₂² = 1 / (1 + mid)
-        k = SCREEN_FACTOR * sigma_bearing / sigma_heading
-        cand = ~(0.25 * side2 > k * k * dmax2 * (1.0 + mid)) | (mid > 1.0 / 0.05**2 - 1.0)
-    lim2 = 1.0 / ALIGN_TOL**2
-    n_aligned = count_aligned(amax > lim2, a12, a23, a31, lim2)
-    cand |= ~(np.abs(d) > SINGULAR_TOL * scale2)
+    r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True, finite=False)
+    k = _kernel(r, b)
+    bad |= ~finite_rows(k, b)
+    t12, t23, t31 = k["t12"], k["t23"], k["t31"]
+    x12, y12, x31, y31 = k["x12"], k["y12"], k["x31"], k["y31"]
+    a12, a23, a31 = t12 * t12, t23 * t23, t31 * t31  # cot² per pair
+    mx = np.maximum(a12, a23)
+    amax = np.maximum(mx, a31)  # worst pair = largest |cot|
+    # 1 + cot² of the second-worst pair: the median of three, max(min(a, b), min(max(a, b), c))
+    np.minimum(mx, a31, out=mx)
+    mid1 = np.minimum(a12, a23)
+    np.maximum(mid1, mx, out=mid1)
+    mid1 += 1.0
+    # the side of the modified-centre triangle opposite the worst pair: (C23, C31) for 12,
+    # (C31, C12) for 23, (C12, C23) for 31
+    w12 = a12 == amax
+    w1223 = a23 == amax
+    w1223 |= w12
+    ux = np.where(w12, k["x23"], x12)
+    uy = np.where(w12, k["y23"], y12)
+    ux -= x31
+    uy -= y31
+    ux *= ux
+    uy *= uy
+    ux += uy
+    dx, dy = k["dx12"], k["dy12"]
+    s12_23 = dx * dx
+    s12_23 += dy * dy
+    side2 = np.where(w1223, ux, s12_23)
+    # squared upper bound of the largest reflector distance:
+    # (|P − R₂| + max|R_k − R₂|)² ≤ 2(|P − R₂|² + max|R_k − R₂|²) ≤ 2(|P − R₂|² + L²);
+    # the test of critical_screen, squared (no square roots): |sin α|₂² = 1 / (1 + mid)
+    f = k["f"]
+    rhs = f * f
+    rhs *= s12_23
+    rhs += k["scale2"]
+    rhs *= mid1
+    rhs *= 8.0 * (SCREEN_FACTOR * sigma_bearing / sigma_heading) ** 2  # 2 · 4 (¼ side²)
+    cand = ~(side2 > rhs)
+    cand |= mid1 > 1.0 / 0.05**2
+    # ToTal's denominator singular: its fix, finite or not, is meaningless (on the circle
+    # the bearings fit every pose of it) -- always re-solved by the absolute-angle method
+    singular = ~(np.abs(k["d"]) > SINGULAR_TOL * k["scale2"]) & ~bad
+    cand |= singular
     cand &= ~bad
-    singular = np.zeros(r.shape[0], dtype=bool)
-    x, y, psi, status = status_and_finish(r, b, bad, x, y, psi, singular, n_aligned)
+    x, y, psi, status = fast_status(
+        r, b[:, 0], b[:, 1], b[:, 2], bad, k["x"], k["y"], k["psi"],
+        a12, a23, a31, singular, k["cross"], k["scale2"], amax=amax,
+    )  # fmt: skip
     sh = np.asarray(sigma_heading, dtype=float)
     if cand.any():
-        # the band needs the fallback preferred at the exact fix too (absolute's rule): test
-        # that first at ToTal's fix (NaN where ToTal failed: kept), re-solve only the rest
+        # the band needs the fallback preferred at the exact fix too, or the exact fix's
+        # heading inconsistent with the odometric one (absolute's rule): test that first at
+        # ToTal's fix (NaN where ToTal failed: kept), re-solve only the rest
         ic = np.flatnonzero(cand)
-        keep = prefer_fallback(
-            r[ic], np.stack([x[ic], y[ic]], -1), sigma_bearing, sh[ic] if sh.ndim else sh
-        )
+        shc = sh[ic] if sh.ndim else sh
+        keep = prefer_fallback(r[ic], np.stack([x[ic], y[ic]], -1), sigma_bearing, shc)
+        keep |= ~(np.abs(wrap_angle(h[ic] - psi[ic])) <= HEADING_GATE * shc) | singular[ic]
         cand[ic[~keep]] = False
     if cand.any():
         xa, ya, pa, sa = absolute(

@@ -9,11 +9,13 @@ screen (rare) goes through the batch absolute-angle method.
 
 import math
 
+import numpy as np
+
 from tricycle_workbench.validation.localizer.absolute import SCREEN_FACTOR
 from tricycle_workbench.validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA
 from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
-    COLLINEAR_TOL,
+    COLLINEAR_SCREEN,
     COT_MAX,
     STATUS_ALIGNED,
     STATUS_COLLINEAR,
@@ -21,6 +23,7 @@ from tricycle_workbench.validation.localizer.geometry import (
     STATUS_INVALID,
     STATUS_OK,
     STATUS_SINGULAR,
+    collinear_rows,
 )
 from tricycle_workbench.validation.localizer.total import SINGULAR_TOL
 
@@ -66,22 +69,30 @@ def _core(r, b):
 
 
 def _status(r, b, x, y, singular, cots):
+    """As :func:`validation.localizer.geometry.fast_status`, for one configuration."""
     lim2 = 1.0 / ALIGN_TOL**2
     n_aligned = sum(c * c > lim2 for c in cots)
     (ax, ay), (bx, by), (cx, cy) = r
-    d1x, d1y, d2x, d2y = bx - ax, by - ay, cx - ax, cy - ay
-    cross = d1x * d2y - d1y * d2x
-    scale = max(d1x * d1x + d1y * d1y, d2x * d2x + d2y * d2y, (cx - bx) ** 2 + (cy - by) ** 2)
-    if not abs(cross) > COLLINEAR_TOL * scale:
+    x1, y1, x3, y3 = ax - bx, ay - by, cx - bx, cy - by
+    cross = x1 * y3 - x3 * y1
+    scale2 = x1 * x1 + y1 * y1 + x3 * x3 + y3 * y3
+    if (
+        not abs(cross) > COLLINEAR_SCREEN * scale2
+        and collinear_rows(np.array([r], dtype=float), np.array([x]), np.array([y]))[0]
+    ):
         return STATUS_COLLINEAR
     if n_aligned >= 2:
         return STATUS_DEGENERATE
     if singular:
         return STATUS_SINGULAR
-    s01, s02 = math.sin(b[1] - b[0]), math.sin(b[2] - b[0])
+    two_pi = 2.0 * math.pi
+    w01 = b[1] - b[0]
+    w01 -= two_pi * round(w01 * (1.0 / two_pi))
+    w02 = b[2] - b[0]
+    w02 -= two_pi * round(w02 * (1.0 / two_pi))
     c01 = (ax - x) * (by - y) - (ay - y) * (bx - x)
     c02 = (ax - x) * (cy - y) - (ay - y) * (cx - x)
-    if (c01 * s01 < 0 and abs(s01) > ALIGN_TOL) or (c02 * s02 < 0 and abs(s02) > ALIGN_TOL):
+    if (c01 * w01 < 0 and cots[0] ** 2 < lim2) or (c02 * w02 < 0 and cots[2] ** 2 < lim2):
         return STATUS_DEGENERATE
     return STATUS_ALIGNED if n_aligned == 1 else STATUS_OK
 
@@ -139,13 +150,13 @@ def hybrid_one(
     x, y, psi, d, scale2, ex = _core(reflectors, bearings)
     if ex is None:
         return None
-    sides2, t12, t23, t31, dist2sq, rmax2 = ex
+    sides2, t12, t23, t31, dist2sq, _rmax2 = ex
     a = (t12 * t12, t23 * t23, t31 * t31)
     amax, amin = max(a), min(a)
     mid = sum(a) - amax - amin
     side2 = sides2[0] if a[0] == amax else (sides2[1] if a[1] == amax else sides2[2])
     k = SCREEN_FACTOR * sigma_bearing / sigma_heading
-    cand = not (0.25 * side2 > k * k * 2.0 * (dist2sq + rmax2) * (1.0 + mid))
+    cand = not (0.25 * side2 > k * k * 2.0 * (dist2sq + scale2) * (1.0 + mid))  # as the batch
     cand = cand or mid > 1.0 / 0.05**2 - 1.0 or not abs(d) > SINGULAR_TOL * scale2
     if cand:
         return None

@@ -16,6 +16,7 @@ from tricycle_workbench.validation.localizer.dynamic import (
     LocalizerConfig,
 )
 from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
+from tricycle_workbench.validation.localizer.guard import screen_odometry
 
 __all__ = ["localize_sequence", "make_localizer"]
 
@@ -56,7 +57,11 @@ def localize_sequence(
     Odometry and detections are merged by time. Between two events the odometry is held:
     with ``interpolate`` (offline logs) at the mean of its linear interpolation over the
     interval, otherwise at the last sample (zero-order hold, as on the vehicle). Before the
-    first sample the first one is used.
+    first sample the first one is used. With ``config.odometry_check`` (default) the logged
+    samples are first checked against the robot's limits
+    (:func:`~tricycle_workbench.validation.localizer.guard.screen_odometry`): a rejected
+    sample is replaced by the last accepted one *before* the interpolation, so that it does
+    not leak into its neighbours' intervals.
 
     Parameters
     ----------
@@ -78,11 +83,14 @@ def localize_sequence(
     Returns
     -------
     DetectionResults
-        One row per detection (run 0).
+        One row per detection (run 0), with ``odometry_rejected`` (S,).
     """
     det_t = np.asarray(det_t, float)
     odo_t = np.asarray(odo_t, float)
     loc = make_localizer(robot, reflector_map, 1, config)
+    odo_bad = np.zeros(odo_t.size, dtype=bool)
+    if loc.config.odometry_check:
+        odo_v, odo_gamma, odo_bad = screen_odometry(loc.limits, odo_t, odo_v, odo_gamma)
     t0 = min(det_t[0] if det_t.size else np.inf, odo_t[0])
     loc.reset(*initial, t=t0)
     # events: odometry sample times and detection times, detections after samples at ties
@@ -130,4 +138,5 @@ def localize_sequence(
         status=out["status"],
         n_reflectors=out["n"],
         reflector=out["refl"],
+        odometry_rejected=odo_bad,
     )
