@@ -117,12 +117,13 @@ def test_header_names_and_prefix():
 def test_csv_rows(tmp_path):
     t = _tables()["cruise_simple"]
     p = write_gain_table(t, tmp_path / "g.csv")
-    rows = list(csv.DictReader(p.read_text().splitlines()))
+    rows = list(csv.DictReader(x for x in p.read_text().splitlines() if not x.startswith("#")))
     assert len(rows) == len(t)
     assert [float(r["speed_mps"]) for r in rows] == list(t.speeds)
     assert all(r["c"] == "" for r in rows)
     assert [float(r["b"]) for r in rows] == list(t.b)
-    assert csv_text(t).splitlines()[0].startswith("speed_mps,a,b,c,pole1_re,pole1_im")
+    body = [x for x in csv_text(t).splitlines() if not x.startswith("#")]
+    assert body[0].startswith("speed_mps,a,b,c,pole1_re,pole1_im")
 
 
 def test_json_round_trip_and_atomic_refusal(tmp_path):

@@ -38,6 +38,12 @@ Simple law (20)/(21): the feedforward ``+κ v cos ξ_r / (1 − κ ε_C)``
 ``(v/L) γ`` leaves a steady offset on arcs (:func:`design.curvature.simple_law_arc_equilibrium`).
 (22) guides O and tracks the O references.
 
+The law's arithmetic (feedback, feedforward, saturation) is
+:mod:`tricycle_workbench.design.guidance_law`, the single source from which ``tricycle export``
+also generates the C the truck runs (:mod:`tricycle_workbench.design.codegen`);
+:meth:`LawController.steer` is that stage, which software in the loop replaces by the C
+(:mod:`tricycle_workbench.validation.sil`).
+
 Saturation (documented behaviour, :func:`saturate_rate`): the demand is clipped to
 ±``steer_rate_max`` and, inside that, to the rate that keeps the *measured* γ within
 ±``steer_max`` at the end of the period: ``u ∈ [(−γ_max − γ)/T, (γ_max − γ)/T]``. The law has
@@ -57,7 +63,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.design import curvature
+from tricycle_workbench.design import curvature, guidance_law
 
 __all__ = [
     "ControlOutput",
@@ -199,10 +205,10 @@ def saturate_rate(u, gamma_meas, robot):
     """
     u = np.asarray(u, dtype=float)
     g = np.asarray(gamma_meas, dtype=float)
-    umax, gmax, period = robot.steer_rate_max, robot.steer_max, robot.control_period
-    lo = np.clip((-gmax - g) / period, -umax, umax)
-    hi = np.clip((gmax - g) / period, -umax, umax)
-    out = np.minimum(np.maximum(u, lo), hi)
+    out = guidance_law.saturate(
+        u, g, steer_rate_max=robot.steer_rate_max, steer_max=robot.steer_max,
+        period=robot.control_period,
+    )  # fmt: skip
     return out, out != u
 
 
@@ -308,23 +314,6 @@ class LawController:
         self._hint = None
         self._n = int(n)
 
-    def _references(self, e, g, v):
-        """(γ_ref, ξ_ref, γ̇_ref feedforward) at the projections."""
-        if self._profile is not None:
-            g_ref, xi_ref, dgds = self._profile.at(e.s)
-            L, ell = self.wheelbase, self.offset
-            ux, uy = v * np.cos(g), ell * v / L * np.sin(g)
-            s_dot = (ux * np.cos(e.xi) - uy * np.sin(e.xi)) / (1.0 - e.kappa * e.lateral)
-            return g_ref, xi_ref, dgds * self.direction * s_dot
-        zero = np.zeros_like(e.lateral)
-        if self.params.references == "none":
-            return zero, zero, zero
-        g_ref, xi_ref = curvature.arc_reference(
-            _feasible(e.kappa, self.offset), self.wheelbase, self.guide_point,
-            guide_offset=self.offset,
-        )  # fmt: skip
-        return g_ref, xi_ref, zero
-
     def gains(self, v_meas):
         """Scheduled gains at the measured speeds -> ``(a, b, c or None)``."""
         speed = np.abs(np.asarray(v_meas, dtype=float))
@@ -337,6 +326,57 @@ class LawController:
         e = guide_errors(self.path, x_hat, y_hat, psi_hat, self.offset, s_hint=self._hint)
         self._hint = e.s
         return e
+
+    def law_inputs(self, e, gamma_meas, v):
+        """The law's inputs (:data:`design.guidance_law.LAW_INPUTS` but the gains) at ``e``.
+
+        ``v`` is the measured speed (clamped to ≥ 0 for the simple law); the references and
+        their slope are the path's (zeros for (20)/(21), which use the feedforward instead).
+        """
+        zero = np.zeros_like(e.lateral)
+        sig = {"eps": e.lateral, "xi": e.xi, "gamma": gamma_meas, "v": v, "kappa": e.kappa}
+        sig.update(gamma_ref=zero, xi_ref=zero, dgamma_ref_ds=zero, direction=self.direction)
+        if self.variant in ("11", "12", "13", "22"):
+            sig.update(self._reference_inputs(e))
+        return sig
+
+    def _reference_inputs(self, e):
+        """γ_ref, ξ_ref and dγ_ref/ds at the projections."""
+        zero = np.zeros_like(e.lateral)
+        if self._profile is not None:
+            g_ref, xi_ref, dgds = self._profile.at(e.s)
+            return {"gamma_ref": g_ref, "xi_ref": xi_ref, "dgamma_ref_ds": dgds}
+        if self.params.references == "none":
+            return {"gamma_ref": zero, "xi_ref": zero, "dgamma_ref_ds": zero}
+        g_ref, xi_ref = curvature.arc_reference(
+            _feasible(e.kappa, self.offset), self.wheelbase, self.guide_point,
+            guide_offset=self.offset,
+        )  # fmt: skip
+        return {"gamma_ref": g_ref, "xi_ref": xi_ref, "dgamma_ref_ds": zero}
+
+    def steer(self, sig):
+        """Schedule, law and saturation: the law inputs -> ``(u_sat, saturated)``.
+
+        The arithmetic is :func:`design.guidance_law.steering_rate` (the single source the
+        exported C is generated from) and :func:`saturate_rate`. Software-in-the-loop
+        replaces this method by the exported C
+        (:class:`tricycle_workbench.validation.sil.CLawController`).
+        """
+        p = self.params
+        v, kappa = sig["v"], sig["kappa"]
+        a, b, c = self.gains(v)
+        if self.law == "general" and p.curvature_compensation:
+            nz = v != 0
+            v_eff = np.where(nz, v, self.direction)
+            a2, b2, c2 = curvature.gains_for_arc(
+                self.variant, a, b, c, v_eff, self.wheelbase, np.where(nz, kappa, 0.0)
+            )
+            a, b, c = np.where(nz, a2, a), np.where(nz, b2, b), np.where(nz, c2, c)
+        u = guidance_law.steering_rate(
+            self.variant, {**sig, "a": a, "b": b, "c": c}, wheelbase=self.wheelbase,
+            offset=self.offset, exact=p.exact, feedforward=p.feedforward,
+        )  # fmt: skip
+        return saturate_rate(u, sig["gamma"], self.robot)
 
     def command(self, t, x_hat, y_hat, psi_hat, gamma_meas, v_meas):
         """One period's steering-rate demand (vectorised over runs).
@@ -362,7 +402,6 @@ class LawController:
         p = self.params
         g = np.asarray(gamma_meas, dtype=float)
         v = np.asarray(v_meas, dtype=float)
-        L = self.wheelbase
         if self.law == "simple":
             if np.any(v < -p.reverse_speed_tolerance):
                 raise input_error(
@@ -373,48 +412,10 @@ class LawController:
                 )
             v = np.maximum(v, 0.0)
         e = self.errors(x_hat, y_hat, psi_hat)
-        a, b, c = self.gains(v)
-        eps, xi = e.lateral, e.xi
-        kappa = e.kappa
-        if self.variant in ("11", "12", "13", "22"):
-            g_ref, xi_ref, ff_ref = self._references(e, g, v)
-        if self.law == "general":
-            if p.curvature_compensation:
-                nz = v != 0
-                v_eff = np.where(nz, v, self.direction)
-                a2, b2, c2 = curvature.gains_for_arc(
-                    self.variant,
-                    a,
-                    b,
-                    c,
-                    v_eff,
-                    L,
-                    np.where(nz, kappa, 0.0),
-                )
-                a, b, c = np.where(nz, a2, a), np.where(nz, b2, b), np.where(nz, c2, c)
-            dxi, dg = xi - xi_ref, g - g_ref
-            if self.variant == "13":
-                u = -a * eps - (b - a * self.offset) * (dxi + dg) - (c - b + a * self.offset) * dg
-            else:
-                u = -a * eps - (b - a * self.offset) * dxi - c * dg
-            u = u + ff_ref
-        else:
-            comp = np.sin if p.exact else (lambda x: x)
-            if self.variant == "22":
-                u = (
-                    ff_ref
-                    - a * eps
-                    - (b + a * L) * (xi - xi_ref)
-                    - b * (g - g_ref)
-                    - v / L * (comp(g) - comp(g_ref))
-                )
-            else:
-                u = -a * eps - b * (xi + g) - v / L * comp(g)
-                if p.feedforward:
-                    u = u + curvature.simple_feedforward(kappa, v, xi + g, eps)
-        u_sat, sat = saturate_rate(u, g, self.robot)
+        sig = self.law_inputs(e, g, v)
+        u_sat, sat = self.steer(sig)
         done = e.s >= self.path.length - p.end_tolerance
-        return ControlOutput(u_sat, eps, xi, xi + g, e.s, done, sat)
+        return ControlOutput(u_sat, e.lateral, e.xi, e.xi + g, e.s, done, sat)
 
 
 def _feasible(kappa, offset):
