@@ -1,5 +1,5 @@
 """Tests of the ``tricycle`` root parser (:mod:`tricycle_workbench.validation.cli`): exactly the
-six sub-commands are registered, each with its own parser, help and handler."""
+seven sub-commands are registered, each with its own parser, help and handler."""
 
 import argparse
 import re
@@ -17,6 +17,7 @@ MINIMAL = {
     "derive": [],
     "tune": ["--mode", "cruise", "--speeds", "0.5", "--zeta", "0.7", "--wn", "1"],
     "check": ["gains.json"],
+    "export": ["gains.json", "-o", "law.c"],
     "simulate": ["--inputs", "in.csv", "--initial", "7,4,0,0", "--out", "logs"],
     "localize": "--detections d.csv --odometry o.csv --map m.json --initial 7,4,0 -o p.csv".split(),
     "validate": [],
@@ -29,7 +30,7 @@ def _subcommands(parser):
     return actions[0]
 
 
-def test_exactly_the_six_subcommands_are_registered():
+def test_exactly_the_seven_subcommands_are_registered():
     sub = _subcommands(build_parser())
     assert list(sub.choices) == list(MINIMAL)
     assert sub.required and sub.dest == "command"

@@ -101,6 +101,10 @@ class SimulationOptions:
         Extra keyword arguments for the dynamic localizer.
     controller_params : dict
         ``kind -> params`` dataclass for the peers (None = their documented fair tuning).
+    law_backends : dict
+        ``mode -> callable(LawController) -> Controller``: replaces our law's controller in
+        that mode's legs (software in the loop: the exported C,
+        :class:`tricycle_workbench.validation.sil.CLaw`); other modes run the Python law.
     """
 
     failsafe_distance: float = 0.5
@@ -112,6 +116,7 @@ class SimulationOptions:
     odometry_hold: str = "linear"
     localizer_options: dict = field(default_factory=dict)
     controller_params: dict = field(default_factory=dict)
+    law_backends: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -449,6 +454,8 @@ def simulate(
             guide_point=leg.guide_point,
             params=opts.controller_params.get(controller),
         )
+        if controller == "law" and leg.mode in opts.law_backends:
+            ctrl = opts.law_backends[leg.mode](ctrl)
         ctrl.reset(n)
         sign = -1.0 if path.reverse else 1.0
         off = robot.wheelbase if leg.guide_point == "C" else 0.0

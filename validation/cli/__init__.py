@@ -4,11 +4,12 @@ This package owns all of the command line and nothing else: the root parser and 
 point (:func:`build_parser`, :func:`main`; ``python -m tricycle_workbench.validation.cli`` is
 the same), one module per sub-command, each with a ``register(subparsers)`` that builds the
 sub-command's parser and sets ``func`` to its handler (:mod:`.derive`, :mod:`.tune`,
-:mod:`.check`, :mod:`.simulate`, :mod:`.localize`, :mod:`.validate`), and :mod:`._options`, what
-several sub-commands share (help formatter, the ``--initial`` pose option and its one parser,
-``--seed``, output-path checks). A handler parses and cross-checks its options, calls the
-library (``design``, ``plant``, ``validation``) and prints; the library modules hold no
-argparse, and what is library logic (reports, table text, logs) lives in the library.
+:mod:`.check`, :mod:`.export`, :mod:`.simulate`, :mod:`.localize`, :mod:`.validate`), and
+:mod:`._options`, what several sub-commands share (help formatter, the ``--initial`` pose
+option and its one parser, ``--seed``, output-path checks). A handler parses and cross-checks
+its options, calls the library (``design``, ``plant``, ``validation``) and prints; the library
+modules hold no argparse, and what is library logic (reports, table text, logs) lives in the
+library.
 
 Imports: the library modules import at the top; only the modules of this package defer heavy
 imports (sympy, python-control, casadi, matplotlib, the simulation and everything that pulls
@@ -28,7 +29,15 @@ import signal
 import sys
 
 from tricycle_workbench.core.errors import TricycleInputError
-from tricycle_workbench.validation.cli import check, derive, localize, simulate, tune, validate
+from tricycle_workbench.validation.cli import (
+    check,
+    derive,
+    export,
+    localize,
+    simulate,
+    tune,
+    validate,
+)
 
 __all__ = ["build_parser", "main"]
 
@@ -71,6 +80,7 @@ def build_parser():
     derive.register(sub)
     tune.register(sub)
     check.register(sub)
+    export.register(sub)
     simulate.register(sub)
     localize.register(sub)
     validate.register(sub)
