@@ -24,11 +24,12 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.fileio import check_fields, load_json, require_range
 from tricycle_workbench.plant.goniometer import DETECTION_MODES, LaserErrors
 from tricycle_workbench.plant.odometry import OdometryErrors
 
 __all__ = [
+    "ERRORS_RANGES",
     "ERRORS_SCHEMA",
     "ErrorModel",
     "default_error_model",
@@ -60,7 +61,27 @@ _LASER = {
     "miss_probability": ("miss_probability", float),
     "spurious_rate_hz": ("spurious_rate", float),
 }
-_SIGNED = {"traction_scale", "traction_bias_mps", "steer_bias_deg", "mounting_yaw_deg"}
+#: Plausibility range of every numeric field, in file units: ``field -> (lo, hi, unit)``
+#: (both ends inclusive). Wider than any real sensor's error, narrow enough that a run stays
+#: meaningful (a jitter of 1e308 or 1e9 spurious reflections per second is not a sensor).
+ERRORS_RANGES = {
+    "traction_scale": (-0.5, 0.5, ""),
+    "traction_scale_sigma": (0.0, 0.5, ""),
+    "traction_noise_sigma": (0.0, 1.0, ""),
+    "traction_bias_mps": (-1.0, 1.0, "m/s"),
+    "traction_quantum_mps": (0.0, 1.0, "m/s"),
+    "steer_bias_deg": (-10.0, 10.0, "deg"),
+    "steer_bias_sigma_deg": (0.0, 10.0, "deg"),
+    "steer_noise_sigma_deg": (0.0, 10.0, "deg"),
+    "steer_quantum_deg": (0.0, 10.0, "deg"),
+    "survey_sigma_m": (0.0, 1.0, "m"),
+    "bearing_jitter_rad": (0.0, 0.5, "rad"),
+    "time_jitter_s": (0.0, 1.0, "s"),
+    "mounting_yaw_deg": (-180.0, 180.0, "deg"),
+    "reflector_width_m": (0.0, 2.0, "m"),
+    "miss_probability": (0.0, 1.0, ""),
+    "spurious_rate_hz": (0.0, 100.0, "Hz"),
+}
 
 
 @dataclass(frozen=True)
@@ -105,12 +126,11 @@ def _section(obj, source, name, table, base, extra=()):
     changes = {}
     for key, (attr, conv) in table.items():
         if key in obj:
-            lo = None if key in _SIGNED else 0.0
-            hi = 1.0 if key == "miss_probability" else None
-            val = require_number(obj[key], source, f"{name}.{key}", lo=lo, hi=hi)
+            lo, hi, unit = ERRORS_RANGES[key]
+            val = require_range(obj[key], source, f"{name}.{key}", lo, hi, unit=unit)
             changes[attr] = conv(val)
     if "detection" in extra and "detection" in obj:
-        if obj["detection"] not in DETECTION_MODES:
+        if not isinstance(obj["detection"], str) or obj["detection"] not in DETECTION_MODES:
             raise input_error(
                 source, f"{name}.detection", obj["detection"], " or ".join(DETECTION_MODES)
             )
@@ -126,6 +146,8 @@ def _from_file_dict(obj, source):
         optional=("base", "odometry", "laser", "_comment"),
     )
     base_name = obj.get("base", "ideal")
+    if not isinstance(base_name, str):
+        raise input_error(source, "base", base_name, "'ideal' or 'default'")
     if base_name == "ideal":
         base = ideal_error_model()
     elif base_name == "default":

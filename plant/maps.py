@@ -22,11 +22,25 @@ from importlib import resources
 import numpy as np
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.fileio import check_fields, load_json, require_range
 
-__all__ = ["MAP_SCHEMA", "ReflectorMap", "default_lab_map", "load_map"]
+__all__ = [
+    "MAP_SCHEMA",
+    "MAX_COORDINATE_M",
+    "MAX_ID_LENGTH",
+    "MAX_REFLECTORS",
+    "ReflectorMap",
+    "default_lab_map",
+    "load_map",
+]
 
 MAP_SCHEMA = "tricycle-map/1"
+#: Largest |x|, |y| of a reflector and largest hall side [m] (a 10 km site).
+MAX_COORDINATE_M = 10_000.0
+#: Most reflectors in a map file (a large warehouse has a few hundred).
+MAX_REFLECTORS = 10_000
+#: Longest reflector id [characters].
+MAX_ID_LENGTH = 80
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,20 +127,41 @@ class ReflectorMap:
 
 def _from_file_dict(obj, source):
     check_fields(obj, source, required=("schema", "reflectors"), optional=("_comment", "hall"))
+    if "hall" in obj:
+        check_fields(obj["hall"], source, required=("width_m", "depth_m"), where="hall")
+        for key in ("width_m", "depth_m"):
+            require_range(
+                obj["hall"][key], source, f"hall.{key}", 0.0, MAX_COORDINATE_M, unit="m",
+                lo_open=True, why="a hall side",
+            )
     refl = obj["reflectors"]
     if not isinstance(refl, list):
         raise input_error(source, "reflectors", type(refl).__name__, "a list of reflectors")
+    if len(refl) > MAX_REFLECTORS:
+        raise input_error(
+            source, "reflectors", f"<{len(refl)} reflectors>", f"at most {MAX_REFLECTORS}"
+        )
     ids, xy = [], []
     for i, r in enumerate(refl):
         where = f"reflectors[{i}]"
         check_fields(r, source, required=("id", "x", "y"), where=where)
-        if not isinstance(r["id"], str) or not r["id"]:
-            raise input_error(source, f"{where}.id", r["id"], "a non-empty string")
-        ids.append(r["id"])
+        rid = r["id"]
+        if not isinstance(rid, str) or not rid or len(rid) > MAX_ID_LENGTH:
+            shown = rid if not isinstance(rid, str) or len(rid) <= 80 else (
+                f"{rid[:20]}... ({len(rid)} characters)"
+            )
+            raise input_error(
+                source, f"{where}.id", shown,
+                f"a non-empty string of at most {MAX_ID_LENGTH} characters",
+            )
+        ids.append(rid)
         xy.append(
-            (
-                require_number(r["x"], source, f"{where}.x"),
-                require_number(r["y"], source, f"{where}.y"),
+            tuple(
+                require_range(
+                    r[k], source, f"{where}.{k}", -MAX_COORDINATE_M, MAX_COORDINATE_M,
+                    unit="m", why="a site of at most 10 km",
+                )
+                for k in ("x", "y")
             )
         )
     return ReflectorMap(tuple(ids), np.array(xy, dtype=float).reshape(-1, 2), source=source)

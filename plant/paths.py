@@ -36,9 +36,19 @@ import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import TricycleInputError, input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.fileio import (
+    check_fields,
+    load_json,
+    require_number,
+    require_range,
+)
 
 __all__ = [
+    "MAX_CURVATURE_PER_M",
+    "MAX_PATH_LENGTH_M",
+    "MAX_PATH_SEGMENTS",
+    "MAX_TURN_RAD",
+    "MIN_RADIUS_M",
     "PATH_SCHEMA",
     "CurvatureJump",
     "Feasibility",
@@ -520,19 +530,50 @@ def check_feasible(path, robot, guide_point=None, strict=False):
 
 
 # -- files -----------------------------------------------------------------------------------
+#: Longest path of a ``tricycle-path/1`` file, largest |x|, |y| of its start and largest arc
+#: radius [m] (a 10 km site).
+MAX_PATH_LENGTH_M = 10_000.0
+#: Most segments of a path file.
+MAX_PATH_SEGMENTS = 1000
+#: Tightest arc radius [m] and largest |curvature| [1/m] of a path file.
+MIN_RADIUS_M, MAX_CURVATURE_PER_M = 0.01, 100.0
+#: Most turning of one segment [rad] (two full turns).
+MAX_TURN_RAD = 4.0 * math.pi
+
+
 def _segment_from(obj, source, where):
     if not isinstance(obj, dict) or "type" not in obj:
         raise input_error(source, where, obj, "a segment object with a 'type'")
     kind = obj["type"]
+
+    def length():
+        return require_range(
+            obj["length_m"], source, f"{where}.length_m", 0.0, MAX_PATH_LENGTH_M, unit="m",
+            lo_open=True, why="a 10 km site",
+        )
+
+    def turn(name):
+        return require_range(
+            obj[name], source, f"{where}.{name}", -MAX_TURN_RAD, MAX_TURN_RAD, unit="rad",
+            why="at most two full turns",
+        )
+
+    def curvature(name):
+        return require_range(
+            obj[name], source, f"{where}.{name}", -MAX_CURVATURE_PER_M, MAX_CURVATURE_PER_M,
+            unit="1/m",
+        )
+
     if kind == "line":
         check_fields(obj, source, required=("type", "length_m"), where=where)
-        return line(
-            require_number(obj["length_m"], source, f"{where}.length_m", lo=0, lo_open=True)
-        )
+        return line(length())
     if kind == "arc":
         check_fields(obj, source, required=("type", "radius_m", "angle_rad"), where=where)
-        r = require_number(obj["radius_m"], source, f"{where}.radius_m", lo=0, lo_open=True)
-        a = require_number(obj["angle_rad"], source, f"{where}.angle_rad")
+        r = require_range(
+            obj["radius_m"], source, f"{where}.radius_m", MIN_RADIUS_M, MAX_PATH_LENGTH_M,
+            unit="m",
+        )
+        a = turn("angle_rad")
         if a == 0.0:
             raise input_error(source, f"{where}.angle_rad", a, "a non-zero turning angle")
         return arc(r, a)
@@ -540,11 +581,15 @@ def _segment_from(obj, source, where):
         check_fields(
             obj, source, required=("type", "length_m", "k0_per_m", "k1_per_m"), where=where
         )
-        return clothoid(
-            require_number(obj["length_m"], source, f"{where}.length_m", lo=0, lo_open=True),
-            require_number(obj["k0_per_m"], source, f"{where}.k0_per_m"),
-            require_number(obj["k1_per_m"], source, f"{where}.k1_per_m"),
-        )
+        ln, k0, k1 = length(), curvature("k0_per_m"), curvature("k1_per_m")
+        total = (abs(k0) + 0.5 * abs(k1 - k0)) * ln
+        if total > MAX_TURN_RAD:
+            raise input_error(
+                source, f"{where}.length_m", ln,
+                f"a clothoid turning at most {MAX_TURN_RAD:.6g} rad (|k0| L + |k1 - k0| L / 2 "
+                f"= {total:.4g} rad)",
+            )
+        return clothoid(ln, k0, k1)
     raise input_error(source, f"{where}.type", kind, "'line', 'arc' or 'clothoid'")
 
 
@@ -561,19 +606,34 @@ def path_from_file_dict(obj, source="path"):
     segs = obj["segments"]
     if not isinstance(segs, list) or not segs:
         raise input_error(source, "segments", segs, "a non-empty list of segments")
+    if len(segs) > MAX_PATH_SEGMENTS:
+        raise input_error(
+            source, "segments", f"<{len(segs)} segments>", f"at most {MAX_PATH_SEGMENTS}"
+        )
+    segments = [_segment_from(s, source, f"segments[{i}]") for i, s in enumerate(segs)]
+    total = sum(seg.length for seg in segments)
+    if total > MAX_PATH_LENGTH_M:
+        raise input_error(
+            source, "segments", f"<{total:.6g} m of path>",
+            f"a path of at most {MAX_PATH_LENGTH_M:g} m",
+        )
     reverse = obj.get("reverse", False)
     if not isinstance(reverse, bool):
         raise input_error(source, "reverse", reverse, "true or false")
     gp = obj.get("guide_point")
-    if gp not in (None, "C", "O"):
+    if not (gp is None or isinstance(gp, str)) or gp not in (None, "C", "O"):
         raise input_error(source, "guide_point", gp, "'C' or 'O'")
+    site = dict(lo=-MAX_PATH_LENGTH_M, hi=MAX_PATH_LENGTH_M, unit="m", why="a 10 km site")
     return Path(
         (
-            require_number(st["x_m"], source, "start.x_m"),
-            require_number(st["y_m"], source, "start.y_m"),
+            require_range(st["x_m"], source, "start.x_m", **site),
+            require_range(st["y_m"], source, "start.y_m", **site),
         ),
-        require_number(st["heading_rad"], source, "start.heading_rad"),
-        [_segment_from(s, source, f"segments[{i}]") for i, s in enumerate(segs)],
+        require_range(
+            st["heading_rad"], source, "start.heading_rad", -MAX_TURN_RAD, MAX_TURN_RAD,
+            unit="rad",
+        ),
+        segments,
         reverse=reverse,
         guide_point=gp,
     )

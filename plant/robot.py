@@ -10,9 +10,15 @@ from dataclasses import asdict, dataclass
 from importlib import resources
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.fileio import (
+    check_fields,
+    load_json,
+    require_number,
+    require_range,
+)
 
-__all__ = ["ROBOT_SCHEMA", "Robot", "default_robot", "load_robot"]
+__all__ = ["MAX_ENCODER_COUNTS", "ROBOT_RANGES", "ROBOT_SCHEMA", "Robot", "default_robot",
+           "load_robot"]  # fmt: skip
 
 ROBOT_SCHEMA = "tricycle-robot/1"
 
@@ -29,6 +35,27 @@ _FILE_FIELDS = (
     "accel_max_mps2",
     "control_period_s",
 )
+
+
+#: Most head-encoder counts per revolution accepted (2**24: 0.4 µrad, finer than any
+#: commercial goniometer; keeps the quantisation arithmetic exact in float).
+MAX_ENCODER_COUNTS = 2**24
+
+#: Plausibility range of every numeric file field: ``field -> (lo, hi, lo_open, hi_open,
+#: unit, why)``. Anything outside is not a tricycle AGV (or would make the simulation
+#: meaningless: a control period of 1e-7 s runs unbounded, 1e300 s breaks the sampled loop).
+ROBOT_RANGES = {
+    "wheelbase_m": (0.1, 20.0, False, False, "m", "an AGV's wheelbase"),
+    "laser_offset_m": (-20.0, 20.0, False, False, "m", "within the chassis"),
+    "laser_rate_hz": (0.1, 100.0, False, False, "Hz", "a rotating laser head"),
+    "laser_min_range_m": (0.0, 100.0, False, False, "m", "a laser goniometer"),
+    "laser_range_m": (0.0, 1000.0, True, False, "m", "a laser goniometer"),
+    "steer_max_deg": (0.0, 90.0, True, True, "deg", "a steering limit below 90 degrees"),
+    "steer_rate_max_dps": (0.0, 3600.0, True, False, "deg/s", "a steering servo"),
+    "steer_lag_s": (0.0, 10.0, False, False, "s", "a steering servo"),
+    "accel_max_mps2": (0.0, 20.0, True, False, "m/s^2", "a traction drive"),
+    "control_period_s": (1e-3, 1.0, False, False, "s", "a guidance loop of 1 Hz to 1 kHz"),
+}
 
 
 @dataclass(frozen=True)
@@ -120,43 +147,51 @@ def _from_file_dict(obj, source, base=None):
     if missing:
         raise input_error(source, missing[0], None, "a value (field missing)")
 
-    def num(name, **kw):
-        return require_number(merged[name], source, name, **kw)
+    def num(name, allow_none=False):
+        lo, hi, lo_open, hi_open, unit, why = ROBOT_RANGES[name]
+        return require_range(
+            merged[name], source, name, lo, hi, unit=unit, lo_open=lo_open, hi_open=hi_open,
+            allow_none=allow_none, why=why,
+        )
 
     counts = merged["encoder_counts"]
-    if isinstance(counts, bool) or not isinstance(counts, (int, float)) or counts != int(counts):
-        raise input_error(source, "encoder_counts", counts, "an integer")
-    if counts < 2:
-        raise input_error(source, "encoder_counts", counts, "an integer >= 2")
-    steer_max_deg = num("steer_max_deg", lo=0.0, lo_open=True)
-    if steer_max_deg >= 90.0:
-        raise input_error(source, "steer_max_deg", steer_max_deg, "a steering limit < 90 degrees")
-    min_range = num("laser_min_range_m", lo=0.0)
-    rng = num("laser_range_m", lo=0.0, lo_open=True)
+    if (
+        isinstance(counts, bool)
+        or not isinstance(counts, (int, float))
+        or (isinstance(counts, float) and not math.isfinite(counts))
+        or counts != int(counts)
+    ):
+        raise input_error(source, "encoder_counts", _shown_count(counts), "an integer")
+    if not 2 <= counts <= MAX_ENCODER_COUNTS:
+        raise input_error(
+            source, "encoder_counts", _shown_count(counts),
+            f"an integer in [2, {MAX_ENCODER_COUNTS}] counts/rev (a head encoder)",
+        )
+    min_range = num("laser_min_range_m")
+    rng = num("laser_range_m")
     if rng <= min_range:
         raise input_error(
             source, "laser_range_m", rng, f"a range > laser_min_range_m = {min_range}"
         )
     return Robot(
-        wheelbase=num("wheelbase_m", lo=0.0, lo_open=True),
+        wheelbase=num("wheelbase_m"),
         laser_offset=num("laser_offset_m"),
-        laser_rate=num("laser_rate_hz", lo=0.0, lo_open=True),
+        laser_rate=num("laser_rate_hz"),
         encoder_counts=int(counts),
         laser_min_range=min_range,
         laser_range=rng,
-        steer_max=math.radians(steer_max_deg),
-        steer_rate_max=math.radians(num("steer_rate_max_dps", lo=0.0, lo_open=True)),
-        steer_lag=num("steer_lag_s", lo=0.0),
-        accel_max=require_number(
-            merged["accel_max_mps2"],
-            source,
-            "accel_max_mps2",
-            lo=0.0,
-            lo_open=True,
-            allow_none=True,
-        ),
-        control_period=num("control_period_s", lo=0.0, lo_open=True),
+        steer_max=math.radians(num("steer_max_deg")),
+        steer_rate_max=math.radians(num("steer_rate_max_dps")),
+        steer_lag=num("steer_lag_s"),
+        accel_max=num("accel_max_mps2", allow_none=True),
+        control_period=num("control_period_s"),
     )
+
+
+def _shown_count(counts):
+    if isinstance(counts, int) and not isinstance(counts, bool) and abs(counts) > 10**30:
+        return f"<integer of {len(str(abs(counts)))} digits>"
+    return counts
 
 
 def default_robot():

@@ -21,11 +21,15 @@ import math
 
 import numpy as np
 
+from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.plant.error_model import ideal_error_model
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.metrics import transient_end_index
 
-__all__ = ["SOURCES", "budget", "format_budget", "sources_of"]
+__all__ = ["MAX_BUDGET_RUNS", "SOURCES", "budget", "format_budget", "sources_of"]
+
+#: Most runs per budget configuration (each configuration is one vectorised batch).
+MAX_BUDGET_RUNS = 1000
 
 #: Source name -> (section, fields) of ErrorModel; "quantisation" is the head encoder.
 SOURCES = {
@@ -108,7 +112,14 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
         ``none``, each source, ``all``; metrics in metres / degrees. The contribution of a
         row is ε(t) of that row minus ε(t) of the ``none`` row (same seeds, same initial
         conditions) on the common post-transient samples: rms and max, median over runs.
+
+    Raises
+    ------
+    TricycleInputError
+        ``runs`` not an integer in [1, :data:`MAX_BUDGET_RUNS`].
     """
+    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_BUDGET_RUNS:
+        raise input_error("budget", "runs", runs, f"an integer in [1, {MAX_BUDGET_RUNS}]")
     rows = []
     base = None
     configs = [("none", None)] + [(s, s) for s in sources_of(model)] + [("all", "all")]

@@ -15,26 +15,29 @@ every run already on disk (and refuses a folder written with different settings,
 ``campaign.json``), so an interrupted campaign loses no finished run.
 """
 
-import json
 import multiprocessing as mp
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from tricycle_workbench.core.errors import TricycleInputError
-from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
+from tricycle_workbench.core.errors import TricycleInputError, input_error
+from tricycle_workbench.core.fileio import atomic_write_text, dumps_json, load_json
 from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
 from tricycle_workbench.plant.error_model import load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.plant.robot import load_robot
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
-from tricycle_workbench.validation.scenarios import resolve_scenario
+from tricycle_workbench.validation.scenarios import build_paths, resolve_scenario
 
 __all__ = [
+    "MAX_BATCH_STEPS",
+    "SCHEDULER_TIMEOUT_S",
+    "WATCHDOG_PERIOD_S",
     "CampaignResult",
     "CampaignSpec",
     "default_workers",
@@ -44,6 +47,14 @@ __all__ = [
 ]
 
 _MANIFEST = "campaign.json"
+_MANIFEST_SCHEMA = "tricycle-campaign/1"
+#: Seconds to reach a Dask scheduler before ``--scheduler`` is reported unreachable.
+SCHEDULER_TIMEOUT_S = 10.0
+#: Most run-steps of one batch (runs × control steps of the time limit): the batch's state
+#: histories are held in memory (about 0.2 kB per run-step), so 2e7 is a few GB.
+MAX_BATCH_STEPS = 2e7
+#: Seconds between two checks, in a worker process, that its parent is still alive.
+WATCHDOG_PERIOD_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -131,6 +142,16 @@ def load_inputs(spec):
             )
         require_matching_wheelbase(table, robot, str(path))
         gains[mode] = table
+    paths = build_paths(scenario, robot)
+    steps = scenario.default_time_limit([p.length for p in paths]) / robot.control_period
+    batch = min(spec.batch_size, spec.runs)
+    if batch * steps > MAX_BATCH_STEPS:
+        raise input_error(
+            "--batch-size", None, batch,
+            f"at most {MAX_BATCH_STEPS:g} run-steps per batch (this scenario takes up to "
+            f"{steps:.4g} control steps per run: lower --batch-size, or shorten the scenario or "
+            "its time_limit_s)",
+        )
     return {
         "scenario": scenario,
         "robot": robot,
@@ -178,19 +199,22 @@ def _run_file(out_dir, controller, i):
 def _manifest_dict(spec):
     d = asdict(spec)
     d["controllers"] = list(d["controllers"])
-    return {"schema": "tricycle-campaign/1", **d}
+    return {"schema": _MANIFEST_SCHEMA, **d}
 
 
 def _check_manifest(out_dir, spec, resume):
     path = Path(out_dir) / _MANIFEST
     want = _manifest_dict(spec)
     if path.exists():
-        have = json.loads(path.read_text("utf-8"))
         if not resume:
             raise TricycleInputError(
                 f"{path}: a campaign already exists in this folder; pass --resume to continue "
                 "it or choose another --out"
             )
+        have = load_json(path, _MANIFEST_SCHEMA)  # a damaged manifest: exit 2 naming it
+        ctl = have.get("controllers", [])
+        if not isinstance(ctl, list) or not all(isinstance(c, str) for c in ctl):
+            raise input_error(str(path), "controllers", ctl, "a list of controller names")
         core = ("scenario", "runs", "seed", "batch_size", "robot", "map", "gains_cruise",
                 "gains_manoeuvre", "errors", "randomise", "pose_feedback")  # fmt: skip
         for key in core:
@@ -291,8 +315,9 @@ def run_campaign(
             missing = []
             for i in runs:
                 f = None if out_dir is None else _run_file(out_dir, controller, i)
-                if f is not None and resume and f.exists():
-                    result.results[controller][i] = json.loads(f.read_text("utf-8"))
+                done = _read_run(f, controller, i) if f is not None and resume else None
+                if done is not None:
+                    result.results[controller][i] = done
                 else:
                     missing.append(i)
             if missing:
@@ -326,10 +351,53 @@ def run_campaign(
     return result
 
 
+def _read_run(path, controller, i):
+    """A finished run's result from its file, or ``None`` (missing or damaged: re-run it).
+
+    A damaged file (unreadable, invalid JSON, not a result of run ``i`` of ``controller``) is
+    reported by name on stderr and the run is simulated again.
+    """
+    if not path.exists():
+        return None
+    try:
+        r = load_json(path)
+        ok = (
+            r.get("run") == i
+            and r.get("controller") == controller
+            and isinstance(r.get("metrics"), dict)
+            and isinstance(r.get("legs"), dict)
+        )
+        if not ok:
+            raise TricycleInputError(f"{path}: not the result of run {i} of {controller}")
+    except TricycleInputError as exc:
+        sys.stderr.write(f"tricycle validate: warning: {exc}; damaged, run {i} is re-run\n")
+        return None
+    return r
+
+
+def _watch_parent(parent):
+    """In a worker process: exit as soon as the parent process ``parent`` is gone.
+
+    A worker blocked on its task queue would otherwise wait forever after a SIGKILL of the
+    parent (nothing closes the queue); the parent's death re-parents the worker, which
+    ``os.getppid()`` shows.
+    """
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(WATCHDOG_PERIOD_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="tricycle-parent-watchdog", daemon=True).start()
+
+
 def _run_processes(workers, tasks, collect):
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "fork")
     keep = {}
-    with ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx) as pool:
+    with ProcessPoolExecutor(
+        max_workers=int(workers), mp_context=ctx, initializer=_watch_parent,
+        initargs=(os.getpid(),),
+    ) as pool:
         futs = {}
         for spec, controller, b, runs, k in tasks:
             f = pool.submit(_task, (spec, controller, b, runs))
@@ -352,7 +420,15 @@ def _run_dask(address, tasks, collect):
         raise TricycleInputError(
             "--scheduler needs Dask distributed: pip install 'tricycle-workbench[cluster]'"
         ) from None
-    with Client(address) as client:
+    try:
+        client = Client(address, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise input_error(
+            "--scheduler", None, address,
+            f"a reachable Dask scheduler (none answered within {SCHEDULER_TIMEOUT_S:g} s: "
+            f"{type(exc).__name__})",
+        ) from None
+    with client:
         futs = []
         keep = {}
         for spec, controller, b, runs, k in tasks:

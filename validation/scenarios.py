@@ -50,11 +50,22 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from tricycle_workbench.core.errors import TricycleInputError, input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.fileio import (
+    check_fields,
+    load_json,
+    require_number,
+    require_range,
+)
 from tricycle_workbench.design.curvature import arc_reference
 from tricycle_workbench.plant import paths as paths_mod
 
 __all__ = [
+    "MAX_LEG_LENGTH_M",
+    "MAX_SCENARIO_TIME_S",
+    "MAX_SEGMENTS",
+    "MAX_TURN_DEG",
+    "MIN_RADIUS_M",
+    "MIN_SPEED_MPS",
     "SCENARIO_SCHEMA",
     "InitialCondition",
     "LegSpec",
@@ -73,6 +84,19 @@ __all__ = [
 
 SCENARIO_SCHEMA = "tricycle-scenario/1"
 _MODES = ("cruise", "manoeuvre")
+#: Longest leg [m] (and largest |x|, |y| of a start point, longest arc radius): a 10 km site.
+MAX_LEG_LENGTH_M = 10_000.0
+#: Most segments per leg and most legs per scenario.
+MAX_SEGMENTS = 1000
+#: Longest nominal driving time of a scenario, sum of leg length / slowest speed [s] (the
+#: bound of ``simulate`` input series); ``time_limit_s`` has the same bound.
+MAX_SCENARIO_TIME_S = 3600.0
+#: Slowest commanded speed [m/s]: below 1 cm/s a leg is a standstill, not a drive.
+MIN_SPEED_MPS = 0.01
+#: Tightest arc radius [m] (a curvature of 100 1/m, the clothoid bound).
+MIN_RADIUS_M = 0.01
+#: Most turning of one segment [deg] (two full turns: a spiral, not an AGV path).
+MAX_TURN_DEG = 720.0
 _SEGMENT_FIELDS = {
     "line": ("length_m",),
     "arc": ("radius_m", "angle_deg"),
@@ -258,25 +282,45 @@ def _segment(obj, source, where):
     if not isinstance(obj, dict):
         raise input_error(source, where, obj, "a segment object")
     kind = obj.get("type")
-    if kind not in _SEGMENT_FIELDS:
+    if not isinstance(kind, str) or kind not in _SEGMENT_FIELDS:
         raise input_error(source, f"{where}.type", kind, "'line', 'arc' or 'clothoid'")
     names = _SEGMENT_FIELDS[kind]
     check_fields(obj, source, required=("type", *names), where=where)
-    if kind == "line":
-        return (
-            "line",
-            require_number(obj["length_m"], source, f"{where}.length_m", lo=0.0, lo_open=True),
+
+    def length():
+        return require_range(
+            obj["length_m"], source, f"{where}.length_m", 0.0, MAX_LEG_LENGTH_M, unit="m",
+            lo_open=True, why="a 10 km site",
         )
+
+    if kind == "line":
+        return ("line", length())
     if kind == "arc":
-        r = require_number(obj["radius_m"], source, f"{where}.radius_m", lo=0.0, lo_open=True)
-        a = require_number(obj["angle_deg"], source, f"{where}.angle_deg", lo=-720.0, hi=720.0)
+        r = require_range(
+            obj["radius_m"], source, f"{where}.radius_m", MIN_RADIUS_M, MAX_LEG_LENGTH_M,
+            unit="m",
+        )
+        a = require_number(
+            obj["angle_deg"], source, f"{where}.angle_deg", lo=-MAX_TURN_DEG, hi=MAX_TURN_DEG
+        )
         if a == 0.0:
             raise input_error(source, f"{where}.angle_deg", a, "a non-zero angle")
         return ("arc", r, math.radians(a))
-    length = require_number(obj["length_m"], source, f"{where}.length_m", lo=0.0, lo_open=True)
+    ln = length()
     k0 = require_number(obj["k0_per_m"], source, f"{where}.k0_per_m", lo=-100.0, hi=100.0)
     k1 = require_number(obj["k1_per_m"], source, f"{where}.k1_per_m", lo=-100.0, hi=100.0)
-    return ("clothoid", length, k0, k1)
+    turn = math.degrees((abs(k0) + 0.5 * abs(k1 - k0)) * ln)
+    if turn > MAX_TURN_DEG:
+        raise input_error(
+            source, f"{where}.length_m", ln,
+            f"a clothoid turning at most {MAX_TURN_DEG:g} deg (|k0| L + |k1 - k0| L / 2 = "
+            f"{turn:.4g} deg)",
+        )
+    return ("clothoid", ln, k0, k1)
+
+
+def _segment_length(seg):
+    return seg[1] * abs(seg[2]) if seg[0] == "arc" else seg[1]
 
 
 def _path(obj, source, where, first):
@@ -299,7 +343,13 @@ def _path(obj, source, where, first):
     else:
         if not isinstance(start, list) or len(start) != 2:
             raise input_error(source, f"{where}.start_m", start, "[x, y] in metres or 'continue'")
-        start_xy = tuple(require_number(c, source, f"{where}.start_m") for c in start)
+        start_xy = tuple(
+            require_range(
+                c, source, f"{where}.start_m", -MAX_LEG_LENGTH_M, MAX_LEG_LENGTH_M, unit="m",
+                why="a 10 km site",
+            )
+            for c in start
+        )
         heading = math.radians(
             require_number(
                 obj.get("heading_deg"), source, f"{where}.heading_deg", lo=-360.0, hi=360.0
@@ -311,7 +361,17 @@ def _path(obj, source, where, first):
     segs = obj["segments"]
     if not isinstance(segs, list) or not segs:
         raise input_error(source, f"{where}.segments", segs, "a non-empty list of segments")
+    if len(segs) > MAX_SEGMENTS:
+        raise input_error(
+            source, f"{where}.segments", f"<{len(segs)} segments>", f"at most {MAX_SEGMENTS}"
+        )
     segments = tuple(_segment(s, source, f"{where}.segments[{i}]") for i, s in enumerate(segs))
+    total = sum(_segment_length(seg) for seg in segments)
+    if total > MAX_LEG_LENGTH_M:
+        raise input_error(
+            source, f"{where}.segments", f"<{total:.6g} m of path>",
+            f"a leg of at most {MAX_LEG_LENGTH_M:g} m",
+        )
     return PathSpec(start_xy, heading, reverse, segments)
 
 
@@ -320,21 +380,25 @@ def _speed(obj, source, where):
         raise input_error(source, where, obj, "an object with 'speed_mps' or 'profile'")
     if "speed_mps" in obj:
         check_fields(obj, source, required=("speed_mps",), where=where)
-        v = require_number(
-            obj["speed_mps"], source, f"{where}.speed_mps", lo=0.0, lo_open=True, hi=5.0
+        v = require_range(
+            obj["speed_mps"], source, f"{where}.speed_mps", MIN_SPEED_MPS, 5.0, unit="m/s"
         )
         return SpeedProfile((0.0,), (v,))
     check_fields(obj, source, required=("profile",), where=where)
     prof = obj["profile"]
     if not isinstance(prof, list) or not prof:
         raise input_error(source, f"{where}.profile", prof, "a non-empty list of [s_m, v_mps]")
+    if len(prof) > MAX_SEGMENTS:
+        raise input_error(
+            source, f"{where}.profile", f"<{len(prof)} knots>", f"at most {MAX_SEGMENTS}"
+        )
     s_k, v_k = [], []
     for i, knot in enumerate(prof):
         w = f"{where}.profile[{i}]"
         if not isinstance(knot, list) or len(knot) != 2:
             raise input_error(source, w, knot, "[s_m, v_mps]")
-        s = require_number(knot[0], source, w, lo=0.0)
-        v = require_number(knot[1], source, w, lo=0.0, lo_open=True, hi=5.0)
+        s = require_range(knot[0], source, w, 0.0, MAX_LEG_LENGTH_M, unit="m")
+        v = require_range(knot[1], source, w, MIN_SPEED_MPS, 5.0, unit="m/s")
         if s_k and s <= s_k[-1]:
             raise input_error(source, w, knot, "arc lengths strictly increasing")
         if not s_k and s != 0.0:
@@ -413,7 +477,17 @@ def scenario_from_dict(obj, source="<scenario>", base=None):
     legs_obj = obj["legs"]
     if not isinstance(legs_obj, list) or not legs_obj:
         raise input_error(source, "legs", legs_obj, "a non-empty list of legs")
+    if len(legs_obj) > MAX_SEGMENTS:
+        raise input_error(source, "legs", f"<{len(legs_obj)} legs>", f"at most {MAX_SEGMENTS}")
     legs = tuple(_leg(leg, source, f"legs[{i}]", i == 0) for i, leg in enumerate(legs_obj))
+    drive = sum(
+        sum(_segment_length(seg) for seg in leg.path.segments) / leg.speed.v_min for leg in legs
+    )
+    if drive > MAX_SCENARIO_TIME_S:
+        raise input_error(
+            source, "legs", f"<{drive:.6g} s of driving at the slowest speeds>",
+            f"at most {MAX_SCENARIO_TIME_S:g} s (leg length / slowest speed, summed)",
+        )
     names = [leg.name for leg in legs]
     if len(set(names)) != len(names):
         raise input_error(source, "legs", names, "distinct leg names")
@@ -490,8 +564,9 @@ def scenario_from_dict(obj, source="<scenario>", base=None):
         ),
         gains=gains,
         compare_paper=compare,
-        time_limit=require_number(
-            obj.get("time_limit_s"), source, "time_limit_s", lo=0.0, lo_open=True, allow_none=True
+        time_limit=require_range(
+            obj.get("time_limit_s"), source, "time_limit_s", 0.0, MAX_SCENARIO_TIME_S, unit="s",
+            lo_open=True, allow_none=True,
         ),
         source=source,
     )

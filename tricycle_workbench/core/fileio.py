@@ -39,6 +39,7 @@ __all__ = [
     "load_json",
     "read_csv_table",
     "require_number",
+    "require_range",
 ]
 
 #: Largest input file read [bytes] (a day of 1 kHz logs is well below it).
@@ -312,6 +313,50 @@ def require_number(value, source, field, *, lo=None, hi=None, lo_open=False, all
         raise input_error(
             source, field, _shown(value), " ".join(parts) + (" or null" if allow_none else "")
         )
+    return float(value)
+
+
+def require_range(value, source, field, lo, hi, *, unit="", lo_open=False, hi_open=False,
+                  allow_none=False, why=None):
+    """Return ``value`` as a finite float in a plausibility range, or raise naming the range.
+
+    Parameters
+    ----------
+    value : object
+        Candidate (booleans and strings are refused).
+    source, field : str
+        File (or argument) and field, for messages.
+    lo, hi : float
+        The range; each end inclusive unless ``lo_open`` / ``hi_open``.
+    unit : str
+        Unit shown after the range in messages (e.g. ``"m"``).
+    allow_none : bool
+        Accept ``None`` (returned unchanged).
+    why : str, optional
+        Short physical justification appended to the message.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    TricycleInputError
+        ``got VALUE, expected a number in [lo, hi] UNIT`` with the file and field.
+    """
+    if value is None and allow_none:
+        return None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and _finite(value)
+    if ok:
+        ok = (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+    if not ok:
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        text = f"a number in {rng}" + (f" {unit}" if unit else "")
+        if allow_none:
+            text += " or null"
+        if why:
+            text += f" ({why})"
+        raise input_error(source, field, _shown(value), text)
     return float(value)
 
 

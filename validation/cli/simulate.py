@@ -59,10 +59,10 @@ def register(subparsers):
     add_seed(p, "random seed of the error draws (default: 0)")
     p.add_argument(
         "--errors",
-        metavar="default|FILE",
+        metavar="default|none|FILE",
         default=None,
-        help="error model: 'default' (SPEC §9) or a tricycle-errors/1 file (default: ideal "
-        "except quantisation)",
+        help="error model: 'default' (SPEC §9), 'none' (ideal except quantisation, the same as "
+        "leaving it out) or a tricycle-errors/1 file (default: ideal except quantisation)",
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(func=_handler)
@@ -70,6 +70,8 @@ def register(subparsers):
 
 def _handler(args):
     check_output(args.out, "--out", folder=True)
+    if args.errors == "none":  # as in validate: ideal apart from the head-encoder quantisation
+        args.errors = None
     from tricycle_workbench.plant.error_model import load_error_model
     from tricycle_workbench.plant.maps import load_map
     from tricycle_workbench.plant.robot import load_robot

@@ -16,7 +16,9 @@ JSON contract (one object on stdout)::
      "peers": {"pure-pursuit": {<metric>: ...}, "stanley": {...}},
      "peer_legs": {"pure-pursuit": {LEG: {...}}, ...},
      "paper": {<metric>: number (the paper's experimental figure, SPEC §8)},
-     "figures": [PNG files written], "exit_code": 0 | 1}
+     "figures": [PNG files written], "exit_code": 0 | 1,
+     "sil": {...} (only with --law-c: the C files per mode, the modes left to Python, the
+             largest trajectory / heading / steering / metric difference to the Python law)}
 
 The simulation, the campaign, matplotlib and the report are imported inside the handler so that
 ``tricycle --help`` stays fast.
@@ -102,6 +104,16 @@ def register(subparsers):
         help="also run the error budget (sources switched on one at a time)",
     )
     p.add_argument("--budget-runs", type=int, default=4, help="runs per error-budget configuration")
+    p.add_argument(
+        "--law-c",
+        action="append",
+        default=None,
+        metavar="FILE.c",
+        help="software in the loop: compile this exported law (`tricycle export -o FILE.c`) "
+        "with the system cc and run it in place of the Python law for its table's mode (once "
+        "per mode; other modes run the Python law); prints the largest difference to the "
+        "Python law's run",
+    )
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
     p.add_argument("--format", choices=("text", "json"), default="text", help="output format")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -122,9 +134,16 @@ def _parse_peers(text, known):
     return out
 
 
+#: Upper bounds of the counts (memory and time: a batch is simulated as one array, a run
+#: takes about a second; 10**9 runs would never end).
+_MAX = {"--runs": 100_000, "--workers": 256, "--batch-size": 10_000, "--budget-runs": 1000}
+
+
 def _at_least_one(option, value):
-    if value < 1:
-        raise input_error(option, None, value, "an integer >= 1")
+    hi = _MAX.get(option)
+    if value < 1 or (hi is not None and value > hi):
+        expected = "an integer >= 1" if hi is None else f"an integer in [1, {hi}]"
+        raise input_error(option, None, value, expected)
 
 
 def _handler(args):
@@ -137,6 +156,7 @@ def _handler(args):
     _at_least_one("--runs", args.runs)
     _at_least_one("--workers", args.workers)
     _at_least_one("--batch-size", args.batch_size)
+    _at_least_one("--budget-runs", args.budget_runs)
     if args.resume and args.out is None:
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
     if args.out is not None:
@@ -161,8 +181,15 @@ def _handler(args):
         pose_feedback=args.pose_feedback,
     )
     inputs = campaign.load_inputs(spec)
-    single = wall_time = None
-    if args.runs == 1 and args.scheduler is None and not args.resume:
+    single = wall_time = sil_report = None
+    if args.law_c:
+        from tricycle_workbench.validation.sil import run_sil
+
+        if args.runs != 1 or args.scheduler is not None or args.resume:
+            raise input_error("--law-c", None, args.law_c, "a single run (--runs 1, no --resume)")
+        single, sil_report = run_sil(spec, inputs, args.law_c)
+        summary = R.summarise_single(single)
+    elif args.runs == 1 and args.scheduler is None and not args.resume:
         single = R.single_runs(spec, inputs)
         summary = R.summarise_single(single)
     else:
@@ -185,6 +212,8 @@ def _handler(args):
     )
     if wall_time is not None:
         report["wall_time_s"] = wall_time
+    if sil_report is not None:
+        report["sil"] = sil_report
     figures = []
     if args.out is not None and not args.no_figures:
         from tricycle_workbench.validation.plots import write_figures
@@ -214,6 +243,11 @@ def _handler(args):
         sys.stdout.write(dumps_json(report))
     else:
         print(R.format_table(report))
+        if sil_report is not None:
+            from tricycle_workbench.validation.sil import format_sil
+
+            print()
+            print(format_sil(sil_report))
         if "budget" in report:
             from tricycle_workbench.validation.budget import format_budget
 
