@@ -31,6 +31,7 @@ from tricycle_workbench.design.check_report import CheckReport, CriterionResult
 from tricycle_workbench.design.criteria import criterion
 from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
 from tricycle_workbench.design.margins import loop_margins_control
+from tricycle_workbench.design.response import predict
 from tricycle_workbench.design.thresholds import Thresholds, load_config
 from tricycle_workbench.plant.robot import default_robot, load_robot
 
@@ -117,6 +118,8 @@ class _Setup:
     tau: float
     period: float
     samples: int
+    response: object = None
+    limits: tuple = (math.inf, math.inf)
 
     @property
     def wheelbase(self):
@@ -147,7 +150,7 @@ class _Setup:
             where=where,
             criterion=name,
             value=float(value),
-            threshold=crit.requirement(self.th),
+            threshold=crit.requirement(self.th, self.response),
             unit=crit.unit_in(self.table.pole_domain),
             passed=bool(passed),
             speed=None if speed is None else float(speed),
@@ -529,6 +532,99 @@ def _schedule_checks(s, direction, pieces):
     return results
 
 
+_RESPONSE_WORDS = {
+    "response_overshoot": ("overshoot", "overshoot of ε {x:.3g} of |e0| > {bound:g}"),
+    "response_rate": (
+        "peak_rate_cmd",
+        "peak commanded steering rate {x:.3g} × steer_rate_max > headroom {bound:g}",
+    ),
+    "response_steer": ("peak_steer", "peak steering angle {x:.3g} × steer_max > 1"),
+    "response_settling": ("settling_distance", "settling distance {x:.4g} m > {bound:g} m"),
+    "response_noise_std": ("std_eps", "std of ε under pose noise {x:.3g} m > {bound:g} m"),
+}
+
+
+def _response_values(s, a, b, c, v):
+    """The opt-in criteria's values at gains/speeds (arrays), from design.response.predict."""
+    r = s.response
+    pred = predict(
+        s.table.variant,
+        a,
+        b,
+        None if s.table.law == "simple" else c,
+        v,
+        s.wheelbase,
+        steer_lag=s.tau,
+        initial_offset=r.initial_offset,
+        initial_heading=r.initial_heading,
+        wheelbase_plant=s.lp0,
+        noise=r.noise,
+        period=s.period,
+    )
+    rate_max, steer_max = s.limits
+    out = {}
+    for name, (key, _) in _RESPONSE_WORDS.items():
+        x = np.asarray(pred[key], dtype=float)
+        if name == "response_rate":
+            x = x / rate_max
+        elif name == "response_steer":
+            x = x / steer_max
+        out[name] = x
+    return out
+
+
+def _response_checks(s, speeds, A, B, C):
+    """Rows of the opt-in predicted-response criteria: per entry, then along the schedule
+    between the entries of each direction (scheduled gains, 9 points between neighbours)."""
+    active = [n for n in _RESPONSE_WORDS if criterion(n).active(s.response)]
+    if not active:
+        return []
+    r = s.response
+    e0 = f"from e0 = {r.initial_offset:g} m"
+
+    def bound(name):
+        crit = criterion(name)
+        return crit.bound if crit.opt_threshold is None else getattr(r, crit.opt_threshold)
+
+    results = []
+    iv = np.flatnonzero(speeds != 0.0)
+    vals = _response_values(s, A[iv], B[iv], C[iv], speeds[iv]) if iv.size else {}
+    for k, i in enumerate(iv):
+        vk = float(speeds[i])
+        w = _where(vk)
+        for name in active:
+            x = float(vals[name][k])
+            ok = x <= bound(name)
+            words = _RESPONSE_WORDS[name][1].format(x=x, bound=bound(name))
+            results.append(s.row(name, w, x, ok, vk, f"{w}: predicted {e0}: {words}"))
+    for direction, sign in (("forward", 1.0), ("reverse", -1.0)):
+        vs = np.sort(speeds[(speeds * sign) > 0])
+        if vs.size == 0:
+            continue
+        grid = [vs[:1]] + [np.linspace(vs[k], vs[k + 1], 11)[1:] for k in range(vs.size - 1)]
+        grid = np.concatenate(grid)
+        aa, bb, cc = s.table.schedule(grid)
+        cc = np.zeros_like(aa) if cc is None else cc
+        vals = _response_values(s, aa, bb, cc, grid)
+        w = f"schedule {direction}"
+        for name in active:
+            x = np.where(np.isfinite(vals[name]), vals[name], np.inf)
+            j = int(np.argmax(x))
+            ok = x[j] <= bound(name)
+            words = _RESPONSE_WORDS[name][1].format(x=float(x[j]), bound=bound(name))
+            results.append(
+                s.row(
+                    name,
+                    w,
+                    float(x[j]),
+                    ok,
+                    float(grid[j]),
+                    f"{w}: scheduled gains at v = {grid[j]:.4g} m/s, predicted {e0}: {words}",
+                )
+            )
+    return results
+
+
 def check_table(
     table,
     robot=None,
@@ -538,6 +634,7 @@ def check_table(
     allow_wheelbase_mismatch=False,
     samples=16,
     margins="closed-form",
+    response=None,
 ):
     """Check a gain table on every criterion of SPEC §4.4.
 
@@ -562,6 +659,9 @@ def check_table(
         :func:`design.margins.loop_margins`, or python-control's ``stability_margins`` entry by
         entry (:func:`design.margins.loop_margins_control`; the two agree to 1e-6 in the tests).
         The schedule's worst-point search always uses the closed forms.
+    response : tricycle_workbench.design.response.ResponseThresholds, optional
+        The opt-in criteria on the predicted response (``response_*`` of
+        :data:`~tricycle_workbench.design.criteria.CRITERIA`); ``None``: not evaluated.
 
     Returns
     -------
@@ -589,7 +689,9 @@ def check_table(
         base = default_robot()
         lp0 = float(table.wheelbase)
         tau, period = float(base.steer_lag), float(base.control_period)
+        limits = (float(base.steer_rate_max), float(base.steer_max))
     else:
+        limits = (float(robot.steer_rate_max), float(robot.steer_max))
         if not allow_wheelbase_mismatch:
             require_matching_wheelbase(table, robot, src)
         lp0 = float(robot.wheelbase)
@@ -600,7 +702,7 @@ def check_table(
     speeds = np.asarray(table.speeds, dtype=float)
     A, B = np.asarray(table.a, dtype=float), np.asarray(table.b, dtype=float)
     C = np.zeros_like(A) if table.c is None else np.asarray(table.c, dtype=float)
-    s = _Setup(table, th, model, lp0, tau, period, samples)
+    s = _Setup(table, th, model, lp0, tau, period, samples, response, limits)
     results, entries, notes = _entry_checks(s, speeds, A, B, C, margins)
     all_pieces = rb.envelope_pieces(speeds, th.speed_tolerance)
     for direction, pieces in (
@@ -609,6 +711,20 @@ def check_table(
     ):
         if pieces:
             results += _schedule_checks(s, direction, pieces)
+    if response is not None:
+        results += _response_checks(s, speeds, A, B, C)
+        noise = response.noise
+        notes.append(
+            f"predicted response (opt-in criteria) from eps_G = {response.initial_offset:g} m, "
+            f"xi = {response.initial_heading:g} rad in the linear loop with the servo lag; "
+            f"steering limits {math.degrees(limits[0]):g} deg/s, {math.degrees(limits[1]):g} deg"
+            + (
+                ""
+                if noise is None
+                else f"; pose noise {noise.sigma_eps:g} m, {noise.sigma_xi:g} rad, "
+                f"correlation time {noise.correlation_time:g} s"
+            )
+        )
     if domain == "time":
         notes.append(
             "time-domain table: the decay requirement is not applied in the held region "
@@ -633,7 +749,13 @@ def check_table(
 
 
 def check_file(
-    path, robot_path=None, thresholds=None, *, allow_wheelbase_mismatch=False, margins="closed-form"
+    path,
+    robot_path=None,
+    thresholds=None,
+    *,
+    allow_wheelbase_mismatch=False,
+    margins="closed-form",
+    response=None,
 ):
     """Load a gain table (and a robot file) and :func:`check_table` it.
 
@@ -646,6 +768,8 @@ def check_file(
     thresholds : Thresholds, optional
     allow_wheelbase_mismatch : bool
     margins : {"closed-form", "python-control"}
+        As in :func:`check_table`.
+    response : ResponseThresholds, optional
         As in :func:`check_table`.
 
     Returns
@@ -666,4 +790,5 @@ def check_file(
         source=str(path),
         allow_wheelbase_mismatch=allow_wheelbase_mismatch,
         margins=margins,
+        response=response,
     )

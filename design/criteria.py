@@ -23,6 +23,7 @@ from tricycle_workbench.design.thresholds import CONFIG_KEYS, Thresholds
 __all__ = [
     "CRITERIA",
     "DOMAIN_UNIT",
+    "OPT_IN_OPTIONS",
     "PLACES",
     "Criterion",
     "criterion",
@@ -66,6 +67,13 @@ class Criterion:
     column : str or None
         Header of its column in the per-entry table; ``{req}`` is replaced by the requirement
         without spaces. ``None`` = no column.
+    opt_in : str or None
+        An opt-in criterion (the predicted response of issue #13): the field of
+        :class:`tricycle_workbench.design.response.ResponseThresholds` that switches it on
+        (it is evaluated only when that field is not ``None``); ``None`` = always evaluated.
+    opt_threshold : str or None
+        For an opt-in criterion, the field of ``ResponseThresholds`` that is the bound
+        (``None`` = the fixed ``bound``).
     """
 
     name: str
@@ -78,18 +86,28 @@ class Criterion:
     positive: bool = False
     unit: str = "-"
     column: str | None = None
+    opt_in: str | None = None
+    opt_threshold: str | None = None
 
     @property
     def gated(self):
         """True when the criterion decides the verdict."""
         return self.op is not None
 
-    def requirement(self, thresholds):
+    def active(self, response=None):
+        """True when the criterion is evaluated (always, or its opt-in field is given)."""
+        return self.opt_in is None or (
+            response is not None and getattr(response, self.opt_in) is not None
+        )
+
+    def requirement(self, thresholds, response=None):
         """The requirement as reported, e.g. ``">= 0.4"``; ``None`` when not gated.
 
         Parameters
         ----------
         thresholds : Thresholds
+        response : ResponseThresholds, optional
+            The opt-in thresholds (needed for an opt-in criterion with ``opt_threshold``).
 
         Returns
         -------
@@ -97,7 +115,12 @@ class Criterion:
         """
         if self.op is None:
             return None
-        bound = self.bound if self.threshold is None else getattr(thresholds, self.threshold)
+        if self.opt_threshold is not None:
+            bound = getattr(response, self.opt_threshold)
+        elif self.threshold is None:
+            bound = self.bound
+        else:
+            bound = getattr(thresholds, self.threshold)
         if self.positive and not bound > 0:
             return "> 0"
         return f"{self.op} {bound:g}"
@@ -116,6 +139,15 @@ class Criterion:
 
 
 _LAGGED = "of τ s⁴ + s³ + p2 s² + p1 s + p0 (the closed-loop cubic with the servo lag)"
+_RESPONSE = "predicted response from (ε_G, ξ, γ) = (e0, ξ0, 0), linear loop with servo lag: "
+#: Option of each opt-in field of ``ResponseThresholds``.
+OPT_IN_OPTIONS = {
+    "initial_offset": "--initial-offset",
+    "max_overshoot": "--max-overshoot",
+    "rate_headroom": "--rate-headroom",
+    "max_settling_distance": "--max-settling-distance",
+    "max_noise_std": "--max-noise-std",
+}
 
 #: The criteria, in the order of the report's rows and columns.
 CRITERIA = (
@@ -266,6 +298,58 @@ CRITERIA = (
         unit="s",
         column="DMpose{req}",
     ),
+    # ---- opt-in: the predicted response from (ε_G, ξ, γ) = (e0, ξ0, 0) (design.response), in
+    # the linear loop with the servo lag on a straight path; per entry and at the scheduled
+    # gains between the entries (not in the held regions of the envelope)
+    Criterion(
+        "response_overshoot",
+        ("entry", "schedule"),
+        _RESPONSE + "overshoot of ε_G, max(0, −min ε_G·sign e0) / |e0|",
+        "the truck crosses the line by more than the allowed fraction of its initial offset",
+        op="<=",
+        opt_in="max_overshoot",
+        opt_threshold="max_overshoot",
+    ),
+    Criterion(
+        "response_rate",
+        ("entry", "schedule"),
+        _RESPONSE + "peak commanded steering rate max|u| divided by the robot's steer_rate_max",
+        "from the design offset the law demands more steering rate than the headroom allows "
+        "(the servo saturates)",
+        op="<=",
+        opt_in="rate_headroom",
+        opt_threshold="rate_headroom",
+    ),
+    Criterion(
+        "response_steer",
+        ("entry", "schedule"),
+        _RESPONSE + "peak steering angle max|γ| divided by the robot's steer_max",
+        "from the design offset the law demands more steering angle than the wheel has",
+        op="<=",
+        bound=1.0,
+        opt_in="initial_offset",
+    ),
+    Criterion(
+        "response_settling",
+        ("entry", "schedule"),
+        _RESPONSE + "settling distance |v|·(last time |ε_G| > 2 % of |e0|)",
+        "the truck needs more distance than allowed to reach the line",
+        op="<=",
+        unit="m",
+        opt_in="max_settling_distance",
+        opt_threshold="max_settling_distance",
+    ),
+    Criterion(
+        "response_noise_std",
+        ("entry", "schedule"),
+        "steady-state std of ε_G under the given pose noise (white at the control period, or "
+        "Gauss–Markov), ZOH-sampled loop, discrete Lyapunov equation",
+        "the localizer's noise makes the truck wander more than allowed",
+        op="<=",
+        unit="m",
+        opt_in="max_noise_std",
+        opt_threshold="max_noise_std",
+    ),
 )
 
 _BY_NAME = {c.name: c for c in CRITERIA}
@@ -276,8 +360,8 @@ def criterion(name):
     return _BY_NAME[name]
 
 
-def names(place=None, *, gated=None):
-    """Names of the criteria, in table order.
+def names(place=None, *, gated=None, response=None):
+    """Names of the criteria evaluated, in table order.
 
     Parameters
     ----------
@@ -285,6 +369,9 @@ def names(place=None, *, gated=None):
         Only the criteria evaluated there.
     gated : bool, optional
         Only the gated (True) or the reported (False) criteria.
+    response : ResponseThresholds, optional
+        The opt-in thresholds: the opt-in criteria they switch on are included (without it,
+        none: the default gate).
 
     Returns
     -------
@@ -293,13 +380,20 @@ def names(place=None, *, gated=None):
     return tuple(
         c.name
         for c in CRITERIA
-        if (place is None or place in c.places) and (gated is None or c.gated == gated)
+        if (place is None or place in c.places)
+        and (gated is None or c.gated == gated)
+        and c.active(response)
     )
 
 
 def _requirement_words(c):
     if not c.gated:
         return "— (reported)"
+    if c.opt_in is not None:
+        when = f"opt-in, with `{OPT_IN_OPTIONS[c.opt_in]}`"
+        if c.opt_threshold is None:
+            return f"{c.op} {c.bound:g} ({when})"
+        return f"{c.op} `{c.opt_threshold}` (`{OPT_IN_OPTIONS[c.opt_threshold]}`; {when} only)"
     if c.threshold is None:
         return f"{c.op} {c.bound:g}"
     default = {f.name: f.default for f in fields(Thresholds)}[c.threshold]
@@ -340,6 +434,13 @@ def markdown_table():
         )
         lines.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
     lines += [
+        "",
+        "The `response_*` criteria are opt-in: without their option they are not evaluated "
+        "and the gate is unchanged. They use the predicted response of "
+        "`tricycle_workbench.design.response` from the design initial condition "
+        "(`--initial-offset`, default 0.2 m when another of their options is given; "
+        "`--initial-heading`), per entry and at the scheduled gains between the entries "
+        "(not in the held regions of the envelope); `response_noise_std` needs `--pose-noise`.",
         "",
         "## Thresholds",
         "",

@@ -25,15 +25,30 @@ from pathlib import Path
 import numpy as np
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_number
+from tricycle_workbench.core.fileio import (
+    check_fields,
+    load_json,
+    require_number,
+    require_range,
+)
 from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
-from tricycle_workbench.design.placement import DOMAINS, place, poles_of_gains, validate_poles
+from tricycle_workbench.design.placement import (
+    DOMAINS,
+    MAX_GAIN,
+    MAX_SPEED,
+    place,
+    poles_of_gains,
+    validate_poles,
+)
+from tricycle_workbench.design.response import check_optimize_record, check_predicted
+from tricycle_workbench.plant.robot import ROBOT_RANGES
 
 __all__ = [
     "DEFAULT_VARIANT",
     "GAINS_SCHEMA",
     "MODES",
     "MODE_VARIANTS",
+    "POLES_RTOL",
     "GainTable",
     "gain_table_from_dict",
     "load_gain_table",
@@ -48,7 +63,11 @@ MODE_VARIANTS = {"cruise": ("12", "13", "20", "21", "22"), "manoeuvre": ("11",)}
 DEFAULT_VARIANT = {("cruise", "general"): "12", ("cruise", "simple"): "20"}
 DEFAULT_VARIANT[("manoeuvre", "general")] = "11"
 POLE_UNITS = {"time": "1/s", "distance": "1/m"}
-_DESIGN_KEYS = ("unit", "poles", "zeta", "wn", "real_ratio", "settling")
+#: Relative tolerance of an entry's recorded ``poles`` against the poles recomputed from its
+#: a, b, c (:func:`design.placement.poles_of_gains`).
+POLES_RTOL = 1e-6
+_PERMS = np.array([(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)])
+_DESIGN_KEYS = ("unit", "poles", "zeta", "wn", "real_ratio", "settling", "optimize")
 _ZERO_DYNAMICS = (
     "v > 0 for the simple law (in reverse its zero-dynamics pole −v/L is unstable whatever "
     "a, b; use the general law in manoeuvre mode)"
@@ -144,6 +163,7 @@ class GainTable:
     b: np.ndarray = field(repr=False)
     c: np.ndarray | None = field(repr=False)
     poles: np.ndarray = field(repr=False)
+    predicted: dict | None = field(default=None, repr=False)
 
     def __len__(self):
         return int(np.asarray(self.speeds).size)
@@ -192,6 +212,7 @@ class GainTable:
             "pole_domain": self.pole_domain,
             "design": self.design,
             "entries": entries,
+            **({} if self.predicted is None else {"predicted": self.predicted}),
         }
 
 
@@ -346,6 +367,8 @@ def _check_design(design, source, domain, law):
     if "poles" in design:
         p = _pole_list(design["poles"], source, "design.poles")
         validate_poles(law, p, source=source, field="design.poles")
+    if "optimize" in design:
+        check_optimize_record(design["optimize"], source)
     return design
 
 
@@ -398,7 +421,7 @@ def gain_table_from_dict(obj, source):
         "design",
         "entries",
     )
-    check_fields(obj, source, required=required, optional=("_comment",))
+    check_fields(obj, source, required=required, optional=("_comment", "predicted"))
     if obj["schema"] != GAINS_SCHEMA:
         raise input_error(source, "schema", obj["schema"], repr(GAINS_SCHEMA))
     mode = _choice(obj, source, "mode", MODES)
@@ -415,7 +438,8 @@ def gain_table_from_dict(obj, source):
         raise input_error(
             source, "guide_point", guide, f"{guide_point_of(variant)!r} for variant ({variant})"
         )
-    wheelbase = require_number(obj["wheelbase_m"], source, "wheelbase_m", lo=0.0, lo_open=True)
+    lo_wb, hi_wb = ROBOT_RANGES["wheelbase_m"][:2]
+    wheelbase = require_number(obj["wheelbase_m"], source, "wheelbase_m", lo=lo_wb, hi=hi_wb)
     offset = require_number(obj["guide_offset_m"], source, "guide_offset_m")
     want = wheelbase if guide == "C" else 0.0
     if abs(offset - want) > 1e-9 * wheelbase:
@@ -438,7 +462,9 @@ def gain_table_from_dict(obj, source):
     for i, e in enumerate(entries):
         where = f"entries[{i}]"
         check_fields(e, source, required=("speed_mps", "a", "b", "c", "poles"), where=where)
-        v = require_number(e["speed_mps"], source, f"{where}.speed_mps")
+        v = require_range(
+            e["speed_mps"], source, f"{where}.speed_mps", -MAX_SPEED, MAX_SPEED, unit="m/s"
+        )
         if i and v <= speeds[i - 1]:
             what = (
                 "a distinct speed (duplicate)"
@@ -447,18 +473,20 @@ def gain_table_from_dict(obj, source):
             )
             raise input_error(source, f"{where}.speed_mps", v, what)
         speeds[i] = v
-        a[i] = require_number(e["a"], source, f"{where}.a")
-        b[i] = require_number(e["b"], source, f"{where}.b")
+        gain = dict(lo=-MAX_GAIN, hi=MAX_GAIN, why="design.placement.MAX_GAIN")
+        a[i] = require_range(e["a"], source, f"{where}.a", **gain)
+        b[i] = require_range(e["b"], source, f"{where}.b", **gain)
         if law == "simple":
             if e["c"] is not None:
                 raise input_error(source, f"{where}.c", e["c"], "null for the simple law")
         else:
-            c[i] = require_number(e["c"], source, f"{where}.c")
+            c[i] = require_range(e["c"], source, f"{where}.c", **gain)
         p = _pole_list(e["poles"], source, f"{where}.poles")
         if len(p) != 3:
             raise input_error(source, f"{where}.poles", len(p), "3 closed-loop poles")
         poles[i] = p
         _sign_rules(source, where, mode, law, domain, v, a[i], b[i], None if c is None else c[i])
+    _check_poles(source, variant, speeds, a, b, c, wheelbase, poles)
     return GainTable(
         mode=mode,
         law=law,
@@ -473,7 +501,34 @@ def gain_table_from_dict(obj, source):
         b=b,
         c=c,
         poles=poles,
+        predicted=(
+            None if "predicted" not in obj else check_predicted(obj["predicted"], source, speeds)
+        ),
     )
+
+
+def _check_poles(source, variant, speeds, a, b, c, wheelbase, poles):
+    """Refuse an entry whose recorded poles are not those of its a, b, c (relative 1e-6).
+
+    The poles are matched in any order; an entry also passes when the characteristic
+    polynomials of the recorded and recomputed poles agree to 1e-6 (a multiple root is
+    ill-conditioned: its computed copies may differ by more than 1e-6 while being exact).
+    """
+    want = poles_of_gains(variant, a, b, c, speeds, wheelbase)
+    scale = np.maximum(np.max(np.abs(want), axis=1), 1e-300)
+    err = np.min(np.max(np.abs(poles[:, None, :] - want[:, _PERMS]), axis=2), axis=1)
+    for i in np.flatnonzero(~(err <= POLES_RTOL * scale)):
+        pw, ph = np.poly(want[i]).real, np.poly(poles[i])
+        cscale = max(float(np.max(np.abs(pw))), 1e-300)
+        if np.all(np.isfinite(ph)) and np.max(np.abs(ph - pw)) <= POLES_RTOL * cscale:
+            continue
+        shown = [f"{complex(p):.6g}" for p in poles[i]]
+        exp = ", ".join(f"{complex(p):.6g}" for p in want[i])
+        raise input_error(
+            source, f"entries[{int(i)}].poles", shown,
+            f"the closed-loop poles of its a, b, c at v = {speeds[i]:g} m/s: {exp} (to a "
+            f"relative {POLES_RTOL:g}; a hand-edited entry needs its poles recomputed)",
+        )
 
 
 def _sign_rules(source, where, mode, law, domain, v, a, b, c):

@@ -15,8 +15,18 @@ from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design import criteria
 from tricycle_workbench.design.check import CheckReport, Thresholds, check_table, load_config
 from tricycle_workbench.design.gains import gain_table_from_dict, tune
+from tricycle_workbench.design.placement import poles_of_gains
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation.cli import main
+
+
+def _repole(d):
+    """A hand-edited table dict with each entry's ``poles`` recomputed from its a, b, c."""
+    for e in d["entries"]:
+        p = poles_of_gains(d["variant"], e["a"], e["b"], e["c"], e["speed_mps"],
+                           d["wheelbase_m"])  # fmt: skip
+        e["poles"] = [{"re": float(z.real), "im": float(z.imag)} for z in p]
+    return d
 
 ROBOT = default_robot()
 NO_LAG = dataclasses.replace(ROBOT, steer_lag=0.0)
@@ -138,7 +148,7 @@ def test_routh_failure_at_an_entry_is_explained_in_words(good):
     e = d["entries"][11]  # v = 1.2
     assert e["speed_mps"] == pytest.approx(1.2)
     e["a"], e["b"], e["c"] = 0.95 / 1.2, 0.7, 1.2  # b·c = 0.84 < a·v = 0.95
-    rep = check_table(gain_table_from_dict(d, "g.json"), NO_LAG)
+    rep = check_table(gain_table_from_dict(_repole(d), "g.json"), NO_LAG)
     routh = [r for r in rep.failures if r.criterion == "routh" and r.where.startswith("entry")]
     assert len(routh) == 1
     assert routh[0].reason == ("entry v=1.20 m/s: b·c = 0.84 < a·v = 0.95, unstable above 1.06 m/s")
@@ -151,7 +161,7 @@ def test_speed_tolerance_fails_alone():
     t = tune("cruise", "general", None, POLES, [0.5, 1.0, 1.5], 1.0)
     d = t.to_dict()
     d["entries"][1].update(a=1.0, b=1.05, c=1.0)
-    table = gain_table_from_dict(d, "g.json")
+    table = gain_table_from_dict(_repole(d), "g.json")
     robot = dataclasses.replace(NO_LAG, control_period=1e-3)
     th = Thresholds(min_damping=0.0, delay=0.0, wheelbase_tolerance=0.0)
     rep = check_table(table, robot, th)

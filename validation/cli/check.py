@@ -107,7 +107,105 @@ def register(subparsers):
         action="store_true",
         help="text output: print only the summary and the failures (default: every criterion)",
     )
+    r = p.add_argument_group(
+        "opt-in criteria on the predicted response",
+        "Evaluated only when given (the response_* criteria of docs/check-criteria.md): the "
+        "linear loop with the servo lag from (eps_G, xi, gamma) = (E0, XI0, 0), per entry and at "
+        "the scheduled gains between entries.",
+    )
+    r.add_argument(
+        "--initial-offset",
+        type=float,
+        metavar="E0",
+        help="design initial offset [m]; switches on response_steer (peak |gamma| <= "
+        "steer_max) (default: 0.2 when another option of this group is given, else off)",
+    )
+    r.add_argument(
+        "--initial-heading", type=float, metavar="XI0", help="design xi(0) [rad] (default: 0)"
+    )
+    r.add_argument(
+        "--max-overshoot",
+        type=float,
+        metavar="F",
+        help="overshoot of eps as a fraction of |E0| (default: off)",
+    )
+    r.add_argument(
+        "--rate-headroom",
+        type=float,
+        metavar="H",
+        help="peak commanded |gamma_dot| <= H x the robot's steer_rate_max (default: off)",
+    )
+    r.add_argument(
+        "--max-settling-distance",
+        type=float,
+        metavar="D",
+        help="2%% settling distance [m] (default: off)",
+    )
+    r.add_argument(
+        "--max-noise-std",
+        type=float,
+        metavar="S",
+        help="std of eps [m] under --pose-noise (default: off)",
+    )
+    r.add_argument(
+        "--pose-noise",
+        metavar="SIG_EPS,SIG_XI",
+        help="std of the localizer's lateral [m] and heading [rad] errors (default: none)",
+    )
+    r.add_argument(
+        "--noise-correlation",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="correlation time of Gauss-Markov pose noise [s] (default: 0 = white)",
+    )
     p.set_defaults(func=_handler)
+
+
+_RESPONSE_OPTIONS = (
+    "initial_offset",
+    "initial_heading",
+    "max_overshoot",
+    "rate_headroom",
+    "max_settling_distance",
+    "max_noise_std",
+    "pose_noise",
+)
+
+
+def _response(args):
+    """The ResponseThresholds of the opt-in options, or None when none is given."""
+    if all(getattr(args, n) is None for n in _RESPONSE_OPTIONS):
+        if args.noise_correlation:
+            raise TricycleInputError("--noise-correlation: needs --pose-noise")
+        return None
+    from tricycle_workbench.design.response import PoseNoise, ResponseThresholds
+
+    noise = None
+    if args.pose_noise is not None:
+        parts = str(args.pose_noise).split(",")
+        try:
+            se, sx = (float(x) for x in parts)
+        except ValueError:
+            raise TricycleInputError(
+                f"--pose-noise: {args.pose_noise!r}: expected SIG_EPS,SIG_XI (two numbers)"
+            ) from None
+        try:
+            noise = PoseNoise(se, sx, args.noise_correlation)
+        except TricycleInputError as exc:
+            raise TricycleInputError(f"--pose-noise: {exc}") from None
+    try:
+        return ResponseThresholds(
+            initial_offset=0.2 if args.initial_offset is None else args.initial_offset,
+            initial_heading=args.initial_heading or 0.0,
+            max_overshoot=args.max_overshoot,
+            rate_headroom=args.rate_headroom,
+            max_settling_distance=args.max_settling_distance,
+            max_noise_std=args.max_noise_std,
+            noise=noise,
+        )
+    except TricycleInputError as exc:
+        raise TricycleInputError(str(exc).replace("response thresholds", "options", 1)) from None
 
 
 def _handler(args):
@@ -120,6 +218,7 @@ def _handler(args):
         th = Thresholds(**values)
     except TricycleInputError as exc:
         raise TricycleInputError(str(exc).replace("thresholds", "options", 1)) from None
+    response = _response(args)
     from tricycle_workbench.design.check import check_file  # numpy, sympy: not for --help
 
     report = check_file(
@@ -128,6 +227,7 @@ def _handler(args):
         th,
         allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
         margins=args.margins,
+        response=response,
     )
     if args.format == "json":
         sys.stdout.write(dumps_json(report.to_dict()))

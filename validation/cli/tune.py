@@ -113,6 +113,88 @@ def register(subparsers):
         default=None,
         help="C identifier prefix of a .h output (default: tricycle_<mode>)",
     )
+    r = t.add_argument_group(
+        "predicted response (linear loop with the servo lag, straight path)",
+        "With --initial-offset the predicted response of every entry from (eps_G, xi, gamma) = "
+        "(E0, XI0, 0) is printed and stored in a .json table under 'predicted': peak "
+        "commanded and wheel steering rates, peak steering angle, overshoot of eps, error "
+        "distance J = (1/|E0|) int |eps| |v| dt, 2%% settling distance, and the std of eps and "
+        "xi_r under pose noise.",
+    )
+    r.add_argument(
+        "--initial-offset",
+        type=float,
+        default=None,
+        metavar="E0",
+        help="design initial lateral offset eps_G(0) [m] (default: none, no prediction; "
+        "0.2 is typical)",
+    )
+    r.add_argument(
+        "--initial-heading",
+        type=float,
+        default=0.0,
+        metavar="XI0",
+        help="design initial heading error xi(0) [rad] (default: 0)",
+    )
+    r.add_argument(
+        "--pose-noise",
+        default=None,
+        metavar="SIG_EPS,SIG_XI",
+        help="std of the localizer's lateral [m] and heading [rad] errors, white at the "
+        "control period (default: none, std 0)",
+    )
+    r.add_argument(
+        "--noise-correlation",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="correlation time of first-order Gauss-Markov pose noise [s] (default: 0 = white)",
+    )
+    o = t.add_argument_group(
+        "optimised poles (--optimize)",
+        "Per speed, the poles (general law: a real pole and a complex pair, or three reals) "
+        "minimising the error distance J from --initial-offset (default 0.2 m) by an NLP in "
+        "CasADi + Ipopt, under the robot's steering limits, overshoot, settling, damping and "
+        "delay constraints, each as 'tricycle check' evaluates it; the table then passes "
+        "'tricycle check' with the same thresholds (entries are added where the schedule "
+        "fails). Exit 1 when the specification is infeasible.",
+    )
+    o.add_argument("--optimize", action="store_true", help="optimise the poles (no --poles/--zeta)")
+    o.add_argument(
+        "--rate-headroom",
+        type=float,
+        default=None,
+        metavar="H",
+        help="peak commanded steering rate <= H x steer_rate_max (default with --optimize: 0.8)",
+    )
+    o.add_argument(
+        "--max-overshoot",
+        type=float,
+        default=None,
+        metavar="F",
+        help="overshoot of eps as a fraction of the offset (default: no bound)",
+    )
+    o.add_argument(
+        "--max-settling-distance",
+        type=float,
+        default=None,
+        metavar="D",
+        help="2%% settling distance [m] (default: no bound)",
+    )
+    o.add_argument(
+        "--min-damping",
+        type=float,
+        default=None,
+        metavar="Z",
+        help="damping of every closed-loop pole, as check evaluates it (default: 0.4)",
+    )
+    o.add_argument(
+        "--delay",
+        type=float,
+        default=None,
+        metavar="S",
+        help="pose-only delay margin [s] (default: 0.02)",
+    )
     t.set_defaults(func=_handler)
 
 
@@ -239,7 +321,235 @@ def _poles_and_design(args):
 # ---------------------------------------------------------------------------------------------
 # handler
 # ---------------------------------------------------------------------------------------------
+def _noise(args):
+    """The pose noise of --pose-noise / --noise-correlation (None without --pose-noise)."""
+    from tricycle_workbench.design.response import PoseNoise
+
+    if args.pose_noise is None:
+        if args.noise_correlation:
+            raise input_error(
+                "--noise-correlation", None, args.noise_correlation, "--pose-noise with it"
+            )
+        return None
+    parts = [p.strip() for p in str(args.pose_noise).split(",")]
+    if len(parts) != 2:
+        raise input_error("--pose-noise", None, args.pose_noise, "SIG_EPS,SIG_XI (two numbers)")
+    se, sx = (_float(p, "--pose-noise") for p in parts)
+    tc = args.noise_correlation
+    for name, x in (("--pose-noise", se), ("--pose-noise", sx), ("--noise-correlation", tc)):
+        if not (math.isfinite(x) and x >= 0):
+            raise input_error(name, None, x, "a finite number >= 0")
+    return PoseNoise(se, sx, tc)
+
+
+def _prediction_options(args):
+    """(e0, xi0, noise) of the predicted-response options, checked; e0 None without them."""
+    e0 = args.initial_offset
+    if e0 is None:
+        for name in ("pose_noise",):
+            if getattr(args, name) is not None:
+                raise input_error(
+                    f"--{name.replace('_', '-')}",
+                    None,
+                    getattr(args, name),
+                    "--initial-offset with it",
+                )
+        if args.initial_heading:
+            raise input_error(
+                "--initial-heading", None, args.initial_heading, "--initial-offset with it"
+            )
+        return None, 0.0, None
+    if not math.isfinite(e0) or e0 == 0:
+        raise input_error("--initial-offset", None, e0, "a finite offset != 0 [m]")
+    if not math.isfinite(args.initial_heading) or abs(args.initial_heading) >= math.pi / 2:
+        raise input_error(
+            "--initial-heading",
+            None,
+            args.initial_heading,
+            "a finite heading error |xi0| < pi/2 [rad]",
+        )
+    return e0, float(args.initial_heading), _noise(args)
+
+
+def prediction_text(table, pred, e0, xi0, robot):
+    """The per-entry predicted-response table printed by ``tune --initial-offset``."""
+    deg = 180.0 / math.pi
+    lines = [
+        f"# predicted response from eps_G = {e0:g} m, xi = {xi0:g} rad, gamma = 0 (linear "
+        f"loop, straight path, servo lag {robot.steer_lag:g} s; limits: steering rate "
+        f"{robot.steer_rate_max * deg:g} deg/s, angle {robot.steer_max * deg:g} deg)",
+        f"# {'speed_mps':>9} {'u_max':>9} {'rate_max':>9} {'steer_max':>9} {'overshoot':>9} "
+        f"{'J':>8} {'settle':>8} {'std_eps':>9} {'std_xi_r':>9}",
+        f"# {'':>9} {'[deg/s]':>9} {'[deg/s]':>9} {'[deg]':>9} {'[%]':>9} {'[m]':>8} "
+        f"{'[m]':>8} {'[mm]':>9} {'[mrad]':>9}",
+    ]
+    for i, v in enumerate(table.speeds):
+        if v == 0:
+            lines.append(f"  {v:>9g}   (v = 0: no response)")
+            continue
+        lines.append(
+            f"  {v:>9g} {pred['peak_rate_cmd'][i] * deg:>9.4g} "
+            f"{pred['peak_rate_wheel'][i] * deg:>9.4g} {pred['peak_steer'][i] * deg:>9.4g} "
+            f"{pred['overshoot'][i] * 100:>9.3g} {pred['error_distance'][i]:>8.4g} "
+            f"{pred['settling_distance'][i]:>8.4g} {pred['std_eps'][i] * 1e3:>9.3g} "
+            f"{pred['std_xi_r'][i] * 1e3:>9.3g}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _with_prediction(table, robot, e0, xi0, noise):
+    import dataclasses
+
+    from tricycle_workbench.design.response import predict_table, predicted_record
+
+    pred = predict_table(table, robot, initial_offset=e0, initial_heading=xi0, noise=noise)
+    record = predicted_record(
+        table, robot, pred, initial_offset=e0, initial_heading=xi0, noise=noise
+    )
+    return dataclasses.replace(table, predicted=record), pred
+
+
+_OPT_ONLY = ("rate_headroom", "max_overshoot", "max_settling_distance", "min_damping", "delay")
+
+
+def _optimize_handler(args):
+    """``tune --optimize``: the NLP per speed, the report, the check with the same thresholds."""
+    given = [n for n in _DESCRIPTIVE if getattr(args, n) is not None]
+    if args.poles is not None or given:
+        name = "--poles" if args.poles is not None else f"--{given[0].replace('_', '-')}"
+        raise input_error(name, None, None, "no pole options with --optimize")
+    if args.domain != "time":
+        raise input_error("--domain", None, args.domain, "the time domain with --optimize")
+    speeds = parse_speeds(args.speeds)
+    e0 = 0.2 if args.initial_offset is None else args.initial_offset
+    args.initial_offset = e0
+    e0, xi0, noise = _prediction_options(args)
+    import dataclasses
+
+    from tricycle_workbench.design.check import Thresholds, check_table
+    from tricycle_workbench.design.optimize import (
+        Infeasible,
+        OptimizeSpec,
+        optimize_entries,
+        optimize_table,
+    )
+    from tricycle_workbench.design.response import ResponseThresholds
+    from tricycle_workbench.plant.robot import load_robot
+
+    robot = load_robot(args.robot)
+    th = Thresholds(
+        min_damping=0.4 if args.min_damping is None else args.min_damping,
+        delay=0.02 if args.delay is None else args.delay,
+    )
+    spec = OptimizeSpec(
+        initial_offset=e0,
+        initial_heading=xi0,
+        rate_headroom=0.8 if args.rate_headroom is None else args.rate_headroom,
+        max_overshoot=args.max_overshoot,
+        max_settling_distance=args.max_settling_distance,
+        min_damping=th.min_damping,
+        delay=th.delay,
+        wheelbase_tolerance=th.wheelbase_tolerance,
+        noise=noise,
+    )
+    resp = ResponseThresholds(
+        initial_offset=e0,
+        initial_heading=xi0,
+        max_overshoot=spec.max_overshoot,
+        rate_headroom=spec.rate_headroom,
+        max_settling_distance=spec.max_settling_distance,
+        noise=noise,
+    )
+    try:
+        table, results = optimize_table(args.mode, args.law, args.variant, spec, speeds, robot)
+        report = check_table(table, robot, th, response=resp)
+        for _ in range(6):  # add entries where the interpolated schedule fails
+            fails = [r for r in report.failures if r.where.startswith("schedule")]
+            if report.passed or not fails:
+                break
+            lo, hi = float(min(table.speeds)), float(max(table.speeds))
+            inside = set()
+            for r in fails:  # one new entry per failing point (not two a millimetre/s apart)
+                x = round(r.speed, 3)
+                near = [y for y in (*table.speeds, *inside) if abs(y - x) < 2e-3]
+                if lo < x < hi and not near:
+                    inside.add(x)
+            known = {r.speed: r for r in results}
+            for r in fails:  # beyond the entries the gains are held: re-damp the end entry
+                if lo < r.speed < hi or r.criterion not in ("damping", "discrete_damping"):
+                    continue
+                end = lo if abs(r.speed - lo) < abs(r.speed - hi) else hi
+                boosted = dataclasses.replace(
+                    spec, min_damping=min(known[end].zeta + th.min_damping - r.value + 0.01, 0.95)
+                )
+                (known[end],) = optimize_entries(table.variant, boosted, robot, [end])
+            more = sorted(set(float(x) for x in table.speeds) | inside)
+            table, results = optimize_table(
+                args.mode, args.law, args.variant, spec, more, robot, known=known
+            )
+            report = check_table(table, robot, th, response=resp)
+    except Infeasible as exc:
+        sys.stderr.write(f"tricycle tune: infeasible: {exc}\n")
+        return 1
+    table, pred = _with_prediction(table, robot, e0, xi0, noise)
+    text = optimize_text(table, results, spec, robot) + prediction_text(table, pred, e0, xi0, robot)
+    n = sum(1 for r in report.results if r.gated)
+    verdict = (
+        f"# check with the same thresholds: {'PASS' if report.passed else 'FAILED'}: "
+        f"{n - len(report.failures)} of {n} checks passed\n"
+    )
+    if args.out is not None:
+        path = write_gain_table(table, args.out, prefix=args.prefix)
+        print(
+            f"tricycle tune: wrote {len(table)} optimised entries ({table.mode}, variant "
+            f"({table.variant}), time domain) to {path}"
+        )
+    sys.stdout.write(text + verdict)
+    for r in report.failures:
+        sys.stdout.write(f"# FAIL {r.reason}\n")
+    return 0 if report.passed else 1
+
+
+def optimize_text(table, results, spec, robot):
+    """The per-entry report of ``tune --optimize``: gains, poles, ζ, cost, active constraints."""
+    deg = 180.0 / math.pi
+    head = (
+        f"# optimised {table.mode} table, law {table.law} ({table.variant}), wheelbase "
+        f"{table.wheelbase:g} m: minimise J from e0 = {spec.initial_offset:g} m; steering rate "
+        f"<= {spec.rate_headroom:g} x {robot.steer_rate_max * deg:g} deg/s, angle <= "
+        f"{robot.steer_max * deg:g} deg, overshoot <= "
+        f"{'-' if spec.max_overshoot is None else format(spec.max_overshoot, 'g')}, settling <= "
+        f"{'-' if spec.max_settling_distance is None else format(spec.max_settling_distance, 'g')}"
+        f" m, damping >= {spec.min_damping:g}, pose delay margin >= {spec.delay:g} s"
+    )
+    lines = [
+        head,
+        f"# {'speed_mps':>9} {'a':>10} {'b':>10} {'c':>10} {'zeta':>6} {'J[m]':>7}  "
+        "active constraints; closed-loop poles [1/s]",
+    ]
+    for r in results:
+        poles = ", ".join(
+            f"{p.real:.4g}" if p.imag == 0 else f"{p.real:.4g}{p.imag:+.4g}j" for p in r.poles
+        )
+        act = ",".join(r.active) or "none"
+        lines.append(
+            f"  {r.speed:>9g} {r.a:>10.5g} {r.b:>10.5g} {r.c:>10.5g} {r.zeta:>6.3f} "
+            f"{r.cost:>7.4g}  {act}; {poles}"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def _handler(args):
+    if getattr(args, "optimize", False):
+        if args.out is not None:
+            require_suffix("-o", args.out, FORMATS, "a file name ending in .json, .csv or .h")
+            check_output(args.out, "-o")
+        return _optimize_handler(args)
+    for name in _OPT_ONLY:
+        if getattr(args, name) is not None:
+            raise input_error(
+                f"--{name.replace('_', '-')}", None, getattr(args, name), "--optimize with it"
+            )
     if args.out is not None:
         require_suffix("-o", args.out, FORMATS, "a file name ending in .json, .csv or .h")
         check_output(args.out, "-o")
@@ -247,6 +557,7 @@ def _handler(args):
         raise input_error("--prefix", None, args.prefix, "only with a .h output")
     poles, design = _poles_and_design(args)
     speeds = parse_speeds(args.speeds)
+    e0, xi0, noise = _prediction_options(args)
     from tricycle_workbench.design.gains import tune
     from tricycle_workbench.plant.robot import load_robot
 
@@ -254,12 +565,17 @@ def _handler(args):
     table = tune(
         args.mode, args.law, args.variant, poles, speeds, robot, args.domain, design=design
     )
+    extra = ""
+    if e0 is not None:
+        table, pred = _with_prediction(table, robot, e0, xi0, noise)
+        extra = prediction_text(table, pred, e0, xi0, robot)
     if args.out is None:
-        sys.stdout.write(table_text(table))
+        sys.stdout.write(table_text(table) + extra)
         return 0
     path = write_gain_table(table, args.out, prefix=args.prefix)
     print(
         f"tricycle tune: wrote {len(table)} entries ({table.mode}, variant "
         f"({table.variant}), {table.pole_domain} domain) to {path}"
     )
+    sys.stdout.write(extra)
     return 0

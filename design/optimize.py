@@ -1,0 +1,804 @@
+"""Gains that minimise the error distance under actuator limits: an NLP in CasADi + Ipopt (#13).
+
+Owns ``tricycle tune --optimize``: for every speed entry of a general-law table, the closed-loop
+poles that minimise the error distance J = (1/|e0|) ∫|ε_G||v| dt from the design initial
+condition (ε_G, ξ, γ) = (e0, ξ0, 0), in the loop ``tricycle check`` evaluates (the integrator
+chain with the steering-servo lag τ, see :mod:`tricycle_workbench.design.response`), subject to
+
+- peak commanded steering rate |u| ≤ headroom × steer_rate_max and peak |γ| ≤ steer_max along
+  the response, discretised INSIDE the NLP: multiple shooting with a CasADi ``rk`` integrator
+  (states of every node are NLP variables, continuity constraints between them), |ε_G| through
+  slack variables s_k ≥ ±ε_G,k so that the problem stays smooth;
+- overshoot of ε_G ≤ max_overshoot |e0| at every node; optionally |ε_G| ≤ 2 % |e0| at every
+  node after max_settling_distance / |v| (the settling distance as a band constraint);
+- damping ≥ min_damping of every closed-loop pole: the characteristic quartic with the lag,
+  τ s⁴ + s³ + p2 s² + p1 s + p0, is parametrised as τ (s² + α1 s + β1)(s² + α2 s + β2) with
+  α1 + α2 = 1/τ (its s³ coefficient), α, β > 0 — so Routh–Hurwitz holds by construction — and
+  ζ ≥ ζ_min of each factor is the smooth α² ≥ 4 ζ_min² β;
+- each constraint as ``check`` evaluates it: after every solve the entry is evaluated exactly
+  (:func:`design.response.predict` on a long horizon; check's
+  :class:`~tricycle_workbench.design.robustness.LoopModel` with the plant wheelbase over
+  L(1 ± tolerance), the ZOH-sampled loop, and the pose-only delay margin), and a constraint
+  that the exact evaluation violates is tightened (damping target raised by the deficit,
+  sampled bounds scaled, a cap on p0 for the delay margin) and the NLP re-solved.
+
+The objective is J, not the settling distance (a minimum-settling design puts an undershoot on
+the 2 % band, where the settling distance is discontinuous in the gains). Every entry is
+warm-started from its neighbour. An infeasible specification raises :class:`Infeasible` naming
+the constraint and the best value reachable for it.
+"""
+
+import dataclasses
+import math
+from dataclasses import asdict, dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.linalg import expm
+
+from tricycle_workbench.core.errors import TricycleInputError, input_error
+from tricycle_workbench.design.derivation import guide_point_of
+from tricycle_workbench.design.gains import POLE_UNITS, GainTable, _resolve_variant
+from tricycle_workbench.design.placement import poles_of_gains
+from tricycle_workbench.design.response import PoseNoise, predict
+from tricycle_workbench.design.robustness import LoopModel
+
+__all__ = ["EntryResult", "Infeasible", "OptimizeSpec", "optimize_entries", "optimize_table"]
+
+_BAND = 0.02
+_BIG = 1e6
+
+
+class Infeasible(TricycleInputError):
+    """The specification cannot be met: ``constraint`` and the ``best`` value reachable."""
+
+    def __init__(self, message, constraint, best=None, speed=None):
+        super().__init__(message)
+        self.constraint = constraint
+        self.best = best
+        self.speed = speed
+
+
+@dataclass(frozen=True)
+class OptimizeSpec:
+    """What ``tune --optimize`` optimises, and under which constraints.
+
+    Parameters
+    ----------
+    initial_offset : float
+        e0 ≠ 0 [m].
+    initial_heading : float
+        ξ0 [rad].
+    rate_headroom : float
+        Peak commanded |γ̇| ≤ headroom × steer_rate_max (0 < headroom).
+    max_overshoot : float or None
+        Overshoot of ε_G / |e0| (None: no bound).
+    max_settling_distance : float or None
+        2 % settling distance bound [m] (None: no bound).
+    min_damping : float
+        ζ_min of every closed-loop pole, nominal, under the wheelbase tolerance and sampled.
+    delay : float
+        Pose-only delay margin [s].
+    wheelbase_tolerance : float
+        L′ ∈ L(1 ± tol) for the damping requirement.
+    noise_weight : float
+        Weight of the noise-induced std in the cost (only 0 is implemented: J alone).
+    noise : PoseNoise or None
+        Recorded (and used for the predicted std).
+    nodes : int
+        Shooting intervals of the discretised response.
+    schedule_margin : float
+        The entries meet the overshoot and settling bounds with this relative margin, so that
+        the gains interpolated between two entries at the bound still meet it (``check``
+        evaluates the schedule too; entries are added where it still fails).
+    """
+
+    initial_offset: float = 0.2
+    initial_heading: float = 0.0
+    rate_headroom: float = 0.8
+    max_overshoot: float | None = None
+    max_settling_distance: float | None = None
+    min_damping: float = 0.4
+    delay: float = 0.02
+    wheelbase_tolerance: float = 0.02
+    noise_weight: float = 0.0
+    noise: PoseNoise | None = field(default=None)
+    nodes: int = 100
+    schedule_margin: float = 0.02
+
+    def __post_init__(self):
+        src = "optimize"
+        e0 = self.initial_offset
+        if not (isinstance(e0, (int, float)) and math.isfinite(e0) and e0 != 0):
+            raise input_error(src, "initial_offset", e0, "a finite offset ≠ 0 [m]")
+        for name, lo in (("rate_headroom", 0.0), ("min_damping", -1.0), ("delay", -1e-300)):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x > lo):
+                raise input_error(src, name, x, f"a finite number > {lo:g}")
+        if self.min_damping >= 1.0:
+            raise input_error(src, "min_damping", self.min_damping, "a damping ratio < 1")
+        for name in ("max_overshoot", "max_settling_distance"):
+            x = getattr(self, name)
+            if x is not None and not (math.isfinite(x) and x >= 0):
+                raise input_error(src, name, x, "a finite number >= 0")
+        if self.noise_weight != 0:
+            raise input_error(src, "noise_weight", self.noise_weight, "0 (J alone; not yet)")
+
+    def record(self, robot):
+        """The ``design.optimize`` record of the table (JSON-ready)."""
+        noise = self.noise or PoseNoise()
+        return {
+            "objective": "error_distance",
+            "method": "casadi ipopt, multiple shooting (rk integrator), exact re-check",
+            "initial_offset_m": float(self.initial_offset),
+            "initial_heading_rad": float(self.initial_heading),
+            "rate_headroom": float(self.rate_headroom),
+            "max_overshoot": None if self.max_overshoot is None else float(self.max_overshoot),
+            "max_settling_distance_m": (
+                None if self.max_settling_distance is None else float(self.max_settling_distance)
+            ),
+            "min_damping": float(self.min_damping),
+            "delay_s": float(self.delay),
+            "wheelbase_tolerance": float(self.wheelbase_tolerance),
+            "noise_weight": float(self.noise_weight),
+            "steer_rate_max_rad_s": float(robot.steer_rate_max),
+            "steer_max_rad": float(robot.steer_max),
+            "steer_lag_s": float(robot.steer_lag),
+            "control_period_s": float(robot.control_period),
+            "pose_noise": {
+                "sigma_eps_m": float(noise.sigma_eps),
+                "sigma_xi_rad": float(noise.sigma_xi),
+                "correlation_time_s": float(noise.correlation_time),
+            },
+        }
+
+
+@dataclass(frozen=True)
+class EntryResult:
+    """The optimum at one speed."""
+
+    speed: float
+    a: float
+    b: float
+    c: float
+    poles: np.ndarray
+    zeta: float
+    cost: float
+    active: tuple
+    metrics: dict
+    solves: int
+
+
+# ---------------------------------------------------------------------------------------------
+# the NLP, built once per (nodes, lag) and re-solved with parameters
+# ---------------------------------------------------------------------------------------------
+_P_NAMES = (
+    "v", "L", "ell", "e0", "xi0", "dt", "u_max", "g_max", "os_max", "band", "zeta2", "logp0cap",
+)  # fmt: skip
+
+
+def _coefficients(theta, tau):
+    """(p2, p1, p0) and the factors' (α1, β1, α2, β2) of the parameters θ (CasADi or numpy)."""
+    exp = ca.exp if isinstance(theta, (ca.SX, ca.MX)) else np.exp
+    if tau > 0:
+        f = 1.0 / (1.0 + exp(-theta[0]))
+        a1, a2 = f / tau, (1.0 - f) / tau
+        b1, b2 = exp(theta[1]), exp(theta[2])
+        p2 = tau * (b1 + b2 + a1 * a2)
+        p1 = tau * (a1 * b2 + a2 * b1)
+        p0 = tau * b1 * b2
+    else:  # (s + λ)(s² + α s + β): the λ factor as α1 with β1 = 0 (real pole, ζ = 1)
+        a1, a2, b2 = exp(theta[0]), exp(theta[1]), exp(theta[2])
+        b1 = 0.0 * a1
+        p2, p1, p0 = a1 + a2, a1 * a2 + b2, a1 * b2
+    return (p2, p1, p0), (a1, b1, a2, b2)
+
+
+def _theta_of(p, tau):
+    """θ whose coefficients are (closest to) p = (p2, p1, p0), for warm starts."""
+    if tau > 0:
+        roots = np.roots([tau, 1.0, p[0], p[1], p[2]]) * 1.0
+    else:
+        roots = np.roots([1.0, p[0], p[1], p[2]])
+    roots = roots[np.argsort(-np.abs(roots.imag))]  # complex first
+    if tau > 0:
+        pairs, rest = [], list(roots)
+        while rest:
+            x = rest.pop(0)
+            if abs(x.imag) > 1e-12:
+                k = int(np.argmin([abs(y - np.conj(x)) for y in rest]))
+                y = rest.pop(k)
+            else:
+                reals = [y for y in rest if abs(y.imag) <= 1e-12]
+                y = max(reals, key=lambda z: z.real) if reals else rest[0]
+                rest.remove(y)
+            pairs.append((-(x + y).real, (x * y).real))
+        (a1, b1), (_, b2) = sorted(pairs)
+        f = min(max(a1 * tau, 1e-6), 1 - 1e-6)
+        return np.array([math.log(f / (1 - f)), math.log(max(b1, 1e-9)), math.log(max(b2, 1e-9))])
+    real = roots[np.abs(roots.imag) <= 1e-12]
+    lam = -float(np.min(real.real)) if real.size else 1.0
+    q = np.polydiv([1.0, p[0], p[1], p[2]], [1.0, lam])[0]
+    return np.log(np.maximum([lam, q[1], q[2]], 1e-9))
+
+
+class _Problem:
+    """The parametric NLP of one entry (general law, guide point ℓ)."""
+
+    def __init__(self, tau, nodes, settling, nfe=6):
+        self.tau, self.N = float(tau), int(nodes)
+        N, nx = self.N, 4 if tau > 0 else 3
+        theta = ca.SX.sym("theta", 3)
+        P = ca.SX.sym("P", len(_P_NAMES))
+        prm = dict(zip(_P_NAMES, ca.vertsplit(P), strict=True))
+        mask = ca.SX.sym("mask", N + 1) if settling else None
+        (p2, p1, p0), (a1, b1, a2, b2) = _coefficients(theta, tau)
+        v, L = prm["v"], prm["L"]
+        # u = −K x with K = (a, b, c) = (p0 L/v², p1 L/v, p2): the general law's row
+        K = ca.vertcat(p0 * L / v**2, p1 * L / v, p2)
+        # one shooting interval: the closed loop in normalised time, ẋ = dt · f(x)
+        x = ca.SX.sym("x", nx)
+        pk = ca.SX.sym("pk", 6)  # K (3), v, L, dt
+        u = -ca.dot(pk[:3], x[:3])
+        if tau > 0:
+            f = ca.vertcat(pk[3] * x[1], pk[3] / pk[4] * x[2], x[3], (u - x[3]) / tau)
+        else:
+            f = ca.vertcat(pk[3] * x[1], pk[3] / pk[4] * x[2], u)
+        F = ca.integrator(
+            "F", "rk", {"x": x, "p": pk, "ode": pk[5] * f}, 0.0, 1.0,
+            {"number_of_finite_elements": int(nfe), "simplify": True},
+        )  # fmt: skip
+        # the loop is linear in x: one interval of the integrator is x ↦ Φ(K, v, dt) x, and
+        # Φ (the integrator's Jacobian) is shared by every interval of the shooting
+        Phi_f = ca.Function("Phi", [pk], [ca.jacobian(F(x0=x, p=pk)["xf"], x)])
+        X = ca.SX.sym("X", nx, N + 1)
+        S = ca.SX.sym("S", N + 1)
+        pvec = ca.vertcat(K, v, L, prm["dt"])
+        Xn = ca.mtimes(Phi_f(pvec), X[:, :N])
+        eps = X[0, :].T + prm["ell"] * X[1, :].T
+        uu = -(K[0] * X[0, :] + K[1] * X[1, :] + K[2] * X[2, :]).T
+        sgn = ca.sign(prm["e0"])
+        x0 = ca.vertcat(prm["e0"] - prm["ell"] * prm["xi0"], prm["xi0"], ca.DM.zeros(nx - 2))
+        g, lbg, ubg, names = [], [], [], []
+
+        def add(expr, lo, hi, name):
+            g.append(expr)
+            n = expr.shape[0]
+            lbg.extend([lo] * n if np.isscalar(lo) else lo)
+            ubg.extend([hi] * n if np.isscalar(hi) else hi)
+            names.extend([name] * n)
+
+        add(X[:, 0] - x0, 0.0, 0.0, "init")
+        add(ca.vec(X[:, 1:] - Xn), 0.0, 0.0, "shooting")
+        add(S - eps, 0.0, ca.inf, "slack")
+        add(S + eps, 0.0, ca.inf, "slack")
+        add(uu / prm["u_max"], -1.0, 1.0, "rate")
+        add(X[2, :].T / prm["g_max"], -1.0, 1.0, "steer")
+        add(-sgn * eps / ca.fabs(prm["e0"]) - prm["os_max"], -ca.inf, 0.0, "overshoot")
+        pz = [P, mask] if settling else [P]
+        if settling:
+            slackb = prm["band"] + _BIG * (1 - mask)
+            add((eps - slackb) / ca.fabs(prm["e0"]), -ca.inf, 0.0, "settling")
+            add((eps + slackb) / ca.fabs(prm["e0"]), 0.0, ca.inf, "settling")
+        scale = ca.vertcat(a1, a2) ** 2
+        add(scale[0] - 4 * prm["zeta2"] * b1, 0.0, ca.inf, "damping")
+        add(scale[1] - 4 * prm["zeta2"] * b2, 0.0, ca.inf, "damping")
+        add(ca.log(p0) - prm["logp0cap"], -ca.inf, 0.0, "delay")
+        J = ca.fabs(v) / ca.fabs(prm["e0"]) * prm["dt"] * (ca.sum1(S) - 0.5 * (S[0] + S[N]))
+        z = ca.vertcat(theta, ca.vec(X), S)
+        nlp = {"x": z, "p": ca.vertcat(*pz), "f": J, "g": ca.vertcat(*g)}
+        opts = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.tol": 1e-9,
+            "ipopt.max_iter": 500,
+            "show_eval_warnings": False,
+        }
+        self.solver = ca.nlpsol("nlp", "ipopt", nlp, opts)
+        # re-solves after a small tightening start from the previous primal-dual point with a
+        # small barrier parameter, so that they stay on the same branch of the problem
+        warm = dict(opts)
+        warm.update({
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": 1e-6,
+            "ipopt.warm_start_bound_push": 1e-9,
+            "ipopt.warm_start_mult_bound_push": 1e-9,
+            "ipopt.warm_start_slack_bound_push": 1e-9,
+        })  # fmt: skip
+        self.warm_solver = ca.nlpsol("nlp_warm", "ipopt", nlp, warm)
+        nz = z.shape[0]
+        self.lbx, self.ubx = np.full(nz, -np.inf), np.full(nz, np.inf)
+        self.lbx[:3], self.ubx[:3] = -25.0, 25.0
+        self.lbg, self.ubg, self.names = np.array(lbg), np.array(ubg), np.array(names)
+        self.nx, self.settling = nx, settling
+        self.gfun = ca.Function("g", [z, ca.vertcat(*pz)], [ca.vertcat(*g)])
+
+    def solve(self, params, theta0, mask=None, z0=None):
+        pv = np.array([params[k] for k in _P_NAMES], dtype=float)
+        pall = np.concatenate([pv, mask]) if self.settling else pv
+        # initial states: the previous solution, or the exact response of the warm start
+        duals = {}
+        solver = self.solver
+        if isinstance(z0, tuple):  # (z, lam_x, lam_g) of the previous solve
+            z0, duals["lam_x0"], duals["lam_g0"] = z0
+            solver = self.warm_solver
+        elif z0 is None:
+            z0 = self._initial(params, theta0)
+        z0 = np.array(z0, dtype=float)
+        z0[:3] = np.clip(z0[:3], -24.0, 24.0)
+        r = solver(x0=z0, p=pall, lbg=self.lbg, ubg=self.ubg, lbx=self.lbx, ubx=self.ubx, **duals)
+        stats = solver.stats()
+        z = np.asarray(r["x"]).ravel()
+        gval = np.asarray(r["g"]).ravel()
+        lam = np.asarray(r["lam_g"]).ravel()
+        ok = stats["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        active = set()
+        for name in ("rate", "steer", "overshoot", "settling", "damping", "delay"):
+            sel = self.names == name
+            if not sel.any():
+                continue
+            tol_a = 1e-6 * max(1.0, float(np.max(np.abs(lam)))) if lam.size else 0.0
+            if np.any(np.abs(lam[sel]) > tol_a):
+                active.add(name)
+        return {
+            "ok": ok,
+            "status": stats["return_status"],
+            "theta": z[:3],
+            "cost": float(r["f"]),
+            "active": active,
+            "g": gval,
+            "z": z,
+            "warm": (z, np.asarray(r["lam_x"]).ravel(), lam),
+        }
+
+    def _initial(self, params, theta0):
+        N, nx, tau = self.N, self.nx, self.tau
+        (p2, p1, p0), _ = _coefficients(np.asarray(theta0, dtype=float), tau)
+        v, L, ell = params["v"], params["L"], params["ell"]
+        K = np.array([p0 * L / v**2, p1 * L / v, p2])
+        A = np.zeros((nx, nx))
+        A[0, 1], A[1, 2] = v, v / L
+        if nx == 4:
+            A[2, 3], A[3, 3] = 1.0, -1.0 / tau
+            A[3, :3] = -K / tau
+        else:
+            A[2, :3] = -K
+        Phi = expm(A * params["dt"])
+        X = np.zeros((nx, N + 1))
+        X[:, 0] = [params["e0"] - ell * params["xi0"], params["xi0"], *([0.0] * (nx - 2))]
+        for k in range(N):
+            X[:, k + 1] = Phi @ X[:, k]
+        eps = X[0] + ell * X[1]
+        return np.concatenate([np.asarray(theta0, float), X.T.ravel(), np.abs(eps)])
+
+
+# ---------------------------------------------------------------------------------------------
+# exact evaluation as check sees it
+# ---------------------------------------------------------------------------------------------
+def _gains(theta, tau, v, L):
+    (p2, p1, p0), _ = _coefficients(np.asarray(theta, dtype=float), tau)
+    return p0 * L / v**2, p1 * L / v, p2, (p2, p1, p0)
+
+
+def _evaluate(variant, spec, robot, v, a, b, c):
+    """The constrained quantities of one entry as ``check`` evaluates them."""
+    L, tau, T = float(robot.wheelbase), float(robot.steer_lag), float(robot.control_period)
+    pred = predict(
+        variant, a, b, c, v, L, steer_lag=tau, initial_offset=spec.initial_offset,
+        initial_heading=spec.initial_heading, noise=spec.noise, period=T,
+    )  # fmt: skip
+    model = LoopModel(variant, L, tau, T, "time", L)
+    tol = spec.wheelbase_tolerance
+    lps = L * np.linspace(1 - tol, 1 + tol, 9)
+    met = model.metrics(a, b, c, v, lps, which={"poles", "discrete"})
+    nominal = model.metrics(a, b, c, v)
+    zeta = float(min(np.min(met["zeta"]), np.min(met["zeta_d"]), nominal["zeta"]))
+    return {
+        "rate": float(pred["peak_rate_cmd"][0]) / (spec.rate_headroom * robot.steer_rate_max),
+        "steer": float(pred["peak_steer"][0]) / robot.steer_max,
+        "overshoot": float(pred["overshoot"][0]),
+        "settling": float(pred["settling_distance"][0]),
+        "zeta": zeta,
+        "zeta_nominal": float(nominal["zeta"]),
+        "delay": float(nominal["delay_margin_pose"]),
+        "stable": bool(nominal["stable"]),
+        "error_distance": float(pred["error_distance"][0]),
+        "pred": {k: float(x[0]) for k, x in pred.items()},
+    }
+
+
+def _violations(spec, ev):
+    out = {}
+    if ev["rate"] > 1.0 + 1e-9:
+        out["rate"] = ev["rate"]
+    if ev["steer"] > 1.0 + 1e-9:
+        out["steer"] = ev["steer"]
+    if spec.max_overshoot is not None and ev["overshoot"] > spec.max_overshoot + 1e-9:
+        out["overshoot"] = ev["overshoot"]
+    if (
+        spec.max_settling_distance is not None
+        and ev["settling"] > spec.max_settling_distance + 1e-9
+    ):
+        out["settling"] = ev["settling"]
+    if ev["zeta"] < spec.min_damping:
+        out["damping"] = ev["zeta"]
+    if ev["delay"] < spec.delay:
+        out["delay"] = ev["delay"]
+    return out
+
+
+_PROBLEMS = {}
+
+
+def _problem(tau, nodes, settling, dt=0.0):
+    """The cached NLP; enough RK4 steps per interval for the servo pole (h ≤ 0.4 τ)."""
+    nfe = 6
+    while tau > 0 and dt / nfe > 0.4 * tau:
+        nfe *= 2
+    key = (float(tau), int(nodes), bool(settling), nfe)
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = _Problem(tau, nodes, settling, nfe)
+    return _PROBLEMS[key]
+
+
+def _grid_candidates(v, spec, robot):
+    """Cubic coefficients (p2, p1, p0) of a coarse grid of real pole + pair designs (m, 3).
+
+    At t = 0 the law commands |u| = a |e0| = p0 L |e0| / v², so the rate limit bounds
+    p0 = λ ω_n² ≤ p0_max = u_max v² / (L |e0|): the grid spreads a fraction r of p0_max over
+    the real pole λ = k ω_n and the pair (ζ, ω_n).
+    """
+    L = float(robot.wheelbase)
+    u_max = spec.rate_headroom * robot.steer_rate_max
+    p0_max = u_max * v * v / (L * abs(spec.initial_offset))
+    out = []
+    for r in (0.3, 0.6, 0.85, 0.97):
+        for k in np.geomspace(0.05, 5.0, 9):
+            w = (r * p0_max / k) ** (1.0 / 3.0)
+            for z in (0.5, 0.6, 0.7, 0.8, 0.9, 0.999):
+                pair = w * complex(-z, math.sqrt(1 - z * z))
+                out.append(np.real(np.poly([-k * w, pair, pair.conjugate()]))[1:])
+    return np.array(out)
+
+
+def _grid_start(variant, spec, robot, v, branches=False):
+    """θ of the best grid design that meets the constraints exactly (or the slowest one)."""
+    L, tau = float(robot.wheelbase), float(robot.steer_lag)
+    p = _grid_candidates(v, spec, robot)
+    a, b, c = p[:, 2] * L / v**2, p[:, 1] * L / v, p[:, 0]
+    pred = predict(
+        variant, a, b, c, np.full(a.shape, v), L, steer_lag=tau,
+        initial_offset=spec.initial_offset, initial_heading=spec.initial_heading,
+        period=float(robot.control_period), steps=4000,
+    )  # fmt: skip
+    model = LoopModel(variant, L, tau, None, "time", L)
+    zeta = model.metrics(a, b, c, np.full(a.shape, v), which={"poles"})["zeta"]
+    ok = (
+        (pred["peak_rate_cmd"] <= 0.98 * spec.rate_headroom * robot.steer_rate_max)
+        & (pred["peak_steer"] <= 0.98 * robot.steer_max)
+        & (zeta >= spec.min_damping + 0.05)
+    )
+    if spec.max_overshoot is not None:
+        ok &= pred["overshoot"] <= 0.9 * spec.max_overshoot
+    if spec.max_settling_distance is not None:
+        ok &= pred["settling_distance"] <= spec.max_settling_distance
+    J = np.where(ok, pred["error_distance"], np.inf)
+    if not branches:
+        i = int(np.argmin(J)) if np.any(ok) else 0
+        return _theta_of(_with_servo(p[i], tau), tau)
+    # the best start of each branch: oscillatory pair (ζ ≤ 0.7) and well damped (ζ ≥ 0.8)
+    zeta_pair = np.tile(np.array([0.5, 0.6, 0.7, 0.8, 0.9, 0.999]), J.size // 6)
+    out = []
+    for sel in (zeta_pair <= 0.7, zeta_pair >= 0.8):
+        Jb = np.where(sel, J, np.inf)
+        if np.any(np.isfinite(Jb)):
+            out.append(_theta_of(_with_servo(p[int(np.argmin(Jb))], tau), tau))
+    return out or [_theta_of(_with_servo(p[0], tau), tau)]
+
+
+def _with_servo(p, tau):
+    """Quartic coefficients τ(s⁴ …)[2:] of a cubic's poles with the servo pole −1/τ."""
+    if tau <= 0:
+        return p
+    return tau * np.real(np.poly([*np.roots([1.0, *p]), -1.0 / tau]))[2:]
+
+
+def _initial_theta(tau, v, spec, robot, variant="12"):
+    """The start of an entry: the best design of a coarse grid (:func:`_grid_start`)."""
+    return _grid_start(variant, spec, robot, v)
+
+
+def _solve_entry(variant, spec, robot, v, theta0, zeta_boost=0.0, u_scale=1.0):
+    """Optimise one entry, tightening until the exact evaluation meets every constraint."""
+    L, tau = float(robot.wheelbase), float(robot.steer_lag)
+    ell = L if guide_point_of(variant) == "C" else 0.0
+    settling = spec.max_settling_distance is not None
+    prob = _problem(tau, spec.nodes, settling)
+    # horizon from the warm start's slowest closed-loop pole, extended when the tail matters
+    horizon = None
+    tight = {"rate": 1.0, "steer": 1.0, "overshoot": 1.0, "settling": 1.0}
+    zeta_t = spec.min_damping + zeta_boost
+    logcap = 1e3
+    theta = np.asarray(theta0, dtype=float)
+    solves = 0
+    retimed = 0
+    z_warm = None
+    last = None
+    best_ok = None
+    for _ in range(12):
+        a, b, c, p = _gains(theta, tau, v, L)
+        if horizon is None:  # about 4 settling times of the start (see the retiming below)
+            ev0 = _evaluate(variant, spec, robot, v, a, b, c)
+            t_settle = max(ev0["settling"] / abs(v), 1e-3)
+            horizon = min(max(4.0 * t_settle, 8.0 * tau, 1.0), 400.0 / max(abs(v), 1e-3))
+            if not math.isfinite(horizon):
+                eig = np.roots([tau, 1.0, *p]) if tau > 0 else np.roots([1.0, *p])
+                horizon = min(12.0 / float(np.min(-eig.real)), 400.0 / max(abs(v), 1e-3))
+        params = {
+            "v": v, "L": L, "ell": ell, "e0": spec.initial_offset, "xi0": spec.initial_heading,
+            "dt": horizon / prob.N,
+            "u_max": spec.rate_headroom * robot.steer_rate_max * tight["rate"] * u_scale,
+            "g_max": robot.steer_max * tight["steer"],
+            "os_max": _BIG if spec.max_overshoot is None
+            else spec.max_overshoot * tight["overshoot"] * (1 - spec.schedule_margin),
+            "band": _BAND * abs(spec.initial_offset) * tight["settling"],
+            "zeta2": max(zeta_t, 0.0) ** 2, "logp0cap": logcap,
+        }  # fmt: skip
+        mask = None
+        if settling:
+            t = np.arange(prob.N + 1) * params["dt"]
+            reach = spec.max_settling_distance * (1 - spec.schedule_margin)
+            mask = (t * abs(v) >= reach).astype(float)
+        prob = _problem(tau, spec.nodes, settling, params["dt"])
+        res = prob.solve(params, theta, mask, z_warm)
+        solves += 1
+        if not res["ok"]:
+            return best_ok, res, solves
+        theta, z_warm = res["theta"], res["warm"]
+        a, b, c, p = _gains(theta, tau, v, L)
+        ev = _evaluate(variant, spec, robot, v, a, b, c)
+        last = (res, ev, a, b, c, p)
+        bad = _violations(spec, ev)
+        # horizon: about 4 settling times of the solution (long enough for the tail of J,
+        # short enough for the nodes to resolve the response); re-solve when it moves much
+        t_settle = max(ev["settling"] / abs(v), 1e-3)
+        want = min(max(4.0 * t_settle, 8.0 * tau, 1.0), 400.0 / max(abs(v), 1e-3))
+        if not 0.7 * want <= horizon <= 1.5 * want and retimed < 4:
+            horizon, retimed, z_warm = want, retimed + 1, None
+            continue
+        if not bad:
+            return last, res, solves
+        if "damping" in bad:
+            zeta_t += spec.min_damping - bad["damping"] + 2e-4
+        if "delay" in bad:
+            logcap = math.log(p[2]) + 2.0 * math.log(max(bad["delay"] / spec.delay, 0.5))
+        for key in ("rate", "steer"):
+            if key in bad:
+                tight[key] *= (1 - 1e-5) / bad[key]
+        if "overshoot" in bad and spec.max_overshoot:
+            tight["overshoot"] *= (1 - 1e-4) * spec.max_overshoot / bad["overshoot"]
+        if "settling" in bad:
+            tight["settling"] *= 0.8
+    res = last[0] if last else res
+    return best_ok, res, solves
+
+
+def optimize_entries(variant, spec, robot, speeds, known=None):
+    """Optimise every speed (warm start from the neighbour); see the module docstring.
+
+    Every entry is solved from two starts (the neighbour's optimum and a slow, well-damped
+    design) and the better optimum is kept: the problem is not convex (the overshoot bound
+    splits it into an oscillatory and an overdamped branch).
+
+    Parameters
+    ----------
+    known : dict, optional
+        speed → EntryResult already optimised (not solved again).
+
+    Returns
+    -------
+    list of EntryResult
+        In the order of ``speeds`` (sorted by |v| internally for the warm starts).
+
+    Raises
+    ------
+    Infeasible
+        With the constraint that cannot be met and the best reachable value.
+    """
+    tau = float(robot.steer_lag)
+    known_in = dict(known or {})
+    known = dict(known_in)
+    order = np.argsort(np.abs(np.asarray(speeds, dtype=float)))[::-1]  # fast first
+    out = {}
+    theta = None
+    for i in order:
+        v = float(speeds[i])
+        if v in known:
+            out[i] = known[v]
+            continue
+        near = [k for k in known if k * v > 0]
+        if near:
+            theta = _theta_of(
+                _coefficients_of(known[min(near, key=lambda k: abs(k - v))], robot), tau
+            )
+        starts = _grid_start(variant, spec, robot, v, branches=True)
+        if theta is not None:
+            starts.insert(0, theta)
+        found, solves = None, 0
+        for start in starts:
+            got, res, n = _solve_entry(variant, spec, robot, v, start)
+            solves += n
+            if got is not None and (
+                found is None or got[1]["error_distance"] < found[1]["error_distance"]
+            ):
+                found = got
+        if found is None:
+            raise _diagnose(variant, spec, robot, v)
+        res, ev, a, b, c, _ = found
+        theta = res["theta"]
+        poles = poles_of_gains(variant, a, b, c, v, float(robot.wheelbase))
+        active = set(res["active"])
+        if spec.max_settling_distance is not None and (
+            ev["settling"] > 0.85 * spec.max_settling_distance
+        ):
+            active.add("settling")  # the band constraint shapes the tail
+        for key, lim in (("rate", 1.0), ("steer", 1.0)):
+            if ev[key] > 0.995 * lim:
+                active.add(key)
+        if spec.max_overshoot is not None and ev["overshoot"] > 0.97 * spec.max_overshoot:
+            active.add("overshoot")
+        if ev["zeta"] < spec.min_damping + 0.01:
+            active.add("damping")
+        out[i] = EntryResult(
+            speed=v, a=float(a), b=float(b), c=float(c), poles=poles,
+            zeta=float(ev["zeta"]), cost=float(ev["error_distance"]),
+            active=tuple(sorted(active)), metrics=ev, solves=solves,
+        )  # fmt: skip
+        known[v] = out[i]
+    # a second pass over the entries whose J is a bump between its neighbours (a local
+    # optimum on the other branch): re-solve from each neighbour's optimum, keep the better
+    srt = sorted(range(len(speeds)), key=lambda k: float(speeds[k]))
+    for pos in range(1, len(srt) - 1):
+        i, lo, hi = srt[pos], srt[pos - 1], srt[pos + 1]
+        if out[i].cost <= max(out[lo].cost, out[hi].cost) or out[i].speed in (known_in or {}):
+            continue
+        v = out[i].speed
+        for j in (lo, hi):
+            start = _theta_of(_coefficients_of(out[j], robot), tau)
+            got, _, n = _solve_entry(variant, spec, robot, v, start)
+            if got is not None and got[1]["error_distance"] < out[i].cost:
+                out[i] = _entry_result(spec, robot, variant, v, got, out[i].solves + n)
+    return [out[i] for i in range(len(speeds))]
+
+
+def _entry_result(spec, robot, variant, v, found, solves):
+    res, ev, a, b, c, _ = found
+    poles = poles_of_gains(variant, a, b, c, v, float(robot.wheelbase))
+    active = set(res["active"])
+    for key in ("rate", "steer"):
+        if ev[key] > 0.995:
+            active.add(key)
+    if spec.max_overshoot is not None and ev["overshoot"] > 0.97 * spec.max_overshoot:
+        active.add("overshoot")
+    if spec.max_settling_distance is not None and (
+        ev["settling"] > 0.85 * spec.max_settling_distance
+    ):
+        active.add("settling")
+    if ev["zeta"] < spec.min_damping + 0.01:
+        active.add("damping")
+    return EntryResult(
+        speed=v, a=float(a), b=float(b), c=float(c), poles=poles,
+        zeta=float(ev["zeta"]), cost=float(ev["error_distance"]),
+        active=tuple(sorted(active)), metrics=ev, solves=solves,
+    )  # fmt: skip
+
+
+def _coefficients_of(entry, robot):
+    """(p2, p1, p0) of an optimised entry's gains (the general law's nominal cubic)."""
+    L, v = float(robot.wheelbase), entry.speed
+    return np.array([entry.c, entry.b * v / L, entry.a * v * v / L])
+
+
+def _diagnose(variant, spec, robot, v):
+    """Which constraint makes the entry infeasible, and the best value reachable for it."""
+
+    def feasible(s):
+        found, _, _ = _solve_entry(
+            variant, s, robot, v, _initial_theta(robot.steer_lag, v, s, robot)
+        )
+        return found
+
+    if spec.max_settling_distance is not None:
+        relaxed = dataclasses.replace(spec, max_settling_distance=None)
+        found = feasible(relaxed)
+        if found is not None:
+            hi = max(found[1]["settling"], spec.max_settling_distance)
+            lo = spec.max_settling_distance
+            for _ in range(10):
+                mid = 0.5 * (lo + hi)
+                if feasible(dataclasses.replace(spec, max_settling_distance=mid)) is not None:
+                    hi = mid
+                else:
+                    lo = mid
+                if hi - lo < 0.01 * hi:
+                    break
+            return Infeasible(
+                f"--max-settling-distance: at v = {v:g} m/s the truck cannot settle within "
+                f"{spec.max_settling_distance:g} m under the other constraints (steering rate "
+                f"{spec.rate_headroom:g} × {math.degrees(robot.steer_rate_max):g} deg/s); the "
+                f"shortest settling distance it can reach is about {hi:.3g} m",
+                "settling", hi, v,
+            )  # fmt: skip
+        spec = relaxed
+    if spec.max_overshoot is not None:
+        relaxed = dataclasses.replace(spec, max_overshoot=None)
+        found = feasible(relaxed)
+        if found is not None:
+            lo, hi = spec.max_overshoot, max(found[1]["overshoot"], spec.max_overshoot)
+            for _ in range(10):
+                mid = 0.5 * (lo + hi)
+                if feasible(dataclasses.replace(spec, max_overshoot=mid)) is not None:
+                    hi = mid
+                else:
+                    lo = mid
+            return Infeasible(
+                f"--max-overshoot: at v = {v:g} m/s an overshoot of {spec.max_overshoot:g} "
+                f"cannot be met under the other constraints; the smallest reachable is about "
+                f"{hi:.3g}",
+                "overshoot", hi, v,
+            )  # fmt: skip
+    return Infeasible(
+        f"at v = {v:g} m/s no gains meet the steering-rate, steering-angle, damping "
+        f"(>= {spec.min_damping:g}) and delay (>= {spec.delay:g} s) constraints together",
+        "damping", None, v,
+    )  # fmt: skip
+
+
+def optimize_table(mode, law, variant, spec, speeds, robot, *, source=None, known=None):
+    """A gain table of optimised entries (time domain), with the spec in ``design.optimize``.
+
+    Returns
+    -------
+    table : GainTable
+    results : list of EntryResult
+    """
+    law, variant = _resolve_variant(mode, law, variant, source)
+    if law != "general":
+        raise input_error(source, "law", law, "the general law with --optimize (simple: not yet)")
+    v = np.sort(np.asarray(speeds, dtype=float).reshape(-1))
+    if v.size == 0 or np.any(v == 0) or np.any(np.diff(v) == 0):
+        raise input_error(source, "speeds", list(v), "distinct speeds ≠ 0 with --optimize")
+    if mode == "cruise" and np.any(v < 0):
+        raise input_error(source, "speeds", float(v.min()), "speeds v > 0 in cruise mode")
+    results = optimize_entries(variant, spec, robot, v, known)
+    return _table(mode, law, variant, spec, robot, results), results
+
+
+def _table(mode, law, variant, spec, robot, results):
+    L = float(robot.wheelbase)
+    v = np.array([r.speed for r in results])
+    a = np.array([r.a for r in results])
+    b = np.array([r.b for r in results])
+    c = np.array([r.c for r in results])
+    guide = guide_point_of(variant)
+    return GainTable(
+        mode=mode,
+        law=law,
+        variant=variant,
+        guide_point=guide,
+        guide_offset=L if guide == "C" else 0.0,
+        wheelbase=L,
+        pole_domain="time",
+        design={"unit": POLE_UNITS["time"], "optimize": spec.record(robot)},
+        speeds=v,
+        a=a,
+        b=b,
+        c=c,
+        poles=poles_of_gains(variant, a, b, c, v, L),
+    )
+
+
+def spec_dict(spec):
+    """The spec as a plain dict (for reports)."""
+    return asdict(spec)
