@@ -46,6 +46,15 @@ EXAMPLES = {"json": 400, "csv": 300, "cli": 100}
 CASES, ACCEPTED = Counter(), Counter()
 
 
+@pytest.fixture(autouse=True)
+def _report_cases(record_property):
+    """Attach this test's case counts to its report (summed by conftest for ``make test``)."""
+    before, accepted = sum(CASES.values()), sum(ACCEPTED.values())
+    yield
+    record_property("fuzz_cases", sum(CASES.values()) - before)
+    record_property("fuzz_accepted", sum(ACCEPTED.values()) - accepted)
+
+
 def _settings(n):
     return settings(
         derandomize=True,
