@@ -26,6 +26,7 @@ import numpy as np
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.validation.localizer import absolute, hybrid, relative, scalar, total
+from tricycle_workbench.validation.localizer.covariance import HEADING_SIGMA, QUANTISATION_SIGMA
 from tricycle_workbench.validation.localizer.geometry import (
     FIX_STATUSES,
     STATUS_ALIGNED,
@@ -121,12 +122,39 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         return func(r, b, h, **options) if h is not None else func(r, b)
     check_inputs(r, b, h)  # shape errors before any work
     out = [np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int8)]
+    if method == "hybrid":
+        return _hybrid_blocks(r, b, h, n, out, **options)
     for lo in range(0, n, CHUNK):
         sl = slice(lo, lo + CHUNK)
         opts = {k: (v[sl] if np.ndim(v) else v) for k, v in options.items()}
         res = func(r[sl], b[sl], h[sl], **opts) if h is not None else func(r[sl], b[sl])
         for o, v in zip(out, res, strict=True):
             o[sl] = v
+    return tuple(out)
+
+
+def _hybrid_blocks(r, b, h, n, out, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=HEADING_SIGMA):
+    """The hybrid method by blocks: ToTal and the band screen block by block (in cache), then
+    the decision and the re-solves of the few screened rows of every block in one call each
+    (:func:`validation.localizer.hybrid.decide` and ``resolve`` are row-wise: the same
+    result as block by block, without their fixed cost per block)."""
+    sh = np.asarray(sigma_heading, dtype=float)
+    ics, sings = [], []
+    for lo in range(0, n, CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        rs, bs, _, bad = check_inputs(r[sl], b[sl], h[sl], need_heading=True, finite=False)
+        *res, ic, sing = hybrid.select(rs, bs, bad, sigma_bearing, sh[sl] if sh.ndim else sh)
+        for o, v in zip(out, res, strict=True):
+            o[sl] = v
+        ics.append(ic + lo)
+        sings.append(sing)
+    ic, sing = np.concatenate(ics), np.concatenate(sings)
+    ia = hybrid.decide(r, h, out[0], out[1], out[2], ic, sing, sigma_bearing, sh)
+    if ia.size:
+        hybrid.resolve(
+            np.take(r.reshape(-1, 6), ia, axis=0).reshape(-1, 3, 2),
+            np.take(b, ia, axis=0), h[ia], sh[ia] if sh.ndim else sh, ia, *out, sigma_bearing,
+        )  # fmt: skip
     return tuple(out)
 
 

@@ -43,7 +43,7 @@ import numpy as np
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,
-    prefer_fallback,
+    prefer_fallback3,
 )
 from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
@@ -185,10 +185,14 @@ def absolute(
             sh = sh[cand] if sh.ndim else sh
             # both at the odometric-heading point and at the exact fix: when the
             # odometric heading is far off (a large error triangle) the former alone misleads
-            use = prefer_fallback(r[cand], np.stack([x0, y0], -1), sigma_bearing, sh)
-            use &= prefer_fallback(
-                r[cand], np.stack([px[cand], py[cand]], -1), sigma_bearing, sh
-            ) | ~(np.abs(h[cand] - psi[cand]) <= HEADING_GATE * sh)
+            every = cand.all()
+            rc = r if every else r[cand]
+            pxc, pyc = (px, py) if every else (px[cand], py[cand])
+            use = _prefer(rc, x0, y0, sigma_bearing, sh)
+            use &= _prefer(rc, pxc, pyc, sigma_bearing, sh) | ~(
+                np.abs((h if every else h[cand]) - (psi if every else psi[cand]))
+                <= HEADING_GATE * sh
+            )
             fb[cand] = use
             px[fb] = x0[use]
             py[fb] = y0[use]
@@ -206,6 +210,15 @@ def absolute(
     status[collinear_rows(r, px, py, exact=~fb)] = STATUS_COLLINEAR
     status[bad] = STATUS_INVALID
     return finalize(px, py, psi, status)
+
+
+def _prefer(r, x, y, sigma_bearing, sigma_heading):
+    """:func:`~validation.localizer.covariance.prefer_fallback` at (x, y), without the (N, 2)
+    stack (the same arithmetic: :func:`~validation.localizer.covariance.prefer_fallback3`)."""
+    return prefer_fallback3(
+        r[:, 0, 0] - x, r[:, 0, 1] - y, r[:, 1, 0] - x, r[:, 1, 1] - y,
+        r[:, 2, 0] - x, r[:, 2, 1] - y, sigma_bearing, sigma_heading,
+    )  # fmt: skip
 
 
 class _Geometry:

@@ -32,6 +32,7 @@ __all__ = [
     "fallback_covariance",
     "fix_covariance",
     "prefer_fallback",
+    "prefer_fallback3",
     "quantisation_sigma",
     "triple_drms",
 ]
@@ -218,7 +219,15 @@ def prefer_fallback(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, sigma_headi
     ndarray of bool, shape (N,)
     """
     p = np.asarray(p, dtype=float)
-    rt = np.asarray(reflectors, dtype=float).transpose(2, 1, 0)  # (2, M, N)
+    r = np.asarray(reflectors, dtype=float)
+    if r.ndim == 3 and r.shape[1] == 3:
+        return prefer_fallback3(
+            r[:, 0, 0] - p[:, 0], r[:, 0, 1] - p[:, 1],
+            r[:, 1, 0] - p[:, 0], r[:, 1, 1] - p[:, 1],
+            r[:, 2, 0] - p[:, 0], r[:, 2, 1] - p[:, 1],
+            sigma_bearing, sigma_heading,
+        )  # fmt: skip
+    rt = r.transpose(2, 1, 0)  # (2, M, N)
     dx = rt[0] - p[:, 0]
     dy = rt[1] - p[:, 1]
     m = dx.shape[0]
@@ -238,6 +247,88 @@ def prefer_fallback(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, sigma_headi
         st2, sp2 = sigma_bearing**2, sigma_heading**2
         f2 = st2 * (saa + sbb) / det + sp2 * (gx * gx + gy * gy)
         return ~(st2 * e2 <= f2) | (e2 < 0)
+
+
+@np.errstate(all="ignore")
+def prefer_fallback3(dx0, dy0, dx1, dy1, dx2, dy2, sigma_bearing, sigma_heading):
+    """:func:`prefer_fallback` for three reflectors, from R_k − P (``dxk, dyk``, (N,) each,
+    consumed: overwritten) -- the same arithmetic in the same order (bit for bit the same
+    decision) on contiguous 1-D arrays, without the (N, 3, 2) gather and its temporaries."""
+    # a_k = (y_k − y)/d_k², b_k = −(x_k − x)/d_k²; the sums in the order of .sum(0)
+    inv = dx0 * dx0
+    inv += dy0 * dy0
+    np.divide(1.0, inv, out=inv)
+    a0 = dy0
+    a0 *= inv
+    b0 = np.negative(dx0, out=dx0)
+    b0 *= inv
+    inv = dx1 * dx1
+    inv += dy1 * dy1
+    np.divide(1.0, inv, out=inv)
+    a1 = dy1
+    a1 *= inv
+    b1 = np.negative(dx1, out=dx1)
+    b1 *= inv
+    inv = dx2 * dx2
+    inv += dy2 * dy2
+    np.divide(1.0, inv, out=inv)
+    a2 = dy2
+    a2 *= inv
+    b2 = np.negative(dx2, out=dx2)
+    b2 *= inv
+    saa = a0 * a0
+    saa += a1 * a1
+    saa += a2 * a2
+    sab = a0 * b0
+    sab += a1 * b1
+    sab += a2 * b2
+    sbb = b0 * b0
+    sbb += b1 * b1
+    sbb += b2 * b2
+    sa = a0 + a1
+    sa += a2
+    sb = b0 + b1
+    sb += b2
+    # exact fix: Schur complement S = A − s sᵀ/M, tr S⁻¹ = tr S / det S
+    t = sa * sa
+    t /= 3
+    cxx = saa - t
+    np.multiply(sa, sb, out=t)
+    t /= 3
+    cxy = sab - t
+    np.multiply(sb, sb, out=t)
+    t /= 3
+    cyy = sbb - t
+    e2 = cxx + cyy
+    cxx *= cyy
+    cxy *= cxy
+    cxx -= cxy
+    e2 /= cxx
+    # fallback: σ_θ² tr A⁻¹ + σ_ψ² |A⁻¹ s|²
+    det = saa * sbb
+    np.multiply(sab, sab, out=t)
+    det -= t
+    gx = sbb * sa
+    np.multiply(sab, sb, out=t)
+    gx -= t
+    gx /= det
+    gy = saa * sb
+    np.multiply(sab, sa, out=t)
+    gy -= t
+    gy /= det
+    st2, sp2 = sigma_bearing**2, sigma_heading**2
+    f2 = saa + sbb
+    f2 *= st2
+    f2 /= det
+    gx *= gx
+    gy *= gy
+    gx += gy
+    gx *= sp2
+    f2 += gx
+    out = e2 < 0
+    e2 *= st2
+    out |= ~(e2 <= f2)
+    return out
 
 
 def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, weights=None):

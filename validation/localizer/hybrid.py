@@ -22,12 +22,12 @@ from tricycle_workbench.validation.localizer.absolute import HEADING_GATE, SCREE
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,
-    prefer_fallback,
+    prefer_fallback3,
 )
 from tricycle_workbench.validation.localizer.geometry import check_inputs, fast_status
 from tricycle_workbench.validation.localizer.total import SINGULAR_TOL, _kernel, finite_rows
 
-__all__ = ["hybrid"]
+__all__ = ["decide", "hybrid", "resolve", "select"]
 
 
 @np.errstate(all="ignore")
@@ -62,72 +62,133 @@ def hybrid(
         As :func:`tricycle_workbench.validation.localizer.absolute.absolute`.
     """
     r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True, finite=False)
+    x, y, psi, status, ic, singular = select(r, b, bad, sigma_bearing, sigma_heading)
+    ia = decide(r, h, x, y, psi, ic, singular, sigma_bearing, sigma_heading)
+    sh = np.asarray(sigma_heading, dtype=float)
+    resolve(r[ia], b[ia], h[ia], sh[ia] if sh.ndim else sh, ia, x, y, psi, status, sigma_bearing)
+    return x, y, psi, status
+
+
+@np.errstate(all="ignore")
+def select(r, b, bad, sigma_bearing, sigma_heading):
+    """ToTal's fix and statuses, and the rows the band screen flags (the first part of
+    :func:`hybrid`; ``r, b, bad`` as returned by ``check_inputs``).
+
+    Returns
+    -------
+    tuple
+        ``(x, y, psi, status, ic, singular)``: ToTal's finished pose and status, the
+        indices of the screened rows and their singular flags (for :func:`decide`).
+    """
     k = _kernel(r, b)
     bad |= ~finite_rows(k, b)
     t12, t23, t31 = k["t12"], k["t23"], k["t31"]
     x12, y12, x31, y31 = k["x12"], k["y12"], k["x31"], k["y31"]
-    a12, a23, a31 = t12 * t12, t23 * t23, t31 * t31  # cot² per pair
-    mx = np.maximum(a12, a23)
+    # in place on ToTal's intermediates that are no longer needed (fewer cache misses); x1,
+    # y1, x3, y3 are dead after finite_rows and serve as scratch
+    a12 = np.multiply(t12, t12, out=t12)  # cot² per pair
+    a23 = np.multiply(t23, t23, out=t23)
+    a31 = np.multiply(t31, t31, out=t31)
+    mx = np.maximum(a12, a23, out=k["x3"])
     amax = np.maximum(mx, a31)  # worst pair = largest |cot|
     # 1 + cot² of the second-worst pair: the median of three, max(min(a, b), min(max(a, b), c))
     np.minimum(mx, a31, out=mx)
-    mid1 = np.minimum(a12, a23)
+    mid1 = np.minimum(a12, a23, out=k["y3"])
     np.maximum(mid1, mx, out=mid1)
     mid1 += 1.0
-    # the side of the modified-centre triangle opposite the worst pair: (C23, C31) for 12,
-    # (C31, C12) for 23, (C12, C23) for 31
-    w12 = a12 == amax
-    w1223 = a23 == amax
-    w1223 |= w12
-    ux = np.where(w12, k["x23"], x12)
-    uy = np.where(w12, k["y23"], y12)
-    ux -= x31
-    uy -= y31
-    ux *= ux
-    uy *= uy
-    ux += uy
-    dx, dy = k["dx12"], k["dy12"]
-    s12_23 = dx * dx
-    s12_23 += dy * dy
-    side2 = np.where(w1223, ux, s12_23)
     # squared upper bound of the largest reflector distance:
     # (|P − R₂| + max|R_k − R₂|)² ≤ 2(|P − R₂|² + max|R_k − R₂|²) ≤ 2(|P − R₂|² + L²);
-    # the test of critical_screen, squared (no square roots): |sin α|₂² = 1 / (1 + mid)
+    # the test of critical_screen, squared (no square roots): |sin α|₂² = 1 / (1 + mid),
+    # side2 <= rhs with side2 the squared side of the modified-centre triangle opposite the
+    # worst pair: (C23, C31) for 12, (C31, C12) for 23, (C12, C23) for 31
+    dx, dy = k["dx12"], k["dy12"]
+    s12_23 = np.multiply(dx, dx, out=dx)
+    s12_23 += np.multiply(dy, dy, out=dy)
     f = k["f"]
-    rhs = f * f
+    rhs = np.multiply(f, f, out=f)
     rhs *= s12_23
     rhs += k["scale2"]
     rhs *= mid1
     rhs *= 8.0 * (SCREEN_FACTOR * sigma_bearing / sigma_heading) ** 2  # 2 · 4 (¼ side²)
-    cand = ~(side2 > rhs)
-    cand |= mid1 > 1.0 / 0.05**2
+    # a lower bound of side2 without picking the side first: side (C12, C23) itself, or
+    # D²/|C12 − C23|² for the two others (|D| = |cross| ≤ the product of two sides); the
+    # margins cover the rounding of D, which is computed from (C12 − C23, C23 − C31) only.
+    # Rows above the bound are out of the band; the exact test runs on the others.
+    d = k["d"]
+    lb = np.divide(d, s12_23, out=k["x1"])
+    lb *= d
+    lb *= 1.0 - 1e-12
+    t = np.multiply(s12_23, 1e-12, out=k["y1"])
+    lb -= t
+    np.minimum(lb, s12_23, out=lb)
+    maybe = lb > rhs
+    np.logical_not(maybe, out=maybe)
+    maybe |= mid1 > 1.0 / 0.05**2
     # ToTal's denominator singular: its fix, finite or not, is meaningless (on the circle
     # the bearings fit every pose of it) -- always re-solved by the absolute-angle method
-    singular = ~(np.abs(k["d"]) > SINGULAR_TOL * k["scale2"]) & ~bad
-    cand |= singular
-    cand &= ~bad
+    singular = ~(np.abs(d) > SINGULAR_TOL * k["scale2"]) & ~bad
+    maybe |= singular
+    maybe &= ~bad
+    ip = np.flatnonzero(maybe)
+    # the exact screen on those rows
+    a12i, a23i, amaxi = a12[ip], a23[ip], amax[ip]
+    w12 = a12i == amaxi
+    w1223 = a23i == amaxi
+    w1223 |= w12
+    ux = np.where(w12, k["x23"][ip], x12[ip])
+    uy = np.where(w12, k["y23"][ip], y12[ip])
+    ux -= x31[ip]
+    uy -= y31[ip]
+    ux *= ux
+    uy *= uy
+    ux += uy
+    side2 = np.where(w1223, ux, s12_23[ip])
+    cand = ~(side2 > rhs[ip])
+    cand |= mid1[ip] > 1.0 / 0.05**2
+    cand |= singular[ip]
     x, y, psi, status = fast_status(
         r, b[:, 0], b[:, 1], b[:, 2], bad, k["x"], k["y"], k["psi"],
         a12, a23, a31, singular, k["cross"], k["scale2"], amax=amax,
     )  # fmt: skip
+    ic = ip[cand]
+    return x, y, psi, status, ic, singular[ic]
+
+
+@np.errstate(all="ignore")
+def decide(r, h, x, y, psi, ic, singular, sigma_bearing, sigma_heading):
+    """The rows of the band to re-solve, among the screened rows ``ic`` of :func:`select`
+    (``singular`` their singular flags; ``sigma_heading`` scalar or per row of ``r``).
+    Row-wise: the screened rows of several blocks can go in one call.
+
+    The band needs the fallback preferred at the exact fix too, or the exact fix's heading
+    inconsistent with the odometric one (absolute's rule): that is tested first at ToTal's
+    fix (NaN where ToTal failed: kept); only the rest is re-solved.
+
+    Returns
+    -------
+    ndarray of intp
+        The indices (a subset of ``ic``) for :func:`resolve`.
+    """
+    if not ic.size:
+        return ic
     sh = np.asarray(sigma_heading, dtype=float)
-    if cand.any():
-        # the band needs the fallback preferred at the exact fix too, or the exact fix's
-        # heading inconsistent with the odometric one (absolute's rule): test that first at
-        # ToTal's fix (NaN where ToTal failed: kept), re-solve only the rest
-        ic = np.flatnonzero(cand)
-        shc = sh[ic] if sh.ndim else sh
-        keep = prefer_fallback(r[ic], np.stack([x[ic], y[ic]], -1), sigma_bearing, shc)
-        keep |= ~(np.abs(wrap_angle(h[ic] - psi[ic])) <= HEADING_GATE * shc) | singular[ic]
-        cand[ic[~keep]] = False
-    if cand.any():
+    shc = sh[ic] if sh.ndim else sh
+    xc, yc = x[ic], y[ic]
+    rc = np.take(r.reshape(-1, 6), ic, axis=0)  # rows of 6 (a faster gather than r[ic])
+    keep = prefer_fallback3(
+        rc[:, 0] - xc, rc[:, 1] - yc, rc[:, 2] - xc, rc[:, 3] - yc, rc[:, 4] - xc, rc[:, 5] - yc,
+        sigma_bearing, shc,
+    )  # fmt: skip
+    keep |= ~(np.abs(wrap_angle(h[ic] - psi[ic])) <= HEADING_GATE * shc) | singular
+    return ic[keep]
+
+
+def resolve(r, b, h, sh, ia, x, y, psi, status, sigma_bearing):
+    """Last part of :func:`hybrid`: the rows ``ia`` chosen by :func:`decide` (their inputs
+    ``r, b, h, sh`` already gathered) re-solved by the absolute-angle method, written into
+    ``x, y, psi, status`` in place. Row-wise: the rows of several blocks can go in one call."""
+    if ia.size:
         xa, ya, pa, sa = absolute(
-            r[cand],
-            b[cand],
-            h[cand],
-            sigma_bearing=sigma_bearing,
-            sigma_heading=sh[cand] if sh.ndim else sh,
-            screen=False,
+            r, b, h, sigma_bearing=sigma_bearing, sigma_heading=sh, screen=False
         )
-        x[cand], y[cand], psi[cand], status[cand] = xa, ya, pa, sa
-    return x, y, psi, status
+        x[ia], y[ia], psi[ia], status[ia] = xa, ya, pa, sa
