@@ -1,10 +1,11 @@
 """The error model of a simulation: odometry and goniometer errors bundled (SPEC §9).
 
-Owns :class:`ErrorModel` (an :class:`~tricycle_workbench.plant.odometry.OdometryErrors` and a
-:class:`~plant.goniometer.LaserErrors`), the ideal model (exact odometry, point reflectors,
-no jitter, no missed or spurious detections: only the head encoder's quantisation, which is
-always on), the embedded default of SPEC §9 (``plant/data/errors_default.json``) and the
-``tricycle-errors/1`` file format::
+Owns :class:`ErrorModel` (an :class:`~tricycle_workbench.plant.odometry.OdometryErrors`, a
+:class:`~plant.goniometer.LaserErrors` and the :class:`GroundTruthErrors` of the experiment's
+reference measurement, which is not a localizer error: the metrics use it), the ideal model
+(exact odometry, point reflectors, no jitter, no missed or spurious detections: only the head
+encoder's quantisation, which is always on), the embedded default of SPEC §9
+(``plant/data/errors_default.json``) and the ``tricycle-errors/1`` file format::
 
     {"schema": "tricycle-errors/1", "base": "ideal" | "default" (optional, default "ideal"),
      "odometry": {"traction_scale", "traction_scale_sigma", "traction_noise_sigma",
@@ -12,11 +13,16 @@ always on), the embedded default of SPEC §9 (``plant/data/errors_default.json``
                   "steer_bias_sigma_deg", "steer_noise_sigma_deg", "steer_quantum_deg"},
      "laser": {"survey_sigma_m", "bearing_jitter_rad", "time_jitter_s", "mounting_yaw_deg",
                "reflector_width_m", "detection": "leading" | "centroid",
-               "miss_probability", "spurious_rate_hz"}}
+               "miss_probability", "spurious_rate_hz", "beam_divergence_mrad",
+               "encoder_eccentricity_mrad", "rate_ripple", "ripple_harmonic",
+               "tilt_sigma_deg", "tilt_correlation_m", "mounting_roll_deg",
+               "mounting_pitch_deg", "latch_latency_s", "latch_jitter_s"},
+     "ground_truth": {"mark_period_s", "position_sigma_m"}}
 
 Every field is optional; a field left out takes the value of ``base`` (so ``"base":
 "default"`` plus ``"laser": {"miss_probability": 0.05}`` is the default model with missed
-detections). Unknown fields are errors (usually typos).
+detections). Unknown fields are errors (usually typos). A file without ``ground_truth`` takes
+the base's (1 s marks, exact positions). The sources' physics: ``docs/error-model.md``.
 """
 
 import math
@@ -24,7 +30,7 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 
 from tricycle_workbench.core.errors import input_error
-from tricycle_workbench.core.fileio import check_fields, load_json, require_range
+from tricycle_workbench.core.fileio import check_fields, load_json, require_number, require_range
 from tricycle_workbench.plant.goniometer import DETECTION_MODES, LaserErrors
 from tricycle_workbench.plant.odometry import OdometryErrors
 
@@ -32,6 +38,7 @@ __all__ = [
     "ERRORS_RANGES",
     "ERRORS_SCHEMA",
     "ErrorModel",
+    "GroundTruthErrors",
     "default_error_model",
     "ideal_error_model",
     "load_error_model",
@@ -41,6 +48,14 @@ ERRORS_SCHEMA = "tricycle-errors/1"
 
 # file field -> (dataclass field, factory from file units to SI)
 _DEG = math.radians
+
+
+def _mrad(val):
+    """Milliradians to radians."""
+    return 1e-3 * val
+
+
+_TO_FILE = {_DEG: math.degrees, _mrad: lambda val: 1e3 * val}
 _ODO = {
     "traction_scale": ("traction_scale", float),
     "traction_scale_sigma": ("traction_scale_sigma", float),
@@ -60,7 +75,23 @@ _LASER = {
     "reflector_width_m": ("reflector_width", float),
     "miss_probability": ("miss_probability", float),
     "spurious_rate_hz": ("spurious_rate", float),
+    "beam_divergence_mrad": ("beam_divergence", _mrad),
+    "encoder_eccentricity_mrad": ("encoder_eccentricity", _mrad),
+    "rate_ripple": ("rate_ripple", float),
+    "ripple_harmonic": ("ripple_harmonic", int),
+    "tilt_sigma_deg": ("tilt_sigma", _DEG),
+    "tilt_correlation_m": ("tilt_correlation", float),
+    "mounting_roll_deg": ("mounting_roll", _DEG),
+    "mounting_pitch_deg": ("mounting_pitch", _DEG),
+    "latch_latency_s": ("latch_latency", float),
+    "latch_jitter_s": ("latch_jitter", float),
 }
+_GROUND_TRUTH = {
+    "mark_period_s": ("mark_period", float),
+    "position_sigma_m": ("position_sigma", float),
+}
+#: Fields that must be integers in the file.
+_INTEGER_FIELDS = ("ripple_harmonic",)
 #: Plausibility range of every numeric field, in file units: ``field -> (lo, hi, unit)``
 #: (both ends inclusive). Wider than any real sensor's error, narrow enough that a run stays
 #: meaningful (a jitter of 1e308 or 1e9 spurious reflections per second is not a sensor).
@@ -81,7 +112,44 @@ ERRORS_RANGES = {
     "reflector_width_m": (0.0, 2.0, "m"),
     "miss_probability": (0.0, 1.0, ""),
     "spurious_rate_hz": (0.0, 100.0, "Hz"),
+    "beam_divergence_mrad": (0.0, 50.0, "mrad"),
+    "encoder_eccentricity_mrad": (0.0, 50.0, "mrad"),
+    "rate_ripple": (0.0, 0.5, ""),
+    "ripple_harmonic": (1, 64, ""),
+    "tilt_sigma_deg": (0.0, 10.0, "deg"),
+    "tilt_correlation_m": (0.01, 1000.0, "m"),
+    "mounting_roll_deg": (-10.0, 10.0, "deg"),
+    "mounting_pitch_deg": (-10.0, 10.0, "deg"),
+    "latch_latency_s": (0.0, 0.01, "s"),
+    "latch_jitter_s": (0.0, 0.01, "s"),
+    "mark_period_s": (0.01, 60.0, "s"),
+    "position_sigma_m": (0.0, 0.1, "m"),
 }
+
+
+@dataclass(frozen=True)
+class GroundTruthErrors:
+    """Error of the experiment's reference measurement (not a localizer error).
+
+    The paper measures the truck's true path by photometry: a tracer marks the floor once per
+    mark period and the marks are located by a camera against sub-millimetre references. The
+    metrics sample the true path at the marks and add this Gaussian error to each mark.
+
+    Parameters
+    ----------
+    mark_period : float
+        Time between two tracer marks [s] (the paper: 1).
+    position_sigma : float
+        Standard deviation of a mark's measured lateral position [m] (0 = exact).
+    """
+
+    mark_period: float = 1.0
+    position_sigma: float = 0.0
+
+    def __post_init__(self):
+        src = "GroundTruthErrors"
+        require_number(self.mark_period, src, "mark_period", lo=0.0, lo_open=True)
+        require_number(self.position_sigma, src, "position_sigma", lo=0.0)
 
 
 @dataclass(frozen=True)
@@ -94,24 +162,31 @@ class ErrorModel:
     laser : LaserErrors
     name : str
         Where the model came from (``"ideal"``, ``"default"`` or a file name).
+    ground_truth : GroundTruthErrors
+        The reference measurement of the experiment (used by the metrics only).
     """
 
     odometry: OdometryErrors = field(default_factory=OdometryErrors)
     laser: LaserErrors = field(default_factory=LaserErrors)
     name: str = "ideal"
+    ground_truth: GroundTruthErrors = field(default_factory=GroundTruthErrors)
 
     def to_file_dict(self):
         """The model as a ``tricycle-errors/1`` object (file units)."""
-        odo = {}
-        for key, (attr, conv) in _ODO.items():
-            val = getattr(self.odometry, attr)
-            odo[key] = math.degrees(val) if conv is _DEG else val
-        las = {}
-        for key, (attr, conv) in _LASER.items():
-            val = getattr(self.laser, attr)
-            las[key] = math.degrees(val) if conv is _DEG else val
+        odo = _to_file(self.odometry, _ODO)
+        las = _to_file(self.laser, _LASER)
         las["detection"] = self.laser.detection
-        return {"schema": ERRORS_SCHEMA, "odometry": odo, "laser": las}
+        truth = _to_file(self.ground_truth, _GROUND_TRUTH)
+        return {"schema": ERRORS_SCHEMA, "odometry": odo, "laser": las, "ground_truth": truth}
+
+
+def _to_file(part, table):
+    """The fields of ``part`` in file units, in the order of ``table``."""
+    out = {}
+    for key, (attr, conv) in table.items():
+        val = getattr(part, attr)
+        out[key] = _TO_FILE[conv](val) if conv in _TO_FILE else val
+    return out
 
 
 def ideal_error_model():
@@ -128,6 +203,8 @@ def _section(obj, source, name, table, base, extra=()):
         if key in obj:
             lo, hi, unit = ERRORS_RANGES[key]
             val = require_range(obj[key], source, f"{name}.{key}", lo, hi, unit=unit)
+            if key in _INTEGER_FIELDS and not isinstance(obj[key], int):
+                raise input_error(source, f"{name}.{key}", obj[key], f"an integer in [{lo}, {hi}]")
             changes[attr] = conv(val)
     if "detection" in extra and "detection" in obj:
         if not isinstance(obj["detection"], str) or obj["detection"] not in DETECTION_MODES:
@@ -143,7 +220,7 @@ def _from_file_dict(obj, source):
         obj,
         source,
         required=("schema",),
-        optional=("base", "odometry", "laser", "_comment"),
+        optional=("base", "odometry", "laser", "ground_truth", "_comment"),
     )
     base_name = obj.get("base", "ideal")
     if not isinstance(base_name, str):
@@ -156,7 +233,10 @@ def _from_file_dict(obj, source):
         raise input_error(source, "base", base_name, "'ideal' or 'default'")
     odo = _section(obj.get("odometry"), source, "odometry", _ODO, base.odometry)
     las = _section(obj.get("laser"), source, "laser", _LASER, base.laser, extra=("detection",))
-    return ErrorModel(odo, las, name=source)
+    truth = _section(
+        obj.get("ground_truth"), source, "ground_truth", _GROUND_TRUTH, base.ground_truth
+    )
+    return ErrorModel(odo, las, name=source, ground_truth=truth)
 
 
 def default_error_model():

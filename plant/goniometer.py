@@ -28,6 +28,20 @@ the clockwise edge first: the reflection starts at θ − asin(w / 2d)) or centr
 (the mean of the start and end readings, from the edge crossings linearised about the centre
 crossing — second-order terms are below 1 µrad for w ≤ 0.1 m), missed detections (Bernoulli)
 and spurious reflections (Poisson in time; their reading is the beam angle at that instant).
+
+Errors of the head (off by default; ``docs/error-model.md`` derives them): beam divergence
+(the leading edge moves by half the divergence more: the footprint w + d·divergence), encoder
+eccentricity e·sin(β + φ_e) and the reading error (ρ/k)·sin(kβ + φ_r) of a head whose rate
+ripples as ω_h(1 + ρ cos(kβ + φ_r)) while its angle is interpolated in time, the tilt of the
+scan plane (:func:`tilt_bearing_error`; roll and pitch are a mounting tilt plus first-order
+Gauss–Markov processes in the distance travelled by O, advanced once per :meth:`Goniometer.detect`
+and interpolated linearly in time inside it) and the latch latency τ + σ_τ·n (the encoder is
+read τ after the reflection: the reading gains the actual head rate times the latency; the
+time stamp is not moved). They change the reading only, never the crossing instant (the
+instant moves by the error over ω_h, a few µs: the vehicle moves well under 1 µm). Their
+random numbers (phases per run, tilt processes, latency jitter) come from one generator spawned
+from ``rng`` when the first of them is on (spawning consumes no number of ``rng``), so the other
+sources' draws are the same with these sources on or off.
 """
 
 import math
@@ -39,7 +53,7 @@ from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import require_number
 
-__all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors"]
+__all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors", "tilt_bearing_error"]
 
 DETECTION_MODES = ("leading", "centroid")
 _TWO_PI = 2.0 * math.pi
@@ -67,6 +81,27 @@ class LaserErrors:
         Probability that a reflection is missed [-].
     spurious_rate : float
         Mean rate of spurious reflections per vehicle [1/s].
+    beam_divergence : float
+        Full divergence angle of the beam [rad]; the leading edge moves by half of it.
+    encoder_eccentricity : float
+        Amplitude e of the reading error e·sin(β + φ_e) of an eccentric encoder disc
+        (eccentricity over disc radius) [rad]; φ_e uniform per run.
+    rate_ripple : float
+        Relative amplitude ρ of the head-rate ripple ω_h(1 + ρ cos(kβ + φ_r)) [-]; the reading
+        error is (ρ/k)·sin(kβ + φ_r), φ_r uniform per run.
+    ripple_harmonic : int
+        Harmonic k of the ripple [1/rev].
+    tilt_sigma : float
+        Standard deviation of the roll and of the pitch of the scan plane from the floor [rad]
+        (two independent Gauss–Markov processes in distance).
+    tilt_correlation : float
+        Correlation length of the roll and pitch processes [m].
+    mounting_roll, mounting_pitch : float
+        Fixed tilt of the head on the chassis [rad] (roll: left side up; pitch: nose down).
+    latch_latency : float
+        Mean delay τ from the reflection to the encoder latch [s].
+    latch_jitter : float
+        Standard deviation σ_τ of that delay, per detection [s].
     """
 
     survey_sigma: float = 0.0
@@ -77,6 +112,16 @@ class LaserErrors:
     detection: str = "leading"
     miss_probability: float = 0.0
     spurious_rate: float = 0.0
+    beam_divergence: float = 0.0
+    encoder_eccentricity: float = 0.0
+    rate_ripple: float = 0.0
+    ripple_harmonic: int = 1
+    tilt_sigma: float = 0.0
+    tilt_correlation: float = 1.0
+    mounting_roll: float = 0.0
+    mounting_pitch: float = 0.0
+    latch_latency: float = 0.0
+    latch_jitter: float = 0.0
 
     def __post_init__(self):
         src = "LaserErrors"
@@ -86,12 +131,42 @@ class LaserErrors:
             "time_jitter",
             "reflector_width",
             "spurious_rate",
+            "beam_divergence",
+            "encoder_eccentricity",
+            "tilt_sigma",
+            "latch_latency",
+            "latch_jitter",
         ):
             require_number(getattr(self, name), src, name, lo=0.0)
-        require_number(self.mounting_yaw, src, "mounting_yaw")
+        for name in ("mounting_yaw", "mounting_roll", "mounting_pitch"):
+            require_number(getattr(self, name), src, name)
+        require_number(self.rate_ripple, src, "rate_ripple", lo=0.0, hi=0.5)
+        require_number(self.tilt_correlation, src, "tilt_correlation", lo=0.0, lo_open=True)
+        if (
+            isinstance(self.ripple_harmonic, bool)
+            or not isinstance(self.ripple_harmonic, int)
+            or self.ripple_harmonic < 1
+        ):
+            raise input_error(src, "ripple_harmonic", self.ripple_harmonic, "an integer >= 1")
         require_number(self.miss_probability, src, "miss_probability", lo=0.0, hi=1.0)
         if self.detection not in DETECTION_MODES:
             raise input_error(src, "detection", self.detection, " or ".join(DETECTION_MODES))
+
+    @property
+    def head_errors_on(self):
+        """Whether any reading error of the head (eccentricity, ripple, tilt, latency) is on."""
+        return any(
+            getattr(self, name) != 0.0
+            for name in (
+                "encoder_eccentricity",
+                "rate_ripple",
+                "tilt_sigma",
+                "mounting_roll",
+                "mounting_pitch",
+                "latch_latency",
+                "latch_jitter",
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -182,6 +257,31 @@ class Goniometer:
             xy += self.errors.survey_sigma * self.rng.standard_normal(xy.shape)
         self.true_xy = xy
         self._omega_h = _TWO_PI * robot.laser_rate
+        self._init_head_errors()
+
+    def _init_head_errors(self):
+        """Per-run phases and tilt states of the head errors, from a spawned generator."""
+        err, n = self.errors, self.n
+        self._aux = None
+        random = (err.encoder_eccentricity, err.rate_ripple, err.tilt_sigma, err.latch_jitter)
+        if any(val > 0.0 for val in random):
+            self._aux = self.rng.spawn(1)[0]
+        self._ecc_phase = self._ripple_phase = self._tilt = None
+        if err.encoder_eccentricity > 0.0:
+            self._ecc_phase = self._aux.uniform(0.0, _TWO_PI, n)
+        if err.rate_ripple > 0.0:
+            self._ripple_phase = self._aux.uniform(0.0, _TWO_PI, n)
+        if err.tilt_sigma > 0.0:
+            # (N, 2): roll, pitch at the end of the last detect() call (stationary start)
+            self._tilt = err.tilt_sigma * self._aux.standard_normal((n, 2))
+
+    @property
+    def tilt(self):
+        """Roll and pitch of the floor processes after the last :meth:`detect`, (N, 2) [rad].
+
+        ``None`` when ``errors.tilt_sigma`` is 0 (the mounting tilt is not included).
+        """
+        return None if self._tilt is None else self._tilt.copy()
 
     # -- geometry -------------------------------------------------------------------------
     def beam_angle(self, t, run=None):
@@ -205,9 +305,11 @@ class Goniometer:
         ry = self.true_xy[run, refl, 1] - py
         d = np.hypot(rx, ry)
         theta = np.arctan2(ry, rx) - psi
-        w = self.errors.reflector_width
+        w, div = self.errors.reflector_width, self.errors.beam_divergence
         if w > 0.0 and self.errors.detection == "leading":
             theta = theta - np.arcsin(np.minimum(0.5 * w / np.maximum(d, 1e-12), 1.0))
+        if div > 0.0 and self.errors.detection == "leading":
+            theta = theta - 0.5 * div
         return theta, d
 
     # -- detection ------------------------------------------------------------------------
@@ -250,8 +352,9 @@ class Goniometer:
         )
         k_hi = np.floor(g / _TWO_PI)
         c_idx, run, refl = np.nonzero(k_hi[1:] > k_hi[:-1])
+        tilt = self._advance_tilt(traj) if self._tilt is not None else None
         if c_idx.size:
-            dets = self._polish(traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h)
+            dets = self._polish(traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h, tilt)
         else:
             dets = Detections()
         if self.errors.spurious_rate > 0.0:
@@ -266,7 +369,49 @@ class Goniometer:
         th, d = self._target(x, y, psi, run, refl)
         return gc + self._omega_h * (t - tc) - wrap_angle(th - thc), th, d
 
-    def _polish(self, traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h):
+    def _advance_tilt(self, traj):
+        """Advance the roll and pitch processes by each vehicle's distance over the step.
+
+        Returns the states at the step's start and end, each (N, 2) [rad].
+        """
+        err = self.errors
+        ds = np.sum(np.abs(traj.v * np.cos(traj.gamma)) * np.diff(traj.t)[:, None], axis=0)
+        a = np.exp(-ds / err.tilt_correlation)[:, None]
+        start = self._tilt
+        noise = self._aux.standard_normal(start.shape)
+        self._tilt = a * start + err.tilt_sigma * np.sqrt(1.0 - a * a) * noise
+        return start, self._tilt
+
+    def _head_error(self, traj, t_star, run, tilt):
+        """Reading error of the head at the crossings (eccentricity, ripple, tilt, latency)."""
+        err = self.errors
+        beta = self.beam_angle(t_star, run)
+        out = np.zeros(beta.shape)
+        if err.encoder_eccentricity > 0.0:
+            out += err.encoder_eccentricity * np.sin(beta + self._ecc_phase[run])
+        rate = self._omega_h
+        if err.rate_ripple > 0.0:
+            k = err.ripple_harmonic
+            arg = k * beta + self._ripple_phase[run]
+            out += (err.rate_ripple / k) * np.sin(arg)
+            rate = self._omega_h * (1.0 + err.rate_ripple * np.cos(arg))
+        if tilt is not None or err.mounting_roll != 0.0 or err.mounting_pitch != 0.0:
+            roll = np.full(beta.shape, err.mounting_roll)
+            pitch = np.full(beta.shape, err.mounting_pitch)
+            if tilt is not None:
+                start, end = tilt
+                frac = ((t_star - traj.t[0]) / (traj.t[-1] - traj.t[0]))[:, None]
+                now = start[run] + frac * (end[run] - start[run])
+                roll, pitch = roll + now[:, 0], pitch + now[:, 1]
+            out += tilt_bearing_error(beta, roll, pitch)
+        if err.latch_latency > 0.0 or err.latch_jitter > 0.0:
+            tau = np.full(beta.shape, err.latch_latency)
+            if err.latch_jitter > 0.0:
+                tau = tau + err.latch_jitter * self._aux.standard_normal(beta.shape)
+            out += rate * tau
+        return out
+
+    def _polish(self, traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h, tilt):
         target = k_hi[c_idx + 1, run, refl] * _TWO_PI
         ta, tb = tn[c_idx], tn[c_idx + 1]
         gc, thc = g[c_idx, run, refl], th[c_idx, run, refl]
@@ -295,16 +440,20 @@ class Goniometer:
             keep &= self.rng.random(keep.shape) >= err.miss_probability
         run, refl, t_star, d = run[keep], refl[keep], t_star[keep], d[keep]
         reading = self.beam_angle(t_star, run) - err.mounting_yaw
+        if err.head_errors_on:
+            reading = reading + self._head_error(traj, t_star, run, tilt)
         if err.bearing_jitter > 0.0:
             reading = reading + err.bearing_jitter * self.rng.standard_normal(reading.shape)
         res = rob.encoder_resolution
-        if err.reflector_width > 0.0 and err.detection == "centroid":
+        if (err.reflector_width > 0.0 or err.beam_divergence > 0.0) and err.detection == "centroid":
             # edge readings linearised about the centre crossing: β_c ∓ β̇·α / (β̇ − θ̇)
             eps = 1e-4
             th_p = self._target(*_advance(traj, t_star + eps, run, h), run, refl)[0]
             th_m = self._target(*_advance(traj, t_star - eps, run, h), run, refl)[0]
             th_dot = wrap_angle(th_p - th_m) / (2 * eps)
             alpha = np.arcsin(np.minimum(0.5 * err.reflector_width / d, 1.0))
+            if err.beam_divergence > 0.0:
+                alpha = alpha + 0.5 * err.beam_divergence
             half = self._omega_h * alpha / (self._omega_h - th_dot)
             c_s = np.floor(np.mod(reading - half, _TWO_PI) / res)
             c_e = np.floor(np.mod(reading + half, _TWO_PI) / res)
@@ -335,6 +484,38 @@ class Goniometer:
             self.robot.encoder_counts
         )
         return Detections(run, t, count, count * res, np.full(run.shape, -1, dtype=np.int64))
+
+
+def tilt_bearing_error(theta, roll, pitch):
+    """Reading error of a tilted scan plane for reflectors that are tall vertical strips.
+
+    The head's frame is the level chassis frame rotated by pitch about the chassis y axis
+    after roll about the x axis, R = R_y(pitch)·R_x(roll) (so the beam at encoder angle 0
+    still points along the chassis heading ψ). The beam meets the strip at horizontal azimuth
+    θ at the elevation ε of the tilted plane there,
+    tan ε = tan(roll)·sin θ / cos(pitch) − tan(pitch)·cos θ, and the encoder then reads
+    β = atan2(y, x) of Rᵀ(cos θ, sin θ, tan ε). Second order in the tilt:
+    β − θ ≈ roll·pitch·sin²θ + ½(roll² − pitch²)·sin θ cos θ.
+
+    Parameters
+    ----------
+    theta : array_like
+        Horizontal azimuth of the reflector in the chassis frame [rad].
+    roll, pitch : array_like
+        Tilt of the scan plane [rad] (roll: left side up; pitch: nose down).
+
+    Returns
+    -------
+    ndarray
+        Encoder angle minus θ, wrapped [rad].
+    """
+    theta, roll, pitch = (np.asarray(a, dtype=float) for a in (theta, roll, pitch))
+    c, s = np.cos(theta), np.sin(theta)
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    tan_eps = sr * s / (cr * cp) - sp * c / cp
+    x = c * cp - tan_eps * sp
+    y = s * cr + (c * sp + tan_eps * cp) * sr
+    return wrap_angle(np.arctan2(y, x) - theta)
 
 
 def _advance(traj, t, run, h):
