@@ -32,7 +32,7 @@ from tricycle_workbench.design.criteria import criterion
 from tricycle_workbench.design.gains import load_gain_table, require_matching_wheelbase
 from tricycle_workbench.design.margins import loop_margins_control
 from tricycle_workbench.design.response import predict
-from tricycle_workbench.design.thresholds import Thresholds, load_config
+from tricycle_workbench.design.thresholds import Thresholds, configured_thresholds, load_config
 from tricycle_workbench.plant.robot import default_robot, load_robot
 
 __all__ = [
@@ -630,6 +630,7 @@ def check_table(
     robot=None,
     thresholds=None,
     *,
+    config=False,
     source=None,
     allow_wheelbase_mismatch=False,
     samples=16,
@@ -637,6 +638,14 @@ def check_table(
     response=None,
 ):
     """Check a gain table on every criterion of SPEC §4.4.
+
+    By default no file is read: the thresholds are ``thresholds``, else the defaults of
+    :class:`Thresholds` (SPEC §10), whatever a pyproject.toml says. With ``config=True`` the
+    thresholds are those of ``tricycle check`` run in the current folder without threshold
+    options: ``[tool.tricycle.check]`` of the nearest pyproject.toml at or above it, over the
+    defaults; with ``config=PATH`` those of ``tricycle check --config PATH``. Both go through
+    the same :func:`~tricycle_workbench.design.thresholds.configured_thresholds`, so a pytest
+    gate written with ``config=True`` and the CI job's ``tricycle check`` give the same report.
 
     Parameters
     ----------
@@ -646,7 +655,12 @@ def check_table(
         The vehicle: servo lag, control period and wheelbase. ``None`` = the embedded default
         robot's lag and period with the table's own wheelbase.
     thresholds : Thresholds, optional
-        Default :class:`Thresholds()`.
+        The thresholds; ``None`` = :class:`Thresholds()` or, with ``config``, the configured
+        ones. Not together with ``config``.
+    config : bool or str or Path
+        ``False`` (default): read no file. ``True``: ``[tool.tricycle.check]`` of the nearest
+        pyproject.toml in the current folder or above (none: the defaults). A path: that TOML
+        file (``[tool.tricycle.check]`` or top-level keys), which must exist.
     source : str, optional
         Name of the table for messages.
     allow_wheelbase_mismatch : bool
@@ -670,20 +684,29 @@ def check_table(
     Raises
     ------
     TricycleInputError
-        The table's wheelbase differs from the robot's (naming the file and ``wheelbase_m``).
+        The table's wheelbase differs from the robot's (naming the file and ``wheelbase_m``),
+        or the configuration file is missing or bad (naming the file and the key).
+    TypeError
+        Both ``thresholds`` and ``config`` given.
 
     Examples
     --------
-    In a user's test suite::
+    In a user's test suite, with the thresholds the CI job's ``tricycle check`` reads from the
+    project's pyproject.toml (pytest runs from the project's root)::
 
-        from tricycle_workbench.design.check import Thresholds, check_table
+        from tricycle_workbench.design.check import check_table
         from tricycle_workbench.design.gains import load_gain_table
 
         def test_gains_are_safe():
-            report = check_table(load_gain_table("gains.json"), thresholds=Thresholds(delay=0.05))
+            report = check_table(load_gain_table("gains.json"), config=True)
             assert report.passed, report.to_text(verbose=False)
+
+    or with explicit thresholds, ignoring any file:
+    ``check_table(table, thresholds=Thresholds(delay=0.05))``.
     """
-    th = Thresholds() if thresholds is None else thresholds
+    if config is not False and thresholds is not None:
+        raise TypeError("check_table: give thresholds or config, not both")
+    th = configured_thresholds(config) if thresholds is None else thresholds
     src = "<table>" if source is None else str(source)
     if robot is None:
         base = default_robot()
@@ -753,6 +776,7 @@ def check_file(
     robot_path=None,
     thresholds=None,
     *,
+    config=False,
     allow_wheelbase_mismatch=False,
     margins="closed-form",
     response=None,
@@ -766,6 +790,9 @@ def check_file(
     robot_path : str or Path, optional
         ``tricycle-robot/1`` file; ``None`` = default robot dynamics, table's wheelbase.
     thresholds : Thresholds, optional
+        As in :func:`check_table`.
+    config : bool or str or Path
+        As in :func:`check_table` (default ``False``: no file is read).
     allow_wheelbase_mismatch : bool
     margins : {"closed-form", "python-control"}
         As in :func:`check_table`.
@@ -787,6 +814,7 @@ def check_file(
         table,
         robot,
         thresholds,
+        config=config,
         source=str(path),
         allow_wheelbase_mismatch=allow_wheelbase_mismatch,
         margins=margins,

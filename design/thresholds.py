@@ -1,10 +1,13 @@
 """The thresholds of the stability-margin gate and their TOML configuration.
 
 Owns :class:`Thresholds` (the frozen set of numbers every gated criterion of
-:data:`tricycle_workbench.design.criteria.CRITERIA` is compared with, defaults SPEC §10) and
-:func:`load_config` (threshold overrides from ``[tool.tricycle.check]`` of a pyproject.toml or
-a ``--config`` TOML file). Light on purpose: the command line builds its option defaults from
-:class:`Thresholds` at start-up.
+:data:`tricycle_workbench.design.criteria.CRITERIA` is compared with, defaults SPEC §10),
+:func:`find_pyproject` (the nearest pyproject.toml at or above a folder), :func:`load_config`
+(threshold overrides from ``[tool.tricycle.check]`` of that pyproject.toml or of a ``--config``
+TOML file) and :func:`configured_thresholds`, the one merge (defaults, then the file, then
+explicit values) that both ``tricycle check`` and ``check_table(config=...)`` use, so that the
+CI gate and a pytest gate cannot disagree. Light on purpose: the command line builds its option
+defaults from :class:`Thresholds` at start-up.
 """
 
 from dataclasses import dataclass
@@ -18,7 +21,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10: the tomli backport (a dependency there)
     import tomli as tomllib
 
-__all__ = ["CONFIG_KEYS", "Thresholds", "load_config"]
+__all__ = ["CONFIG_KEYS", "Thresholds", "configured_thresholds", "find_pyproject", "load_config"]
 
 #: TOML key of ``[tool.tricycle.check]`` → field of :class:`Thresholds`.
 CONFIG_KEYS = {
@@ -66,14 +69,40 @@ class Thresholds:
         require_number(self.delay, src, "delay", lo=0.0)
 
 
+def find_pyproject(start=None):
+    """The nearest ``pyproject.toml`` in ``start`` or one of its parent folders.
+
+    Parameters
+    ----------
+    start : str or Path, optional
+        Folder to start from; ``None`` = the current working directory.
+
+    Returns
+    -------
+    Path or None
+        The first ``pyproject.toml`` found going upward (whether or not it has a
+        ``[tool.tricycle.check]`` table), relative to the current directory when ``start`` is
+        ``None`` (``pyproject.toml``, ``../pyproject.toml``, …); ``None`` when there is none up
+        to the root.
+    """
+    folder = Path.cwd() if start is None else Path(start)
+    for depth, candidate in enumerate((folder, *folder.resolve().parents)):
+        if (candidate / "pyproject.toml").is_file():
+            if start is None:
+                return Path(*[".."] * depth, "pyproject.toml")
+            return candidate / "pyproject.toml"
+    return None
+
+
 def load_config(path=None, *, required=False):
     """Threshold overrides from a TOML file's ``[tool.tricycle.check]`` table.
 
     Parameters
     ----------
     path : str or Path, optional
-        TOML file; ``None`` = ``./pyproject.toml`` if it exists. A file given with
-        ``--config`` may hold the keys in ``[tool.tricycle.check]`` or at its top level.
+        TOML file; ``None`` = the nearest ``pyproject.toml`` in the current folder or above it
+        (:func:`find_pyproject`), if any. A file given explicitly (``--config``) may hold the
+        keys in ``[tool.tricycle.check]`` or at its top level.
     required : bool
         The file must exist (``--config``).
 
@@ -90,7 +119,11 @@ def load_config(path=None, *, required=False):
         Unreadable or invalid TOML, unknown key, or a non-numeric value.
     """
     explicit = path is not None
-    path = Path("pyproject.toml") if path is None else Path(path)
+    if path is None:
+        path = find_pyproject()
+        if path is None:
+            return {}
+    path = Path(path)
     src = str(path)
     if not path.exists():
         if required or explicit:
@@ -123,3 +156,38 @@ def load_config(path=None, *, required=False):
             )
         out[name] = require_number(value, src, full)
     return out
+
+
+def configured_thresholds(config=True, overrides=None):
+    """The gate's thresholds: defaults, then a TOML file's values, then explicit overrides.
+
+    This is the single merge used by ``tricycle check`` (``--config`` and the threshold
+    options) and by ``check_table(..., config=...)``.
+
+    Parameters
+    ----------
+    config : bool or str or Path
+        ``True``: ``[tool.tricycle.check]`` of the nearest pyproject.toml at or above the
+        current folder (none found: the defaults); a path: that TOML file, which must exist;
+        ``False``: no file.
+    overrides : dict, optional
+        Field name of :class:`Thresholds` → value; ``None`` values are ignored (an option not
+        given).
+
+    Returns
+    -------
+    Thresholds
+
+    Raises
+    ------
+    TricycleInputError
+        A bad file (see :func:`load_config`) or a value out of range.
+    """
+    if config is True:
+        values = load_config()
+    elif config is False:
+        values = {}
+    else:
+        values = load_config(config, required=True)
+    values.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    return Thresholds(**values)

@@ -1,7 +1,8 @@
 """Tests of design.check (and its criteria table, thresholds and report): verdicts on tables
 built to pass or to fail one criterion, rows against design.criteria.CRITERIA and the generated
 docs/check-criteria.md, malformed input (exit 2 with file/field), thresholds from TOML, CLI
-help/JSON, and an independent check of the verdicts with python-control."""
+help/JSON, and an independent check of the verdicts with python-control; check_table(config=...)
+against the CLI on the same pyproject.toml, and the report's column headers."""
 
 import dataclasses
 import json
@@ -13,9 +14,16 @@ import pytest
 
 from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.design import criteria
-from tricycle_workbench.design.check import CheckReport, Thresholds, check_table, load_config
-from tricycle_workbench.design.gains import gain_table_from_dict, tune
+from tricycle_workbench.design.check import (
+    CheckReport,
+    Thresholds,
+    check_file,
+    check_table,
+    load_config,
+)
+from tricycle_workbench.design.gains import gain_table_from_dict, load_gain_table, tune
 from tricycle_workbench.design.placement import poles_of_gains
+from tricycle_workbench.design.thresholds import find_pyproject
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation.cli import main
 
@@ -27,6 +35,7 @@ def _repole(d):
                            d["wheelbase_m"])  # fmt: skip
         e["poles"] = [{"re": float(z.real), "im": float(z.imag)} for z in p]
     return d
+
 
 ROBOT = default_robot()
 NO_LAG = dataclasses.replace(ROBOT, steer_lag=0.0)
@@ -510,3 +519,81 @@ def test_distance_domain_manoeuvre_with_standstill_entry():
     # decay per metre tends to a positive limit at standstill instead of 0
     dec = next(r for r in rep.results if r.criterion == "decay" and r.where == "schedule reverse")
     assert dec.value > 1.0
+
+
+# ------------------------------------------------------------------ one configuration: CI, pytest
+def _rows(results):
+    """Result rows as comparable tuples, entry by entry and criterion by criterion."""
+    return [(r["where"], r["criterion"], r["passed"], r["threshold"], r["value"]) for r in results]
+
+
+def test_check_table_config_agrees_with_the_cli_entry_by_entry(tmp_path, good, capsys, monkeypatch):
+    # The pose delay margin falls with speed: a configured delay between its smallest and
+    # largest entry value fails some entries and passes others, so a run that ignored the
+    # file (or read another one) could not give the same rows.
+    dmp = [r.value for r in check_table(good, ROBOT).results if r.criterion == "delay_margin_pose"]
+    delay = float(np.median(dmp))
+    (tmp_path / "pyproject.toml").write_text(
+        f'[project]\nname = "x"\n\n[tool.tricycle.check]\ndelay = {delay!r}\nmin-damping = 0.45\n',
+        encoding="utf-8",
+    )
+    path = _write(tmp_path, good.to_dict())
+    sub = tmp_path / "tests" / "deeper"
+    sub.mkdir(parents=True)
+    monkeypatch.chdir(sub)  # found upward, as pytest run from a subfolder would
+    code, out, _ = _run(["check", str(path), "--format", "json"], capsys)
+    cli = json.loads(out)
+    api = check_table(load_gain_table(path), config=True, source=str(path)).to_dict()
+    assert code == 1 and cli["thresholds"] == api["thresholds"]
+    assert cli["thresholds"]["delay"] == delay and cli["thresholds"]["min_damping"] == 0.45
+    assert _rows(api["results"]) == _rows(cli["results"])
+    assert _rows(check_file(path, config=True).to_dict()["results"]) == _rows(cli["results"])
+    gate = [r["passed"] for r in cli["results"] if r["criterion"] == "delay_margin_pose"]
+    assert any(gate) and not all(gate)
+    # the default reads no file: the defaults decide, whatever the pyproject.toml says
+    default = check_table(load_gain_table(path), source=str(path)).to_dict()
+    assert default["passed"] and _rows(default["results"]) != _rows(cli["results"])
+    # an explicit file: the same as --config FILE, from any folder
+    monkeypatch.chdir(tmp_path.parent)
+    cfg = tmp_path / "pyproject.toml"
+    code, out, _ = _run(["check", str(path), "--format", "json", "--config", str(cfg)], capsys)
+    api = check_table(load_gain_table(path), config=cfg, source=str(path)).to_dict()
+    assert _rows(api["results"]) == _rows(json.loads(out)["results"])
+
+
+def test_check_table_config_errors(tmp_path, good, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(TypeError, match="not both"):
+        check_table(good, thresholds=Thresholds(), config=True)
+    with pytest.raises(TricycleInputError, match="file not found"):
+        check_table(good, config=tmp_path / "missing.toml")
+    (tmp_path / "pyproject.toml").write_text("[tool.tricycle.check]\nmin-dampin = 1\n", "utf-8")
+    with pytest.raises(TricycleInputError, match="min-dampin"):
+        check_table(good, config=True)
+    check_table(good)  # config=False reads nothing, so the bad file is not an error
+
+
+def test_find_pyproject_goes_upward_to_the_nearest(tmp_path, monkeypatch):
+    inner = tmp_path / "a" / "b"
+    inner.mkdir(parents=True)
+    (tmp_path / "pyproject.toml").write_text("", encoding="utf-8")
+    monkeypatch.chdir(inner)
+    assert find_pyproject() == Path("..", "..", "pyproject.toml")
+    assert find_pyproject(inner).resolve() == (tmp_path / "pyproject.toml").resolve()
+    (tmp_path / "a" / "pyproject.toml").write_text("", encoding="utf-8")
+    assert find_pyproject() == Path("..", "pyproject.toml")
+    assert find_pyproject(Path("/")) in (None, Path("/pyproject.toml"))
+
+
+def test_text_report_heads_every_column_with_the_criterion_in_words(good):
+    text = check_table(good, ROBOT).to_text()
+    lines = text.splitlines()
+    rule = next(i for i, line in enumerate(lines) if set(line) == {"-"})
+    head = lines[rule - 3 : rule]  # words (up to two lines), then the short header
+    cols = [c for c in criteria.CRITERIA if c.column]
+    step = (len(head[-1]) - len("  result") - 8) // len(cols)  # a space, then the column
+    for k, c in enumerate(cols):
+        cell = [line[8 + k * step : 8 + (k + 1) * step].strip() for line in head]
+        assert " ".join(x for x in cell[:-1] if x) == c.name.replace("_", " ")
+        assert cell[-1] == c.header(Thresholds())
+    assert head[-1].split()[0] == "[m/s]" and head[-1].endswith("  result")

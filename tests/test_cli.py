@@ -1,5 +1,5 @@
 """Tests of the ``tricycle`` root parser (:mod:`tricycle_workbench.validation.cli`): exactly the
-seven sub-commands are registered, each with its own parser, help and handler."""
+eight sub-commands are registered, each with its own parser, help and handler."""
 
 import argparse
 import re
@@ -14,6 +14,7 @@ from tricycle_workbench.validation.cli import build_parser, main
 
 #: A minimal valid command line of each sub-command (parsed only, never run).
 MINIMAL = {
+    "init": ["DIR"],
     "derive": [],
     "tune": ["--mode", "cruise", "--speeds", "0.5", "--zeta", "0.7", "--wn", "1"],
     "check": ["gains.json"],
@@ -30,7 +31,7 @@ def _subcommands(parser):
     return actions[0]
 
 
-def test_exactly_the_seven_subcommands_are_registered():
+def test_exactly_the_eight_subcommands_are_registered():
     sub = _subcommands(build_parser())
     assert list(sub.choices) == list(MINIMAL)
     assert sub.required and sub.dest == "command"

@@ -3,7 +3,9 @@
 import copy
 import json
 import math
+import pathlib
 
+import jsonschema
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.plant.paths import Path, check_feasible
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import scenarios as S
+from tricycle_workbench.validation.schemas import load_schema
 
 MINIMAL = {
     "schema": "tricycle-scenario/1",
@@ -97,6 +100,10 @@ BAD = [
     (lambda o: o.update(legs=[]), "legs"),
     (lambda o: o["legs"].append(copy.deepcopy(o["legs"][0])), "legs"),
     (lambda o: o["legs"][0].update(guide_point="P"), "guide_point"),
+    (lambda o: o.update(robot=""), "robot"),
+    (lambda o: o.update(robot=1.0), "robot"),
+    (lambda o: o.update(initial={"steer": 89.5}), "initial.steer"),
+    (lambda o: o.update(randomise={"along_sigma_m": 1.5}), "randomise.along_sigma_m"),
 ]
 
 
@@ -148,6 +155,51 @@ def test_relative_files_resolved_against_scenario_folder(tmp_path):
     sc = S.load_scenario(p)
     assert sc.map == str(tmp_path / "maps" / "lab.json")
     assert sc.gains["cruise"] == str(tmp_path / "g.json") and sc.gains["manoeuvre"] == "default"
+    assert sc.robot == "default"
+
+
+def test_a_scenario_names_its_robot_relative_to_its_folder_or_absolute(tmp_path):
+    obj = copy.deepcopy(MINIMAL)
+    (tmp_path / "sub").mkdir()
+    p = tmp_path / "sub" / "s.json"
+    for given, want in (
+        ("robots/truck.json", tmp_path / "sub" / "robots" / "truck.json"),
+        ("../truck.json", tmp_path / "sub" / ".." / "truck.json"),
+        (str(tmp_path / "abs.json"), tmp_path / "abs.json"),
+        ("default", "default"),
+    ):
+        obj["robot"] = given
+        p.write_text(json.dumps(obj))
+        assert S.load_scenario(p).robot == str(want)
+
+
+def test_the_minimal_file_and_the_embedded_scenarios_validate_against_the_schema():
+    validator = jsonschema.Draft202012Validator(load_schema(S.SCENARIO_SCHEMA))
+    validator.validate(MINIMAL)
+    validator.validate({**MINIMAL, "robot": "truck.json"})
+    folder = pathlib.Path(__file__).resolve().parents[1] / "validation" / "data" / "scenarios"
+    for f in folder.glob("*.json"):
+        validator.validate(json.loads(f.read_text("utf-8")))
+
+
+def _range_cases():
+    for section, table in (("initial", S.INITIAL_RANGES), ("randomise", S.RANDOMISE_RANGES)):
+        for key, (lo, hi) in table.items():
+            yield section, key, lo, math.nextafter(lo, -math.inf)
+            yield section, key, hi, math.nextafter(hi, math.inf)
+
+
+@pytest.mark.parametrize(("section", "key", "bound", "outside"), list(_range_cases()))
+def test_initial_and_randomise_ranges_are_the_loaders_and_the_schemas(section, key, bound, outside):
+    validator = jsonschema.Draft202012Validator(load_schema(S.SCENARIO_SCHEMA))
+    for value, accepted in ((bound, True), (outside, False)):
+        obj = {**MINIMAL, section: {key: value}}
+        assert validator.is_valid(obj) is accepted, (key, value)
+        if accepted:
+            S.scenario_from_dict(obj, "s.json")
+        else:
+            with pytest.raises(TricycleInputError, match=f"{section}.{key}"):
+                S.scenario_from_dict(obj, "s.json")
 
 
 def test_build_paths_of_every_embedded_scenario_are_feasible_and_continue():

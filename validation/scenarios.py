@@ -11,6 +11,7 @@ File format ``tricycle-scenario/1`` (JSON object; unknown fields are errors)::
 
     {"schema": "tricycle-scenario/1",
      "name": "my-scenario", "description": "...",
+     "robot": "default" | "FILE",           # tricycle-robot/1 (relative to this file)
      "map": "default" | "FILE",             # tricycle-map/1 (relative to this file)
      "errors": "default" | "none" | "FILE",  # error model, SPEC §9 (plant.errors_model)
      "gains": {"cruise": "default" | "FILE", "manoeuvre": "default" | "FILE"},   # optional
@@ -40,6 +41,10 @@ The initial condition displaces the vehicle from leg 0's start: the guided point
 ``lateral_offset_m`` to the left of the chassis-forward path direction and the chassis heading
 is turned by ``heading_error_deg``; ``steer`` is the initial steering angle (``"reference"`` =
 the steady-arc reference γ_ref of the start curvature).
+
+The numeric ranges are the tables :data:`INITIAL_RANGES` and :data:`RANDOMISE_RANGES` and the
+``MAX_*`` / ``MIN_*`` constants; :mod:`tricycle_workbench.validation.schemas` builds the JSON
+Schema of the format from them.
 """
 
 import math
@@ -60,12 +65,17 @@ from tricycle_workbench.design.curvature import arc_reference
 from tricycle_workbench.plant import paths as paths_mod
 
 __all__ = [
+    "INITIAL_RANGES",
+    "MAX_CURVATURE_PER_M",
+    "MAX_HEADING_DEG",
     "MAX_LEG_LENGTH_M",
     "MAX_SCENARIO_TIME_S",
     "MAX_SEGMENTS",
+    "MAX_SPEED_MPS",
     "MAX_TURN_DEG",
     "MIN_RADIUS_M",
     "MIN_SPEED_MPS",
+    "RANDOMISE_RANGES",
     "SCENARIO_SCHEMA",
     "InitialCondition",
     "LegSpec",
@@ -93,6 +103,26 @@ MAX_SEGMENTS = 1000
 MAX_SCENARIO_TIME_S = 3600.0
 #: Slowest commanded speed [m/s]: below 1 cm/s a leg is a standstill, not a drive.
 MIN_SPEED_MPS = 0.01
+#: Fastest commanded speed [m/s].
+MAX_SPEED_MPS = 5.0
+#: Largest |k0|, |k1| of a clothoid [1/m].
+MAX_CURVATURE_PER_M = 100.0
+#: Largest |heading_deg| of a leg's start [deg].
+MAX_HEADING_DEG = 360.0
+#: Range of every ``initial`` field, in file units: ``field -> (lo, hi)`` (both inclusive);
+#: ``steer`` [deg] applies when it is not ``"reference"``.
+INITIAL_RANGES = {
+    "lateral_offset_m": (-2.0, 2.0),
+    "heading_error_deg": (-45.0, 45.0),
+    "steer": (-89.0, 89.0),
+}
+#: Range of every ``randomise`` field (a standard deviation), in file units: ``field -> (lo,
+#: hi)`` (both inclusive).
+RANDOMISE_RANGES = {
+    "lateral_offset_sigma_m": (0.0, 0.5),
+    "heading_error_sigma_deg": (0.0, 10.0),
+    "along_sigma_m": (0.0, 1.0),
+}
 #: Tightest arc radius [m] (a curvature of 100 1/m, the clothoid bound).
 MIN_RADIUS_M = 0.01
 #: Most turning of one segment [deg] (two full turns: a spiral, not an AGV path).
@@ -223,6 +253,8 @@ class Scenario:
     randomise : Randomisation
     map : str
         ``"default"`` or a map file path (absolute, or resolved against the scenario's folder).
+    robot : str
+        ``"default"`` (the embedded robot) or a robot file path (resolved like ``map``).
     errors : str
         ``"default"``, ``"none"`` or an error-model file path.
     gains : dict
@@ -241,6 +273,7 @@ class Scenario:
     initial: InitialCondition = field(default_factory=InitialCondition)
     randomise: Randomisation = field(default_factory=Randomisation)
     map: str = "default"
+    robot: str = "default"
     errors: str = "default"
     gains: dict = field(default_factory=lambda: {"cruise": "default", "manoeuvre": "default"})
     compare_paper: bool = False
@@ -307,8 +340,12 @@ def _segment(obj, source, where):
             raise input_error(source, f"{where}.angle_deg", a, "a non-zero angle")
         return ("arc", r, math.radians(a))
     ln = length()
-    k0 = require_number(obj["k0_per_m"], source, f"{where}.k0_per_m", lo=-100.0, hi=100.0)
-    k1 = require_number(obj["k1_per_m"], source, f"{where}.k1_per_m", lo=-100.0, hi=100.0)
+    k0, k1 = (
+        require_number(
+            obj[k], source, f"{where}.{k}", lo=-MAX_CURVATURE_PER_M, hi=MAX_CURVATURE_PER_M
+        )
+        for k in ("k0_per_m", "k1_per_m")
+    )
     turn = math.degrees((abs(k0) + 0.5 * abs(k1 - k0)) * ln)
     if turn > MAX_TURN_DEG:
         raise input_error(
@@ -352,7 +389,11 @@ def _path(obj, source, where, first):
         )
         heading = math.radians(
             require_number(
-                obj.get("heading_deg"), source, f"{where}.heading_deg", lo=-360.0, hi=360.0
+                obj.get("heading_deg"),
+                source,
+                f"{where}.heading_deg",
+                lo=-MAX_HEADING_DEG,
+                hi=MAX_HEADING_DEG,
             )
         )
     reverse = obj.get("reverse", False)
@@ -381,7 +422,12 @@ def _speed(obj, source, where):
     if "speed_mps" in obj:
         check_fields(obj, source, required=("speed_mps",), where=where)
         v = require_range(
-            obj["speed_mps"], source, f"{where}.speed_mps", MIN_SPEED_MPS, 5.0, unit="m/s"
+            obj["speed_mps"],
+            source,
+            f"{where}.speed_mps",
+            MIN_SPEED_MPS,
+            MAX_SPEED_MPS,
+            unit="m/s",
         )
         return SpeedProfile((0.0,), (v,))
     check_fields(obj, source, required=("profile",), where=where)
@@ -398,7 +444,7 @@ def _speed(obj, source, where):
         if not isinstance(knot, list) or len(knot) != 2:
             raise input_error(source, w, knot, "[s_m, v_mps]")
         s = require_range(knot[0], source, w, 0.0, MAX_LEG_LENGTH_M, unit="m")
-        v = require_range(knot[1], source, w, MIN_SPEED_MPS, 5.0, unit="m/s")
+        v = require_range(knot[1], source, w, MIN_SPEED_MPS, MAX_SPEED_MPS, unit="m/s")
         if s_k and s <= s_k[-1]:
             raise input_error(source, w, knot, "arc lengths strictly increasing")
         if not s_k and s != 0.0:
@@ -458,6 +504,7 @@ def scenario_from_dict(obj, source="<scenario>", base=None):
         required=("schema", "name", "legs"),
         optional=(
             "description",
+            "robot",
             "map",
             "errors",
             "gains",
@@ -492,56 +539,29 @@ def scenario_from_dict(obj, source="<scenario>", base=None):
     if len(set(names)) != len(names):
         raise input_error(source, "legs", names, "distinct leg names")
     ini = obj.get("initial", {})
-    check_fields(
-        ini, source, optional=("lateral_offset_m", "heading_error_deg", "steer"), where="initial"
-    )
+    check_fields(ini, source, optional=tuple(INITIAL_RANGES), where="initial")
     steer = ini.get("steer", "reference")
     if steer == "reference":
         steer_rad = None
     else:
-        steer_rad = math.radians(require_number(steer, source, "initial.steer", lo=-89.0, hi=89.0))
+        lo, hi = INITIAL_RANGES["steer"]
+        steer_rad = math.radians(require_number(steer, source, "initial.steer", lo=lo, hi=hi))
+
+    def number(section, values, key, ranges):
+        lo, hi = ranges[key]
+        return require_number(values.get(key, 0.0), source, f"{section}.{key}", lo=lo, hi=hi)
+
     initial = InitialCondition(
-        require_number(
-            ini.get("lateral_offset_m", 0.0), source, "initial.lateral_offset_m", lo=-2.0, hi=2.0
-        ),
-        math.radians(
-            require_number(
-                ini.get("heading_error_deg", 0.0),
-                source,
-                "initial.heading_error_deg",
-                lo=-45.0,
-                hi=45.0,
-            )
-        ),
+        number("initial", ini, "lateral_offset_m", INITIAL_RANGES),
+        math.radians(number("initial", ini, "heading_error_deg", INITIAL_RANGES)),
         steer_rad,
     )
     rnd = obj.get("randomise", {})
-    check_fields(
-        rnd,
-        source,
-        optional=("lateral_offset_sigma_m", "heading_error_sigma_deg", "along_sigma_m"),
-        where="randomise",
-    )
+    check_fields(rnd, source, optional=tuple(RANDOMISE_RANGES), where="randomise")
     randomise = Randomisation(
-        require_number(
-            rnd.get("lateral_offset_sigma_m", 0.0),
-            source,
-            "randomise.lateral_offset_sigma_m",
-            lo=0.0,
-            hi=0.5,
-        ),
-        math.radians(
-            require_number(
-                rnd.get("heading_error_sigma_deg", 0.0),
-                source,
-                "randomise.heading_error_sigma_deg",
-                lo=0.0,
-                hi=10.0,
-            )
-        ),
-        require_number(
-            rnd.get("along_sigma_m", 0.0), source, "randomise.along_sigma_m", lo=0.0, hi=1.0
-        ),
+        number("randomise", rnd, "lateral_offset_sigma_m", RANDOMISE_RANGES),
+        math.radians(number("randomise", rnd, "heading_error_sigma_deg", RANDOMISE_RANGES)),
+        number("randomise", rnd, "along_sigma_m", RANDOMISE_RANGES),
     )
     gains_obj = obj.get("gains", {})
     check_fields(gains_obj, source, optional=_MODES, where="gains")
@@ -559,6 +579,7 @@ def scenario_from_dict(obj, source="<scenario>", base=None):
         initial=initial,
         randomise=randomise,
         map=_resolve_file(obj.get("map", "default"), source, "map", base, ("default",)),
+        robot=_resolve_file(obj.get("robot", "default"), source, "robot", base, ("default",)),
         errors=_resolve_file(
             obj.get("errors", "default"), source, "errors", base, ("default", "none")
         ),

@@ -3,13 +3,14 @@
 This package owns all of the command line and nothing else: the root parser and the entry
 point (:func:`build_parser`, :func:`main`; ``python -m tricycle_workbench.validation.cli`` is
 the same), one module per sub-command, each with a ``register(subparsers)`` that builds the
-sub-command's parser and sets ``func`` to its handler (:mod:`.derive`, :mod:`.tune`,
+sub-command's parser and sets ``func`` to its handler (:mod:`.init`, :mod:`.derive`, :mod:`.tune`,
 :mod:`.check`, :mod:`.export`, :mod:`.simulate`, :mod:`.localize`, :mod:`.validate`), and
-:mod:`._options`, what several sub-commands share (help formatter, the ``--initial`` pose
-option and its one parser, ``--seed``, output-path checks). A handler parses and cross-checks
-its options, calls the library (``design``, ``plant``, ``validation``) and prints; the library
-modules hold no argparse, and what is library logic (reports, table text, logs) lives in the
-library.
+:mod:`._options`, what several sub-commands share (the help formatter, which
+:func:`build_parser` sets on every sub-command so that each default is printed once, the
+``--initial`` pose option and its one parser, ``--seed``, output-path checks). A handler
+parses and cross-checks its options, calls the library (``design``, ``plant``,
+``validation``) and prints; the library modules hold no argparse, and what is library logic
+(reports, table text, logs) lives in the library.
 
 Imports: the library modules import at the top; only the modules of this package defer heavy
 imports (sympy, python-control, casadi, matplotlib, the simulation and everything that pulls
@@ -33,11 +34,13 @@ from tricycle_workbench.validation.cli import (
     check,
     derive,
     export,
+    init,
     localize,
     simulate,
     tune,
     validate,
 )
+from tricycle_workbench.validation.cli._options import HelpFormatter
 
 __all__ = ["build_parser", "main"]
 
@@ -77,6 +80,7 @@ def build_parser():
         "130 interrupted (SIGINT), 143 terminated (SIGTERM).",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    init.register(sub)
     derive.register(sub)
     tune.register(sub)
     check.register(sub)
@@ -84,6 +88,8 @@ def build_parser():
     simulate.register(sub)
     localize.register(sub)
     validate.register(sub)
+    for command in sub.choices.values():  # one rule for every --help: each default said once
+        command.formatter_class = HelpFormatter
     return parser
 
 

@@ -1,15 +1,17 @@
 """What several sub-commands of ``tricycle`` share: help formatting, options and their parsing.
 
-Owns the help formatter of ``derive`` and ``tune`` (:class:`HelpFormatter`), the law variant
-names they offer (:data:`VARIANTS`), the ``--initial`` pose option of ``simulate`` and
+Owns the help formatter of every sub-command (:class:`HelpFormatter`, set on each by
+:func:`tricycle_workbench.validation.cli.build_parser`), the law variant names ``derive`` and
+``tune`` offer (:data:`VARIANTS`), the ``--initial`` pose option of ``simulate`` and
 ``localize`` (:func:`add_initial`, parsed by the one :func:`parse_initial`), the ``--seed``
 option of ``simulate`` and ``validate`` (:func:`add_seed`), and the checks of output paths
-(:func:`require_suffix`, :func:`writable_output`). Light at import time: the standard library
-and the core's errors only.
+(:func:`require_suffix`, :func:`require_writable_file`, :func:`writable_output`). Light at
+import time: the standard library and the core's errors only.
 """
 
 import argparse
 import math
+import os
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -22,6 +24,7 @@ __all__ = [
     "add_seed",
     "parse_initial",
     "require_suffix",
+    "require_writable_file",
     "writable_output",
 ]
 
@@ -32,11 +35,12 @@ _COUNT_WORDS = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five"}
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Print every default, except where the help text already says it or there is none."""
+    """Print every default once: not where the help text already says it (``(default``), nor
+    for an option without a default (``None``), a required one, or a flag (no value)."""
 
     def _get_help_string(self, action):
         text = action.help or ""
-        if "(default" in text or action.default is None or action.required:
+        if "(default" in text or action.default is None or action.required or action.nargs == 0:
             return text
         return super()._get_help_string(action)
 
@@ -164,6 +168,35 @@ def require_suffix(option, path, suffixes, expected):
     """
     if Path(path).suffix.lower() not in suffixes:
         raise input_error(option, None, path, expected)
+
+
+def require_writable_file(option, path):
+    """Refuse an output file ``path`` that cannot be written, before any work is done.
+
+    ``path`` must not be a folder, and its nearest existing ancestor folder must be writable
+    (the missing folders are created when the file is written).
+
+    Parameters
+    ----------
+    option : str
+        The option that gave ``path`` (e.g. ``"--junit-xml"``).
+    path : str
+        The output file name.
+
+    Raises
+    ------
+    TricycleInputError
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise input_error(option, None, path, "a file name, not a folder")
+    folder = target.absolute().parent
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir():
+        raise input_error(option, None, path, f"a file in a folder ({folder} is a file)")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise input_error(option, None, path, f"a file in a writable folder ({folder} is not)")
 
 
 @contextmanager

@@ -1,17 +1,22 @@
-"""``tricycle check``: gate a gain table on stability margins (SPEC §4.4, §10).
+"""``tricycle check``: gate gain tables on stability margins (SPEC §4.4, §10).
 
-Parses the options, merges them over ``[tool.tricycle.check]`` thresholds
-(:func:`~tricycle_workbench.design.thresholds.load_config`), runs
-:func:`~tricycle_workbench.design.check.check_file` and prints the report; the exit code is the
-report's (0 pass, 1 a check failed; bad input raises and the main maps it to 2).
+Parses the options, merges them over the ``[tool.tricycle.check]`` thresholds with
+:func:`~tricycle_workbench.design.thresholds.configured_thresholds` (the merge that
+``check_table(config=...)`` uses too), runs
+:func:`~tricycle_workbench.design.check.check_file` on each table and prints each report;
+``--junit-xml`` also writes the JUnit XML of all of them (its path is checked before any work).
+The exit code is 0 when every table passes, 1 when one fails; bad input raises and the main
+maps it to 2. The pre-commit hook ``tricycle-check`` (``.pre-commit-hooks.yaml``) runs this
+command on the staged gain tables.
 """
 
 import sys
 from dataclasses import fields
 
-from tricycle_workbench.core.errors import TricycleInputError
-from tricycle_workbench.core.fileio import dumps_json
-from tricycle_workbench.design.thresholds import Thresholds, load_config
+from tricycle_workbench.core.errors import TricycleInputError, input_error
+from tricycle_workbench.core.fileio import atomic_write_text, dumps_json
+from tricycle_workbench.design.thresholds import Thresholds, configured_thresholds
+from tricycle_workbench.validation.cli._options import require_writable_file, writable_output
 
 __all__ = ["register"]
 
@@ -23,20 +28,26 @@ def register(subparsers):
     d = _DEFAULTS
     p = subparsers.add_parser(
         "check",
-        help="gate a gain table on stability margins (exit 0 pass, 1 fail, 2 bad input)",
+        help="gate gain tables on stability margins (exit 0 pass, 1 fail, 2 bad input)",
         description=(
-            "Check a tricycle-gains/1 table on every criterion of SPEC §4.4: Routh–Hurwitz "
+            "Check tricycle-gains/1 tables on every criterion of SPEC §4.4: Routh–Hurwitz "
             "and damping/decay per entry and at every speed of the schedule envelope (exact "
             "Routh boundaries, worst point otherwise), the fixed gains' stable speed interval, "
             "wheelbase mismatch, the ZOH-sampled loop, and loop margins (gain-reduction, "
             "phase, crossover, whole-loop and pose-only delay margins), with the robot's "
             "steering-servo lag in the loop. Thresholds come from the options, else from "
-            "[tool.tricycle.check] in ./pyproject.toml (or --config FILE), else the defaults."
+            "[tool.tricycle.check] of the nearest pyproject.toml in the current folder or above "
+            "(or --config FILE), else the defaults."
         ),
-        epilog="Exit codes: 0 every check passed, 1 a check failed, 2 unreadable or malformed "
-        "input, or a table wheelbase that differs from the robot's.",
+        epilog="Exit codes: 0 every check of every table passed, 1 a check failed, 2 "
+        "unreadable or malformed input, or a table wheelbase that differs from the robot's.",
     )
-    p.add_argument("gains", metavar="GAINS.json", help="gain table (tricycle-gains/1)")
+    p.add_argument(
+        "gains",
+        metavar="GAINS.json",
+        nargs="+",
+        help="gain tables (tricycle-gains/1), each checked and reported in turn",
+    )
     p.add_argument(
         "--robot",
         metavar="F",
@@ -81,8 +92,8 @@ def register(subparsers):
     p.add_argument(
         "--config",
         metavar="FILE",
-        help="TOML file with the thresholds in [tool.tricycle.check] (default: "
-        "./pyproject.toml when it exists)",
+        help="TOML file with the thresholds in [tool.tricycle.check] (default: the nearest "
+        "pyproject.toml in the current folder or above, when there is one)",
     )
     p.add_argument(
         "--allow-wheelbase-mismatch",
@@ -100,7 +111,13 @@ def register(subparsers):
         "--format",
         choices=("text", "json"),
         default="text",
-        help="output format (default: text)",
+        help="output format; json takes one table (default: text)",
+    )
+    p.add_argument(
+        "--junit-xml",
+        metavar="FILE",
+        help="also write a JUnit XML report to FILE: one test case per criterion and entry "
+        "or schedule direction, failures with their reason, for CI dashboards (default: none)",
     )
     p.add_argument(
         "--failures-only",
@@ -209,28 +226,35 @@ def _response(args):
 
 
 def _handler(args):
-    values = load_config(args.config, required=args.config is not None)
-    for f in fields(Thresholds):
-        given = getattr(args, f.name, None)
-        if given is not None:
-            values[f.name] = given
+    if args.format == "json" and len(args.gains) > 1:
+        raise input_error("--format", None, "json", "one GAINS.json (or --format text)")
+    if args.junit_xml is not None:
+        require_writable_file("--junit-xml", args.junit_xml)
+    options = {f.name: getattr(args, f.name, None) for f in fields(Thresholds)}
     try:
-        th = Thresholds(**values)
+        th = configured_thresholds(True if args.config is None else args.config, options)
     except TricycleInputError as exc:
         raise TricycleInputError(str(exc).replace("thresholds", "options", 1)) from None
     response = _response(args)
     from tricycle_workbench.design.check import check_file  # numpy, sympy: not for --help
+    from tricycle_workbench.design.check_report import junit_xml
 
-    report = check_file(
-        args.gains,
-        args.robot,
-        th,
-        allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
-        margins=args.margins,
-        response=response,
-    )
-    if args.format == "json":
-        sys.stdout.write(dumps_json(report.to_dict()))
-    else:
-        sys.stdout.write(report.to_text(verbose=not args.failures_only))
-    return report.exit_code
+    reports = []
+    for gains in args.gains:
+        report = check_file(
+            gains,
+            args.robot,
+            th,
+            allow_wheelbase_mismatch=args.allow_wheelbase_mismatch,
+            margins=args.margins,
+            response=response,
+        )
+        if args.format == "json":
+            sys.stdout.write(dumps_json(report.to_dict()))
+        else:
+            sys.stdout.write(report.to_text(verbose=not args.failures_only))
+        reports.append(report)
+    if args.junit_xml is not None:
+        with writable_output("--junit-xml", args.junit_xml):
+            atomic_write_text(args.junit_xml, junit_xml(reports))
+    return max(report.exit_code for report in reports)
