@@ -188,6 +188,56 @@ class GainTable:
         c = None if self.c is None else schedule_arrays(self.speeds, self.c, speed)
         return a, b, c
 
+    def to_ss(self, speed, *, servo_lag=True, wheelbase_plant=None, name=None):
+        """The linearised closed loop at ``speed`` as a named ``control.StateSpace``.
+
+        See :func:`tricycle_workbench.design.linear.table_ss` (states ``eps, xi, gamma`` and
+        with the servo lag ``gamma_cmd``; inputs ``eps_ref, gamma_dot_dist``; outputs
+        ``eps, xi_r, gamma, u``).
+
+        Parameters
+        ----------
+        speed : float
+            Speed of C [m/s] (gains by :meth:`schedule`).
+        servo_lag : bool or float
+            ``True``: the default robot's lag τ, as ``check`` without ``--robot``;
+            ``False``: none (the loop of :attr:`poles`); a number: τ [s].
+        wheelbase_plant : float, optional
+            The vehicle's wheelbase L′ [m]; default :attr:`wheelbase`.
+        name : str, optional
+            System name.
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        # deferred: python-control costs ~1 s to import, and loading or checking a table
+        # (tricycle check, tune, export, the controllers) never needs it
+        from tricycle_workbench.design import linear
+
+        return linear.table_ss(
+            self, speed, servo_lag=servo_lag, wheelbase_plant=wheelbase_plant, name=name
+        )
+
+    def to_tf(self, speed, *, input="eps_ref", output="eps", servo_lag=True,
+              wheelbase_plant=None):  # fmt: skip
+        """Transfer function of :meth:`to_ss` from ``input`` to ``output``.
+
+        See :func:`tricycle_workbench.design.linear.table_tf`; the default is the lateral-error
+        reference ``eps_ref`` [m] to the guide point's ε [m] (a measurement offset n on ε is
+        ``eps_ref`` = −n; ``input="gamma_dot_dist"`` is a steering-rate disturbance [rad/s]).
+
+        Returns
+        -------
+        control.TransferFunction
+        """
+        from tricycle_workbench.design import linear  # deferred: see to_ss
+
+        return linear.table_tf(
+            self, speed, input=input, output=output, servo_lag=servo_lag,
+            wheelbase_plant=wheelbase_plant,
+        )  # fmt: skip
+
     def to_dict(self):
         """The table as a ``tricycle-gains/1`` JSON object."""
         entries = []

@@ -11,7 +11,15 @@ objects with named signals, so that ``control.step_response``, ``control.pzmap``
 - :func:`lane_change_ss`: the same closed loop with the reference line's lateral shift
   ``lane_offset`` as input and the guide point's offset ``eps_G`` as output (the initial-offset
   and lane-change responses of :mod:`tricycle_workbench.design.plots`);
-- :func:`law_ss`: the linearised law as a static gain ``x → gamma_dot``.
+- :func:`law_ss`: the linearised law as a static gain ``x → gamma_dot``;
+- :func:`table_ss` and :func:`table_tf` (``GainTable.to_ss`` / ``GainTable.to_tf``): the closed
+  loop of a gain table at a speed, gains scheduled by the table's rule, with or without the
+  first-order steering-servo lag ``tricycle check`` assumes, in the guide point's coordinates
+  (states ``eps, xi, gamma[, gamma_cmd]``, inputs ``eps_ref, gamma_dot_dist``, outputs
+  ``eps, xi_r, gamma, u``: :data:`TABLE_STATES`, :data:`TABLE_INPUTS`,
+  :data:`TABLE_OUTPUTS`), and its transfer function from one input to one output. The
+  nonlinear loop with the same signal names is
+  :func:`tricycle_workbench.validation.nlsys.closed_loop_nlsys`.
 
 Units: metres, radians, seconds; ``v`` [m/s], wheelbases [m].
 """
@@ -21,11 +29,36 @@ import numpy as np
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design.derivation import feedback_row, guide_point_of, plant_matrices
+from tricycle_workbench.design.response import closed_loop_matrices
+from tricycle_workbench.plant.robot import default_robot
 
-__all__ = ["INPUT", "STATES", "closed_loop_ss", "lane_change_ss", "law_ss", "plant_ss"]
+__all__ = [
+    "INPUT",
+    "STATES",
+    "TABLE_INPUTS",
+    "TABLE_OUTPUTS",
+    "TABLE_STATES",
+    "closed_loop_ss",
+    "lane_change_ss",
+    "law_ss",
+    "plant_ss",
+    "servo_lag_value",
+    "table_ss",
+    "table_tf",
+]
 
 STATES = ("eps_O", "xi", "gamma")
 INPUT = "gamma_dot"
+#: States of :func:`table_ss`: the guide point's ε [m], ξ [rad], γ [rad], and with the servo
+#: lag the servo's reference angle ``gamma_cmd`` = γ + τ γ̇ [rad] (the state of
+#: :mod:`tricycle_workbench.plant.vehicle`).
+TABLE_STATES = ("eps", "xi", "gamma", "gamma_cmd")
+#: Inputs of :func:`table_ss`: the lateral-error reference [m] (the law steers ε to it; a
+#: measurement offset n on ε acts as ``eps_ref`` = −n) and an additive steering-rate
+#: disturbance at the actuator [rad/s].
+TABLE_INPUTS = ("eps_ref", "gamma_dot_dist")
+#: Outputs of :func:`table_ss`: ε [m], ξ_r = ξ + γ [rad], γ [rad], the law's command u [rad/s].
+TABLE_OUTPUTS = ("eps", "xi_r", "gamma", "u")
 
 
 def _scalar(x, name, positive=False, nonzero=False):
@@ -198,3 +231,140 @@ def lane_change_ss(variant, a, b, c, v, wheelbase, *, wheelbase_plant=None, name
         outputs=["eps_G", "xi", "gamma"],
         name=name or f"lane_change_{variant}",
     )
+
+
+def servo_lag_value(servo_lag):
+    """The servo time constant τ [s] meant by a ``servo_lag`` argument.
+
+    Parameters
+    ----------
+    servo_lag : bool or float
+        ``True``: the embedded default robot's lag (what ``tricycle check`` uses without
+        ``--robot``); ``False``: none (τ = 0, the ideal loop of the table's poles); a number:
+        that τ ≥ 0 [s] (e.g. ``robot.steer_lag``).
+
+    Returns
+    -------
+    float
+        τ [s].
+    """
+    if servo_lag is True:
+        return float(default_robot().steer_lag)
+    if servo_lag is False:
+        return 0.0
+    try:
+        tau = float(servo_lag)
+    except (TypeError, ValueError):
+        raise input_error(None, "servo_lag", servo_lag, "True, False or a time [s]") from None
+    if not (np.isfinite(tau) and tau >= 0):
+        raise input_error(None, "servo_lag", servo_lag, "True, False or a finite time >= 0 [s]")
+    return tau
+
+
+def _table_speed(table, speed):
+    """Checked speed [m/s]: nonzero, of a direction the table has entries for."""
+    v = _scalar(speed, "speed", nonzero=True)
+    speeds = np.asarray(table.speeds, dtype=float)
+    if not np.any(np.sign(v) * speeds > 0) and not np.any(speeds == 0):
+        raise input_error(
+            None, "speed", v,
+            f"a speed of the table's direction ({table.mode} table with speeds "
+            f"{speeds.min():g}…{speeds.max():g} m/s)",
+        )  # fmt: skip
+    if table.law == "simple" and v < 0:
+        raise input_error(
+            None, "speed", v, "v > 0 for the simple law (its zero-dynamics pole −v/L)"
+        )
+    return v
+
+
+def table_ss(table, speed, *, servo_lag=True, wheelbase_plant=None, name=None):
+    """The linearised closed loop of a gain table at one speed, with named signals.
+
+    The gains are the table's schedule at ``speed`` (:meth:`GainTable.schedule`, the rule
+    ``check`` and the C header use). The loop is the one ``check`` evaluates
+    (:func:`design.response.closed_loop_matrices`: the plant (ε_O, ξ, γ) with wheelbase L′,
+    the law's row at the table's L, and the servo γ̈ = (u − γ̇)/τ), written in the guide point's
+    coordinates ε = ε_O + ℓ ξ and, with the lag, ``gamma_cmd`` = γ + τ γ̇ (the servo's
+    reference angle, which integrates u). The law sees ε − ``eps_ref``; ``gamma_dot_dist``
+    adds to u at the actuator. Without the lag its poles are the table's (interpolated
+    between entries); with it, ``check``'s four closed-loop poles.
+
+    Parameters
+    ----------
+    table : tricycle_workbench.design.gains.GainTable
+        The gain table.
+    speed : float
+        Speed of C [m/s], nonzero, of a direction the table has entries for.
+    servo_lag : bool or float
+        See :func:`servo_lag_value` (default ``True``: the default robot's τ, as ``check``).
+    wheelbase_plant : float, optional
+        The vehicle's wheelbase L′ [m]; default the table's L.
+    name : str, optional
+        Default ``"table_<variant>"``.
+
+    Returns
+    -------
+    control.StateSpace
+        States :data:`TABLE_STATES` (without ``gamma_cmd`` when τ = 0), inputs
+        :data:`TABLE_INPUTS`, outputs :data:`TABLE_OUTPUTS`.
+    """
+    v = _table_speed(table, speed)
+    tau = servo_lag_value(servo_lag)
+    L = float(table.wheelbase)
+    lp = L if wheelbase_plant is None else _scalar(wheelbase_plant, "wheelbase_plant", True)
+    a, b, c = table.schedule(v)
+    acl, _, b_u, k_row = closed_loop_matrices(table.variant, a, b, c, v, L, tau, lp)
+    n = acl.shape[-1]
+    T = np.eye(n)  # z = T x: x = (ε_O, ξ, γ[, γ̇]) → z = (ε, ξ, γ[, γ + τ γ̇])
+    T[0, 1] = float(table.guide_offset)
+    if n == 4:
+        T[3, 2], T[3, 3] = 1.0, tau
+    Ti = np.linalg.inv(T)
+    K = k_row[0] @ Ti  # u = −K z: the law in the guide point's coordinates
+    Bu = T @ b_u
+    C = np.zeros((4, n))
+    C[0, 0] = C[1, 1] = C[1, 2] = C[2, 2] = 1.0
+    C[3] = -K
+    D = np.zeros((4, 2))
+    D[3, 0] = K[0]
+    return control.ss(
+        T @ acl[0] @ Ti,
+        np.hstack([Bu * K[0], Bu]),
+        C,
+        D,
+        states=list(TABLE_STATES[:n]),
+        inputs=list(TABLE_INPUTS),
+        outputs=list(TABLE_OUTPUTS),
+        name=name or f"table_{table.variant}",
+    )
+
+
+def table_tf(table, speed, *, input="eps_ref", output="eps", servo_lag=True, wheelbase_plant=None):
+    """Transfer function of :func:`table_ss` from one input to one output.
+
+    Parameters
+    ----------
+    table, speed, servo_lag, wheelbase_plant
+        As :func:`table_ss`.
+    input : str
+        One of :data:`TABLE_INPUTS` (default the lateral-error reference ``eps_ref``).
+    output : str
+        One of :data:`TABLE_OUTPUTS` (default ``eps``).
+
+    Returns
+    -------
+    control.TransferFunction
+        SISO, named ``<output>/<input>``, full order (no pole-zero cancellation).
+    """
+    if input not in TABLE_INPUTS:
+        raise input_error(None, "input", input, " or ".join(TABLE_INPUTS))
+    if output not in TABLE_OUTPUTS:
+        raise input_error(None, "output", output, " or ".join(TABLE_OUTPUTS))
+    sys = table_ss(table, speed, servo_lag=servo_lag, wheelbase_plant=wheelbase_plant)
+    tf = control.ss2tf(sys[output, input])
+    num, den = np.asarray(tf.num[0][0], dtype=float), np.asarray(tf.den[0][0], dtype=float)
+    # the conversion leaves round-off (~1e-15) where a coefficient is exactly zero
+    num = np.where(np.abs(num) <= 1e-12 * np.max(np.abs(num), initial=0.0), 0.0, num)
+    num = np.trim_zeros(num, "f") if np.any(num) else np.zeros(1)
+    return control.tf(num, den, inputs=input, outputs=output, name=f"{output}/{input}")

@@ -43,6 +43,8 @@ LAYERS = {
 CLI_PACKAGE = f"{ROOT}.validation.cli"
 #: Imports allowed inside a function of a library module: (module, imported module) → reason.
 FUNCTION_IMPORT_ALLOWED = {
+    (f"{ROOT}.design.gains", f"{ROOT}.design.linear"): "python-control costs ~1 s to import; "
+    "only GainTable.to_ss / to_tf need it, never loading or checking a table",
     (f"{ROOT}.notebook", "ipympl.backend_nbagg"): "ipympl is optional (notebook extra): "
     "interactive canvas only when installed",
     (f"{ROOT}.notebook", "IPython.display"): "IPython exists only inside a notebook kernel",

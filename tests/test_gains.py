@@ -4,6 +4,8 @@ import copy
 import itertools
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -219,3 +221,33 @@ def test_load_file_errors(tmp_path):
         load_gain_table(tmp_path / "missing.json")
     with pytest.raises(TricycleInputError, match=r"\.json"):
         load_gain_table(tmp_path / "g.csv")
+
+
+def test_to_ss_and_to_tf_are_the_tables_loop():
+    """The methods: the default lag is the default robot's (check's), and without it the
+    poles at an entry are the table's; to_tf defaults to ε_ref → ε (DC gain 1: tracking)."""
+    t = tune("cruise", "general", None, POLES3, [0.2, 0.6, 1.0], 1.0)
+    tau = default_robot().steer_lag
+    lagged = t.to_ss(0.6)
+    assert lagged.nstates == 4 and lagged.state_labels[-1] == "gamma_cmd"
+    # the lag's characteristic polynomial: τ s⁴ + s³ + p2 s² + p1 s + p0 (general law (12):
+    # p2 = c, p1 = b v/L, p0 = a v²/L), from the entry's gains
+    a, b, c, v = t.a[1], t.b[1], t.c[1], 0.6
+    want = np.array([1.0, 1.0 / tau, c / tau, b * v / tau, a * v * v / tau])
+    np.testing.assert_allclose(np.poly(lagged.A), want, rtol=1e-10)
+    np.testing.assert_allclose(np.sort_complex(t.to_ss(0.6, servo_lag=False).poles()),
+                               np.sort_complex(t.poles[1]), rtol=1e-9)  # fmt: skip
+    tf = t.to_tf(0.6)
+    assert (tf.input_labels, tf.output_labels) == (["eps_ref"], ["eps"])
+    assert float(np.real(tf.dcgain())) == pytest.approx(1.0, rel=1e-9)
+    assert t.to_tf(0.6, input="gamma_dot_dist").dcgain() == pytest.approx(1.0 / a, rel=1e-9)
+
+
+def test_loading_a_table_does_not_import_python_control():
+    """to_ss / to_tf import python-control only when called (it costs ~1 s per process)."""
+    code = (
+        "import sys; from tricycle_workbench.design.gains import load_gain_table; "
+        "import tricycle_workbench.design.check; print('control' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
