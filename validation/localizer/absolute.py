@@ -224,11 +224,13 @@ def _prefer(r, x, y, sigma_bearing, sigma_heading):
 class _Geometry:
     """Error triangle and triangle of centres of N configurations, in real arithmetic.
 
-    Pairs are (0, 1), (0, 2), (1, 2); every attribute is a list of three (N,) arrays.
+    Pairs are (0, 1), (0, 2), (1, 2): the vertices ``tx, ty`` and centres ``cx, cy`` are
+    (3, N) arrays (a row per pair, picked per configuration by flat index with ``np.take``,
+    cheaper than nested ``np.where``), the other per-pair attributes lists of three (N,) arrays.
     """
 
     def __init__(self, r, b, h):
-        self.n = r.shape[0]
+        n = self.n = r.shape[0]
         rr = np.ascontiguousarray(r.transpose(2, 1, 0))  # (2, 3, N), contiguous rows
         rx, ry = rr[0], rr[1]
         bb = np.ascontiguousarray(b.T)
@@ -236,20 +238,21 @@ class _Geometry:
         ux, uy = np.cos(phi), np.sin(phi)  # direction of line ℓ_k
         cb, sb = ux, uy  # α_ij = Φ̂_j − Φ̂_i: its sine and cosine from the same unit vectors
         self.rx, self.ry = rx, ry
-        self.sin, self.tx, self.ty, self.cx, self.cy = [], [], [], [], []
-        self.mx, self.my, self.dx, self.dy = [], [], [], []
-        for i, j in zip(_I, _J, strict=True):
+        # vertices and centres as (3, N) arrays: a row per pair is picked by np.take
+        self.tx, self.ty, self.cx, self.cy = np.empty((4, 3, n))
+        self.sin, self.mx, self.my, self.dx, self.dy = [], [], [], [], []
+        for k, (i, j) in enumerate(zip(_I, _J, strict=True)):
             sin_a = cb[i] * sb[j] - sb[i] * cb[j]
             cos_a = cb[i] * cb[j] + sb[i] * sb[j]
             dx, dy = rx[j] - rx[i], ry[j] - ry[i]
             inv = 1.0 / sin_a
             s = (dx * uy[j] - dy * ux[j]) * inv
-            self.tx.append(rx[i] + s * ux[i])
-            self.ty.append(ry[i] + s * uy[i])
+            np.add(rx[i], s * ux[i], out=self.tx[k])
+            np.add(ry[i], s * uy[i], out=self.ty[k])
             cot = np.clip(cos_a * inv, -COT_MAX, COT_MAX)
             mx, my = 0.5 * (rx[i] + rx[j]), 0.5 * (ry[i] + ry[j])
-            self.cx.append(mx - 0.5 * cot * dy)
-            self.cy.append(my + 0.5 * cot * dx)
+            np.subtract(mx, 0.5 * cot * dy, out=self.cx[k])
+            np.add(my, 0.5 * cot * dx, out=self.cy[k])
             self.sin.append(sin_a)
             self.mx.append(mx)
             self.my.append(my)
@@ -257,32 +260,63 @@ class _Geometry:
             self.dy.append(dy)
         a0, a1, a2 = self.abs_sin = [np.abs(s) for s in self.sin]
         # side opposite the worst pair: worst=2 -> pairs (0, 1); worst=1 -> (0, 2); else (1, 2)
-        w2 = (a2 <= a0) & (a2 <= a1)
-        w1 = ~w2 & (a1 <= a0)
-        self.worst_sin = np.where(w2, a2, np.where(w1, a1, a0))
-
-        def side(v):
-            return np.where(w2, v[0] - v[1], np.where(w1, v[0] - v[2], v[1] - v[2]))
-
-        self.dtx, self.dty = side(self.tx), side(self.ty)
-        self.dcx, self.dcy = side(self.cx), side(self.cy)
-        # second-smallest |sin α| (the side's pairs) and the largest distance T_a–R_k
-        self.sin2 = np.where(
-            w2, np.minimum(a0, a1), np.where(w1, np.minimum(a0, a2), np.minimum(a1, a2))
-        )
-        self._w12 = w1 | w2
+        w2 = self._w2 = (a2 <= a0) & (a2 <= a1)
+        w1 = self._w1 = ~w2 & (a1 <= a0)
+        # flat indices into a (3, N) array of the side's first and second pair, and of the
         # best pair (largest |sin α|): 0 if a0 largest, 1 if a1, else 2
-        self._b0 = (a0 >= a1) & (a0 >= a2)
-        self._b1 = ~self._b0 & (a1 >= a2)
+        cols = np.arange(n)
+        w12 = w1 | w2
+        self._side_a = np.multiply(~w12, n, dtype=np.intp)
+        self._side_a += cols
+        self._side_b = np.multiply(w2, -n, dtype=np.intp)
+        self._side_b += 2 * n
+        self._side_b += cols
+        b0 = (a0 >= a1) & (a0 >= a2)
+        b1 = ~b0 & (a1 >= a2)
+        # 0 · n for b0, 1 · n for b1, else 2 · n (b0 and b1 exclusive)
+        best = np.multiply(b0, -2 * n, dtype=np.intp)
+        best -= np.multiply(b1, n, dtype=np.intp)
+        best += 2 * n
+        best += cols
+        self._best = best
+        self.dtx, self.dty = self._side(self.tx), self._side(self.ty)
+        self.dcx, self.dcy = self._side(self.cx), self._side(self.cy)
+
+    def _side(self, v):
+        """v[a] − v[b] for the side's pairs a, b of each row (``v`` of shape (3, N))."""
+        flat = v.reshape(-1)
+        return np.take(flat, self._side_a) - np.take(flat, self._side_b)
+
+    def _pick(self, v, idx):
+        """v[k] of each row for the flat indices ``idx`` into ``v`` of shape (3, N)."""
+        return np.take(v.reshape(-1), idx)
+
+    def worst_sin(self):
+        """Smallest |sin α_ij| (the pair at infinity when P is aligned)."""
+        a0, a1, a2 = self.abs_sin
+        return np.where(self._w2, a2, np.where(self._w1, a1, a0))
+
+    def sin2(self):
+        """Second-smallest |sin α_ij| (the pairs of the side)."""
+        a0, a1, a2 = self.abs_sin
+        return np.where(
+            self._w2,
+            np.minimum(a0, a1),
+            np.where(self._w1, np.minimum(a0, a2), np.minimum(a1, a2)),
+        )
 
     def subset(self, mask):
         """The same geometry restricted to the rows where ``mask`` is true."""
         sub = object.__new__(_Geometry)
-        sub.n = int(np.count_nonzero(mask))
+        n = sub.n = int(np.count_nonzero(mask))
+        # the flat indices are re-based to the subset's (3, n) arrays
+        cols = np.arange(n)
         for key, val in self.__dict__.items():
             if key == "n":
                 continue
-            if isinstance(val, list):
+            if key in ("_side_a", "_side_b", "_best"):
+                setattr(sub, key, (val[mask] // self.n) * n + cols)
+            elif isinstance(val, list):
                 setattr(sub, key, [v[mask] for v in val])
             elif val.ndim == 2:
                 setattr(sub, key, val[:, mask])
@@ -292,8 +326,9 @@ class _Geometry:
 
     def dmax2(self):
         """Largest squared distance from the vertex T_a to a reflector [m²]."""
-        tax = np.where(self._w12, self.tx[0], self.tx[1])
-        tay = np.where(self._w12, self.ty[0], self.ty[1])
+        w12 = self._w1 | self._w2
+        tax = np.where(w12, self.tx[0], self.tx[1])
+        tay = np.where(w12, self.ty[0], self.ty[1])
         return ((self.rx - tax) ** 2 + (self.ry - tay) ** 2).max(axis=0)
 
     def delta_complex(self):
@@ -311,7 +346,7 @@ class _Geometry:
         def area(x, y):
             return 0.5 * ((x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]))
 
-        aligned = self.worst_sin < ALIGN_TOL
+        aligned = self.worst_sin() < ALIGN_TOL
         r_area = np.sqrt(np.abs(area(self.tx, self.ty) / area(self.cx, self.cy)))
         r_side = np.hypot(self.dtx, self.dty) / np.hypot(self.dcx, self.dcy)
         ratio = np.where(aligned | ~np.isfinite(r_area), r_side, r_area)
@@ -321,12 +356,9 @@ class _Geometry:
 
     def best_pair_position(self, c2, s2):
         """P_ij = C_ij + e^{−2iδ}(T_ij − C_ij) of the pair with the largest |sin α|."""
-        b0, b1 = self._b0, self._b1
-
-        def pick(v):
-            return np.where(b0, v[0], np.where(b1, v[1], v[2]))
-
-        cx, cy, tx, ty = pick(self.cx), pick(self.cy), pick(self.tx), pick(self.ty)
+        i = self._best
+        cx, cy = self._pick(self.cx, i), self._pick(self.cy, i)
+        tx, ty = self._pick(self.tx, i), self._pick(self.ty, i)
         dx, dy = tx - cx, ty - cy
         return cx + c2 * dx + s2 * dy, cy - s2 * dx + c2 * dy
 
@@ -360,7 +392,7 @@ class _Geometry:
         """Cheap superset of the critical-circle band (see :func:`critical_screen`)."""
         return critical_screen(
             np.hypot(self.dcx, self.dcy),
-            self.sin2,
+            self.sin2(),
             np.sqrt(self.dmax2()),
             sigma_bearing,
             sigma_heading,
