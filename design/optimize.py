@@ -30,7 +30,7 @@ the constraint and the best value reachable for it.
 
 import dataclasses
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -47,6 +47,7 @@ __all__ = ["EntryResult", "Infeasible", "OptimizeSpec", "optimize_entries", "opt
 
 _BAND = 0.02
 _BIG = 1e6
+_SQUARINGS = 7  # the shooting interval is 2^7 RK4 steps
 
 
 class Infeasible(TricycleInputError):
@@ -123,6 +124,25 @@ class OptimizeSpec:
                 raise input_error(src, name, x, "a finite number >= 0")
         if self.noise_weight != 0:
             raise input_error(src, "noise_weight", self.noise_weight, "0 (J alone; not yet)")
+
+    @classmethod
+    def from_record(cls, rec):
+        """The spec of a table's ``design.optimize`` record (see :meth:`record`)."""
+        noise = rec["pose_noise"]
+        return cls(
+            initial_offset=rec["initial_offset_m"],
+            initial_heading=rec["initial_heading_rad"],
+            rate_headroom=rec["rate_headroom"],
+            max_overshoot=rec["max_overshoot"],
+            max_settling_distance=rec["max_settling_distance_m"],
+            min_damping=rec["min_damping"],
+            delay=rec["delay_s"],
+            wheelbase_tolerance=rec["wheelbase_tolerance"],
+            noise_weight=rec["noise_weight"],
+            noise=PoseNoise(
+                noise["sigma_eps_m"], noise["sigma_xi_rad"], noise["correlation_time_s"]
+            ),
+        )
 
     def record(self, robot):
         """The ``design.optimize`` record of the table (JSON-ready)."""
@@ -223,9 +243,18 @@ def _theta_of(p, tau):
 
 
 class _Problem:
-    """The parametric NLP of one entry (general law, guide point ℓ)."""
+    """The parametric NLP of one entry (general law, guide point ℓ), built once per (τ, settling).
 
-    def __init__(self, tau, nodes, settling, nfe=6):
+    Every quantity that changes between entries and re-solves (speed, wheelbase, guide offset,
+    initial condition, interval length, limits, damping target, delay cap, the settling mask) is
+    a parameter, so one Ipopt instance serves the whole table. The interval map is a CasADi
+    ``rk`` integrator step of length dt / 2^m composed m times (squared), so its accuracy does not
+    depend on the interval length; because the loop is linear the map is a matrix W = Φ(θ) that
+    is an NLP variable of its own (W − Φ(θ) = 0): the shooting constraints X_k+1 = W X_k are then
+    bilinear and the derivatives of Φ appear once, not once per node.
+    """
+
+    def __init__(self, tau, nodes, settling):
         self.tau, self.N = float(tau), int(nodes)
         N, nx = self.N, 4 if tau > 0 else 3
         theta = ca.SX.sym("theta", 3)
@@ -236,9 +265,9 @@ class _Problem:
         v, L = prm["v"], prm["L"]
         # u = −K x with K = (a, b, c) = (p0 L/v², p1 L/v, p2): the general law's row
         K = ca.vertcat(p0 * L / v**2, p1 * L / v, p2)
-        # one shooting interval: the closed loop in normalised time, ẋ = dt · f(x)
+        # one RK4 step of length h = dt / 2^m of the closed loop, ẋ = h · f(x) on [0, 1]
         x = ca.SX.sym("x", nx)
-        pk = ca.SX.sym("pk", 6)  # K (3), v, L, dt
+        pk = ca.SX.sym("pk", 6)  # K (3), v, L, h
         u = -ca.dot(pk[:3], x[:3])
         if tau > 0:
             f = ca.vertcat(pk[3] * x[1], pk[3] / pk[4] * x[2], x[3], (u - x[3]) / tau)
@@ -246,15 +275,17 @@ class _Problem:
             f = ca.vertcat(pk[3] * x[1], pk[3] / pk[4] * x[2], u)
         F = ca.integrator(
             "F", "rk", {"x": x, "p": pk, "ode": pk[5] * f}, 0.0, 1.0,
-            {"number_of_finite_elements": int(nfe), "simplify": True},
+            {"number_of_finite_elements": 1, "simplify": True},
         )  # fmt: skip
-        # the loop is linear in x: one interval of the integrator is x ↦ Φ(K, v, dt) x, and
-        # Φ (the integrator's Jacobian) is shared by every interval of the shooting
-        Phi_f = ca.Function("Phi", [pk], [ca.jacobian(F(x0=x, p=pk)["xf"], x)])
+        step = ca.Function("step", [pk], [ca.jacobian(F(x0=x, p=pk)["xf"], x)])
+        Phi = step(ca.vertcat(K, v, L, prm["dt"] / 2**_SQUARINGS))
+        for _ in range(_SQUARINGS):
+            Phi = ca.mtimes(Phi, Phi)
+        self.phi = ca.Function("Phi", [theta, P], [Phi])
+        W = ca.SX.sym("W", nx, nx)
         X = ca.SX.sym("X", nx, N + 1)
         S = ca.SX.sym("S", N + 1)
-        pvec = ca.vertcat(K, v, L, prm["dt"])
-        Xn = ca.mtimes(Phi_f(pvec), X[:, :N])
+        Xn = ca.mtimes(W, X[:, :N])
         eps = X[0, :].T + prm["ell"] * X[1, :].T
         uu = -(K[0] * X[0, :] + K[1] * X[1, :] + K[2] * X[2, :]).T
         sgn = ca.sign(prm["e0"])
@@ -268,6 +299,7 @@ class _Problem:
             ubg.extend([hi] * n if np.isscalar(hi) else hi)
             names.extend([name] * n)
 
+        add(ca.vec(W - Phi), 0.0, 0.0, "map")
         add(X[:, 0] - x0, 0.0, 0.0, "init")
         add(ca.vec(X[:, 1:] - Xn), 0.0, 0.0, "shooting")
         add(S - eps, 0.0, ca.inf, "slack")
@@ -285,7 +317,7 @@ class _Problem:
         add(scale[1] - 4 * prm["zeta2"] * b2, 0.0, ca.inf, "damping")
         add(ca.log(p0) - prm["logp0cap"], -ca.inf, 0.0, "delay")
         J = ca.fabs(v) / ca.fabs(prm["e0"]) * prm["dt"] * (ca.sum1(S) - 0.5 * (S[0] + S[N]))
-        z = ca.vertcat(theta, ca.vec(X), S)
+        z = ca.vertcat(theta, ca.vec(W), ca.vec(X), S)
         nlp = {"x": z, "p": ca.vertcat(*pz), "f": J, "g": ca.vertcat(*g)}
         opts = {
             "ipopt.print_level": 0,
@@ -315,7 +347,7 @@ class _Problem:
         self.gfun = ca.Function("g", [z, ca.vertcat(*pz)], [ca.vertcat(*g)])
 
     def solve(self, params, theta0, mask=None, z0=None):
-        pv = np.array([params[k] for k in _P_NAMES], dtype=float)
+        pv = self._pvec(params)
         pall = np.concatenate([pv, mask]) if self.settling else pv
         # initial states: the previous solution, or the exact response of the warm start
         duals = {}
@@ -370,7 +402,12 @@ class _Problem:
         for k in range(N):
             X[:, k + 1] = Phi @ X[:, k]
         eps = X[0] + ell * X[1]
-        return np.concatenate([np.asarray(theta0, float), X.T.ravel(), np.abs(eps)])
+        W = np.asarray(self.phi(theta0, self._pvec(params))).ravel(order="F")
+        return np.concatenate([np.asarray(theta0, float), W, X.T.ravel(), np.abs(eps)])
+
+    @staticmethod
+    def _pvec(params):
+        return np.array([params[k] for k in _P_NAMES], dtype=float)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -431,14 +468,11 @@ def _violations(spec, ev):
 _PROBLEMS = {}
 
 
-def _problem(tau, nodes, settling, dt=0.0):
-    """The cached NLP; enough RK4 steps per interval for the servo pole (h ≤ 0.4 τ)."""
-    nfe = 6
-    while tau > 0 and dt / nfe > 0.4 * tau:
-        nfe *= 2
-    key = (float(tau), int(nodes), bool(settling), nfe)
+def _problem(tau, nodes, settling):
+    """The cached NLP of (τ, nodes, settling)."""
+    key = (float(tau), int(nodes), bool(settling))
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = _Problem(tau, nodes, settling, nfe)
+        _PROBLEMS[key] = _Problem(tau, nodes, settling)
     return _PROBLEMS[key]
 
 
@@ -462,8 +496,20 @@ def _grid_candidates(v, spec, robot):
     return np.array(out)
 
 
-def _grid_start(variant, spec, robot, v, branches=False):
-    """θ of the best grid design that meets the constraints exactly (or the slowest one)."""
+def _grid_start(variant, spec, robot, v):
+    """The coarse grid's best J and the starts θ of its branches (best first).
+
+    The grid designs are screened with margins (rate and angle 2 %, overshoot 10 %, damping
+    0.05 nominal), so that its best J is that of a design that meets the constraints.
+
+    Returns
+    -------
+    best : float
+        The best J of a screened grid design [m] (inf: none).
+    starts : list of ndarray
+        θ of the best design of the oscillatory (ζ ≤ 0.7) and of the well-damped (ζ ≥ 0.8)
+        branch, the better one first (the first candidate when none passes the screen).
+    """
     L, tau = float(robot.wheelbase), float(robot.steer_lag)
     p = _grid_candidates(v, spec, robot)
     a, b, c = p[:, 2] * L / v**2, p[:, 1] * L / v, p[:, 0]
@@ -484,17 +530,12 @@ def _grid_start(variant, spec, robot, v, branches=False):
     if spec.max_settling_distance is not None:
         ok &= pred["settling_distance"] <= spec.max_settling_distance
     J = np.where(ok, pred["error_distance"], np.inf)
-    if not branches:
-        i = int(np.argmin(J)) if np.any(ok) else 0
-        return _theta_of(_with_servo(p[i], tau), tau)
-    # the best start of each branch: oscillatory pair (ζ ≤ 0.7) and well damped (ζ ≥ 0.8)
     zeta_pair = np.tile(np.array([0.5, 0.6, 0.7, 0.8, 0.9, 0.999]), J.size // 6)
-    out = []
-    for sel in (zeta_pair <= 0.7, zeta_pair >= 0.8):
-        Jb = np.where(sel, J, np.inf)
-        if np.any(np.isfinite(Jb)):
-            out.append(_theta_of(_with_servo(p[int(np.argmin(Jb))], tau), tau))
-    return out or [_theta_of(_with_servo(p[0], tau), tau)]
+    best = [
+        int(np.argmin(np.where(sel, J, np.inf))) for sel in (zeta_pair <= 0.7, zeta_pair >= 0.8)
+    ]
+    best = sorted((i for i in best if np.isfinite(J[i])), key=lambda i: J[i]) or [0]
+    return float(np.min(J)), [_theta_of(_with_servo(p[i], tau), tau) for i in best]
 
 
 def _with_servo(p, tau):
@@ -506,19 +547,26 @@ def _with_servo(p, tau):
 
 def _initial_theta(tau, v, spec, robot, variant="12"):
     """The start of an entry: the best design of a coarse grid (:func:`_grid_start`)."""
-    return _grid_start(variant, spec, robot, v)
+    return _grid_start(variant, spec, robot, v)[1][0]
 
 
-def _solve_entry(variant, spec, robot, v, theta0, zeta_boost=0.0, u_scale=1.0):
-    """Optimise one entry, tightening until the exact evaluation meets every constraint."""
+def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
+    """Optimise one entry, tightening until the exact evaluation meets every constraint.
+
+    ``duals`` (the neighbour's multipliers ``(lam_x, lam_g)``) warm-starts the first solve
+    from θ0's exact response with those multipliers and a small barrier parameter (a cold
+    solve if that fails); a re-solve on a new horizon is warm-started the same way. ``reach``
+    (the neighbour's settling distance [m]) sets the first horizon to 4 reach / |v| (else: 4
+    settling times of θ0's response).
+    """
     L, tau = float(robot.wheelbase), float(robot.steer_lag)
     ell = L if guide_point_of(variant) == "C" else 0.0
     settling = spec.max_settling_distance is not None
     prob = _problem(tau, spec.nodes, settling)
     # horizon from the warm start's slowest closed-loop pole, extended when the tail matters
-    horizon = None
+    horizon = None if reach is None else _horizon(reach, v, tau)
     tight = {"rate": 1.0, "steer": 1.0, "overshoot": 1.0, "settling": 1.0}
-    zeta_t = spec.min_damping + zeta_boost
+    zeta_t = spec.min_damping
     logcap = 1e3
     theta = np.asarray(theta0, dtype=float)
     solves = 0
@@ -529,16 +577,14 @@ def _solve_entry(variant, spec, robot, v, theta0, zeta_boost=0.0, u_scale=1.0):
     for _ in range(12):
         a, b, c, p = _gains(theta, tau, v, L)
         if horizon is None:  # about 4 settling times of the start (see the retiming below)
-            ev0 = _evaluate(variant, spec, robot, v, a, b, c)
-            t_settle = max(ev0["settling"] / abs(v), 1e-3)
-            horizon = min(max(4.0 * t_settle, 8.0 * tau, 1.0), 400.0 / max(abs(v), 1e-3))
+            horizon = _horizon(_evaluate(variant, spec, robot, v, a, b, c)["settling"], v, tau)
             if not math.isfinite(horizon):
                 eig = np.roots([tau, 1.0, *p]) if tau > 0 else np.roots([1.0, *p])
                 horizon = min(12.0 / float(np.min(-eig.real)), 400.0 / max(abs(v), 1e-3))
         params = {
             "v": v, "L": L, "ell": ell, "e0": spec.initial_offset, "xi0": spec.initial_heading,
             "dt": horizon / prob.N,
-            "u_max": spec.rate_headroom * robot.steer_rate_max * tight["rate"] * u_scale,
+            "u_max": spec.rate_headroom * robot.steer_rate_max * tight["rate"],
             "g_max": robot.steer_max * tight["steer"],
             "os_max": _BIG if spec.max_overshoot is None
             else spec.max_overshoot * tight["overshoot"] * (1 - spec.schedule_margin),
@@ -550,22 +596,29 @@ def _solve_entry(variant, spec, robot, v, theta0, zeta_boost=0.0, u_scale=1.0):
             t = np.arange(prob.N + 1) * params["dt"]
             reach = spec.max_settling_distance * (1 - spec.schedule_margin)
             mask = (t * abs(v) >= reach).astype(float)
-        prob = _problem(tau, spec.nodes, settling, params["dt"])
+        if duals is not None and z_warm is None:
+            z_warm = (prob._initial(params, theta), *duals)
         res = prob.solve(params, theta, mask, z_warm)
         solves += 1
+        if not res["ok"] and duals is not None:  # the borrowed multipliers misled it: cold
+            res = prob.solve(params, theta, mask, None)
+            solves += 1
+        duals = None
         if not res["ok"]:
             return best_ok, res, solves
         theta, z_warm = res["theta"], res["warm"]
         a, b, c, p = _gains(theta, tau, v, L)
+        if math.log(p[2]) >= logcap - 1e-6:  # the delay cap (set from the exact margin) binds
+            res["active"].add("delay")
         ev = _evaluate(variant, spec, robot, v, a, b, c)
         last = (res, ev, a, b, c, p)
         bad = _violations(spec, ev)
         # horizon: about 4 settling times of the solution (long enough for the tail of J,
         # short enough for the nodes to resolve the response); re-solve when it moves much
-        t_settle = max(ev["settling"] / abs(v), 1e-3)
-        want = min(max(4.0 * t_settle, 8.0 * tau, 1.0), 400.0 / max(abs(v), 1e-3))
+        want = _horizon(ev["settling"], v, tau)
         if not 0.7 * want <= horizon <= 1.5 * want and retimed < 4:
-            horizon, retimed, z_warm = want, retimed + 1, None
+            # the new interval length: this optimum's exact response, its multipliers
+            horizon, retimed, z_warm, duals = want, retimed + 1, None, res["warm"][1:]
             continue
         if not bad:
             return last, res, solves
@@ -587,9 +640,12 @@ def _solve_entry(variant, spec, robot, v, theta0, zeta_boost=0.0, u_scale=1.0):
 def optimize_entries(variant, spec, robot, speeds, known=None):
     """Optimise every speed (warm start from the neighbour); see the module docstring.
 
-    Every entry is solved from two starts (the neighbour's optimum and a slow, well-damped
-    design) and the better optimum is kept: the problem is not convex (the overshoot bound
-    splits it into an oscillatory and an overdamped branch).
+    The problem is not convex (the overshoot bound splits it into an oscillatory and an
+    overdamped branch). An entry is solved from every distinct optimum of its neighbour (with
+    its multipliers: a primal-dual warm start of a few Ipopt iterations, so that each branch
+    is followed along the speeds) and from the best design of a coarse grid
+    (:func:`_grid_start`; a branch can appear between two speeds); from the grid's other branch
+    too when no optimum beats the grid's best feasible design.
 
     Parameters
     ----------
@@ -611,32 +667,47 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
     known = dict(known_in)
     order = np.argsort(np.abs(np.asarray(speeds, dtype=float)))[::-1]  # fast first
     out = {}
-    theta = None
+    chains, prev = [], None  # (θ, multipliers, reach) of the previous speed's best optima
     for i in order:
         v = float(speeds[i])
         if v in known:
             out[i] = known[v]
             continue
         near = [k for k in known if k * v > 0]
-        if near:
-            theta = _theta_of(
-                _coefficients_of(known[min(near, key=lambda k: abs(k - v))], robot), tau
-            )
-        starts = _grid_start(variant, spec, robot, v, branches=True)
-        if theta is not None:
-            starts.insert(0, theta)
-        found, solves = None, 0
-        for start in starts:
-            got, res, n = _solve_entry(variant, spec, robot, v, start)
+        if near and (prev is None or prev not in near):
+            nearest = known[min(near, key=lambda k: abs(k - v))]
+            chains = [
+                (
+                    _theta_of(_coefficients_of(nearest, robot), tau),
+                    None,
+                    nearest.metrics["settling"],
+                )
+            ]
+        found, solves, links = None, 0, []
+
+        def keep(got, n, links=links):
+            nonlocal found, solves
             solves += n
-            if got is not None and (
-                found is None or got[1]["error_distance"] < found[1]["error_distance"]
-            ):
-                found = got
+            if got is not None:
+                ev = got[1]
+                links.append(
+                    (ev["error_distance"], got[0]["theta"], got[0]["warm"][1:], ev["settling"])
+                )
+                if found is None or got[1]["error_distance"] < found[1]["error_distance"]:
+                    found = got
+
+        for theta, duals, reach in chains:
+            keep(*_solve_entry(variant, spec, robot, v, theta, duals, reach)[::2])
+        # the chains follow their branches; a branch can appear as the speed changes, so the
+        # grid's best design is always a start too, and every grid branch when still behind
+        grid_j, grid_starts = _grid_start(variant, spec, robot, v)
+        for k, start in enumerate(grid_starts):
+            if k == 0 or found is None or found[1]["error_distance"] > grid_j:
+                keep(*_solve_entry(variant, spec, robot, v, start)[::2])
         if found is None:
             raise _diagnose(variant, spec, robot, v)
         res, ev, a, b, c, _ = found
-        theta = res["theta"]
+        chains, prev = _distinct(links), v
         poles = poles_of_gains(variant, a, b, c, v, float(robot.wheelbase))
         active = set(res["active"])
         if spec.max_settling_distance is not None and (
@@ -670,6 +741,21 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
             if got is not None and got[1]["error_distance"] < out[i].cost:
                 out[i] = _entry_result(spec, robot, variant, v, got, out[i].solves + n)
     return [out[i] for i in range(len(speeds))]
+
+
+def _horizon(settling, v, tau):
+    """About 4 settling times [s]: long enough for the tail of J, short enough for the nodes."""
+    t_settle = max(settling / abs(v), 1e-3)
+    return min(max(4.0 * t_settle, 8.0 * tau, 1.0), 400.0 / max(abs(v), 1e-3))
+
+
+def _distinct(links):
+    """The chains of the next speed: the two best distinct optima (θ within 1e-3), (θ, λ, reach)."""
+    out = []
+    for link in sorted(links, key=lambda x: x[0]):
+        if len(out) < 2 and all(np.max(np.abs(link[1] - t)) > 1e-3 for t, *_ in out):
+            out.append(link[1:])
+    return out
 
 
 def _entry_result(spec, robot, variant, v, found, solves):
@@ -797,8 +883,3 @@ def _table(mode, law, variant, spec, robot, results):
         c=c,
         poles=poles_of_gains(variant, a, b, c, v, L),
     )
-
-
-def spec_dict(spec):
-    """The spec as a plain dict (for reports)."""
-    return asdict(spec)

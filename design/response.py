@@ -236,17 +236,48 @@ def closed_loop_matrices(variant, a, b, c, v, wheelbase, steer_lag=0.0, wheelbas
     return Acl, A, B, K
 
 
+def _expm(M):
+    """exp(M) of a batch of small matrices (..., n, n): scaling and squaring of a Taylor series.
+
+    Each matrix is scaled by 2^-s_i to a 1-norm ≤ 1/4, where the degree-12 Taylor remainder is
+    below 1e-16 relative, then squared s_i times (vectorised; scipy's expm loops per matrix).
+    """
+    shape, n = M.shape, M.shape[-1]
+    M = M.reshape(-1, n, n)
+    norm = np.max(np.sum(np.abs(M), axis=-2), axis=-1)
+    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
+    A = M / (2.0**s)[:, None, None]
+    E = np.broadcast_to(np.eye(n), A.shape).copy()
+    for k in range(12, 0, -1):  # Horner: I + A/1 (I + A/2 (I + … A/12))
+        E = np.eye(n) + (A @ E) / k
+    for k in range(int(s.max(initial=0))):
+        sel = s > k
+        E[sel] = E[sel] @ E[sel]
+    return E.reshape(shape)
+
+
 def _propagate(Acl, x0, horizon, steps):
-    """Exact samples x(t_k), t_k = k horizon/steps, of ẋ = Acl x (batched): (m, steps+1, n)."""
+    """Exact samples x(t_k), t_k = k horizon/steps, of ẋ = Acl x (batched): (m, steps+1, n).
+
+    In blocks of B ≈ √steps samples: the powers Φ^j (j < B) of the step Φ = exp(Acl dt) and
+    the block starts x(t_kB) = (Φ^B)^k x0, so that the Python loops run 2√steps times.
+    """
     m, n = Acl.shape[0], Acl.shape[-1]
     dt = horizon / steps
-    Phi = expm(Acl * dt[:, None, None])
-    X = np.empty((m, steps + 1, n))
-    X[:, 0] = x0
+    Phi = _expm(Acl * dt[:, None, None])
+    B = math.isqrt(steps) + 1
+    nb = -(-(steps + 1) // B)
+    P = np.empty((m, B, n, n))
+    P[:, 0] = np.eye(n)
+    for j in range(1, B):
+        P[:, j] = P[:, j - 1] @ Phi
+    PB = P[:, B - 1] @ Phi
+    starts = np.empty((m, nb, n))
     x = x0.copy()
-    for k in range(steps):
-        x = np.einsum("mij,mj->mi", Phi, x)
-        X[:, k + 1] = x
+    for k in range(nb):
+        starts[:, k] = x
+        x = np.einsum("mij,mj->mi", PB, x)
+    X = np.einsum("mbij,mkj->mkbi", P, starts).reshape(m, nb * B, n)[:, : steps + 1]
     return X, dt
 
 

@@ -5,6 +5,7 @@ the infeasibility exit, and the optimised table passing ``tricycle check``."""
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from tricycle_workbench.design.gains import load_gain_table
 from tricycle_workbench.design.optimize import OptimizeSpec, _table, optimize_entries
 from tricycle_workbench.design.response import ResponseThresholds, predict
 from tricycle_workbench.design.robustness import LoopModel
-from tricycle_workbench.plant.robot import Robot
+from tricycle_workbench.plant.robot import Robot, default_robot
 from tricycle_workbench.validation.cli import main
 
 TRUCK = Robot(
@@ -101,7 +102,7 @@ def test_optimum_meets_every_constraint_as_check_does(optimum):
         ("steer", {"robot": {"steer_max": math.radians(6.0)}, "rate_headroom": 5.0}, 0.4),
         ("damping", {"min_damping": 0.75}, 1.2),
         ("settling", {"max_settling_distance": 2.7}, 1.2),
-        ("delay", {"delay": 0.6}, 1.2),
+        ("delay", {"delay": 0.65}, 1.2),
     ],
 )
 def test_each_constraint_becomes_active(name, change, v):
@@ -118,7 +119,7 @@ def test_each_constraint_becomes_active(name, change, v):
     if name == "settling":
         assert ev["settling"] <= 2.7
     if name == "delay":
-        assert ev["delay"] >= 0.6
+        assert ev["delay"] >= 0.65
 
 
 def test_infeasible_exit_names_constraint_and_best(tmp_path, capsys):
@@ -183,3 +184,40 @@ def test_cli_optimize_table_passes_check(tmp_path, capsys):
     )  # fmt: skip
     out, _ = capsys.readouterr()
     assert code == 0, out
+
+
+OPTIMISED = sorted(
+    (Path(__file__).resolve().parents[1] / "validation" / "data").glob("gains_*_optimised.json")
+)
+
+
+@pytest.mark.parametrize("path", OPTIMISED, ids=lambda p: p.name)
+def test_committed_optimised_table_passes_check_and_regenerates(path):
+    """Each committed optimised table passes the default gate and the response criteria of its
+    own record, records the default robot's limits, and two inner entries re-optimised from
+    that record land on the same J (within 1 %)."""
+    robot = default_robot()
+    table = load_gain_table(path)
+    rec = table.design["optimize"]
+    assert rec["steer_rate_max_rad_s"] == robot.steer_rate_max
+    assert rec["steer_max_rad"] == robot.steer_max
+    spec = OptimizeSpec.from_record(rec)
+    resp = ResponseThresholds(
+        spec.initial_offset,
+        max_overshoot=spec.max_overshoot,
+        rate_headroom=spec.rate_headroom,
+        max_settling_distance=spec.max_settling_distance,
+    )
+    assert check_table(table, robot, Thresholds()).passed
+    assert check_table(table, robot, Thresholds(), response=resp).passed
+    speeds = [float(table.speeds[1]), float(table.speeds[-2])]  # the ends may be re-damped
+    results = optimize_entries(table.variant, spec, robot, speeds)
+    stored = {
+        float(v): predict(
+            table.variant, a, b, c, v, table.wheelbase, steer_lag=robot.steer_lag,
+            initial_offset=spec.initial_offset,
+        )["error_distance"][0]
+        for v, a, b, c in zip(table.speeds, table.a, table.b, table.c, strict=True)
+    }  # fmt: skip
+    for r in results:
+        assert abs(r.cost - stored[r.speed]) <= 0.01 * stored[r.speed], (r.speed, r.cost)

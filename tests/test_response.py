@@ -8,12 +8,15 @@ import control as ct
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 from tricycle_workbench.design import margins as mg
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.design.linear import law_ss, plant_ss
 from tricycle_workbench.design.response import (
     PoseNoise,
+    _expm,
+    _propagate,
     closed_loop_matrices,
     noise_std,
     predict,
@@ -193,3 +196,37 @@ def test_predict_table_and_unstable_entries():
     bad = dataclasses.replace(t, c=np.array([1e-3, 1e-3]))
     got = predict_table(bad, ROBOT)
     assert np.all(np.isinf(got["error_distance"]))
+
+
+def _stable_batch(m, seed, fastest=30.0):
+    """Random closed loops of the chain with a lag: companion rows of stable quartics."""
+    rng = np.random.default_rng(seed)
+    roots = -rng.uniform(0.01, fastest, (m, 4))
+    A = np.zeros((m, 4, 4))
+    A[:, [0, 1, 2], [1, 2, 3]] = 1.0
+    A[:, 3, :] = -np.array([np.poly(r)[:0:-1] for r in roots])
+    return A
+
+
+def test_batched_expm_matches_scipy():
+    # 1-norms up to about 1e4 (a sampled step Acl·dt is far below)
+    M = _stable_batch(200, 1, fastest=3.0) * np.geomspace(1e-3, 50.0, 200)[:, None, None]
+    got = _expm(M)
+    want = np.stack([expm(x) for x in M])
+    scale = np.max(np.abs(want), axis=(1, 2), keepdims=True)
+    assert np.max(np.abs(got - want) / scale) < 1e-10
+
+
+def test_block_propagation_matches_step_by_step():
+    A = _stable_batch(5, 2)
+    x0 = np.tile([0.2, 0.0, 0.0, 0.0], (5, 1))
+    horizon = np.full(5, 20.0)
+    X, dt = _propagate(A, x0, horizon, 997)
+    for i in range(5):
+        phi = expm(A[i] * dt[i])
+        x = x0[i].copy()
+        want = np.empty((998, 4))
+        for k in range(998):
+            want[k] = x
+            x = phi @ x
+        assert np.max(np.abs(X[i] - want)) <= 1e-9 * np.max(np.abs(want))
