@@ -38,7 +38,8 @@ bench: $(STAMP)
 lab: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[test,notebooks]' > $(VENV)/install-lab.log 2>&1 \
 	  || { tail -n 40 $(VENV)/install-lab.log; exit 1; }
-	$(BIN)/jupyter lab notebooks/
+	@# jupyter lab refuses to start as root (the usual container user) without --allow-root
+	$(BIN)/jupyter lab $$([ "$$(id -u)" -eq 0 ] && echo --allow-root) notebooks/
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache .hypothesis

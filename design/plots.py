@@ -40,7 +40,15 @@ __all__ = [
     "responses",
 ]
 
-_STATE_LABELS = ("ε_G [m]", "ξ [rad]", "γ [rad]")
+#: The three states of a response, one axes each: label with unit, factor from SI (m, rad).
+_STATES = (
+    (r"$\varepsilon_G$ [mm]", 1e3),
+    (r"$\xi$ [deg]", 180.0 / np.pi),
+    (r"$\gamma$ [deg]", 180.0 / np.pi),
+)
+
+#: Units of the gains: a turns ε [m] into γ̇ [rad/s], b and c turn ξ, γ [rad] into γ̇.
+_GAIN_UNITS = {"a": "1/(m·s)", "b": "1/s", "c": "1/s"}
 
 
 def _figure(w=8.0, h=4.5):
@@ -51,6 +59,18 @@ def _distance_axis(ax, speed):
     """A secondary top axis giving the distance travelled |v| t [m]."""
     k = abs(float(speed))
     return ax.secondary_xaxis("top", functions=(lambda t: t * k, lambda d: d / k))
+
+
+def _state_rows(axes, res, key, title, speed):
+    """Draw one response (``res[key]``) as three rows ε_G, ξ, γ versus time into ``axes``."""
+    for ax, (label, scale), y in zip(axes, _STATES, res[key], strict=True):
+        ax.plot(res["t"], scale * np.asarray(y), color="C0", lw=1.2)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title(title, fontsize=10)
+    axes[-1].set_xlabel("t [s]")
+    if abs(speed) > 0:
+        _distance_axis(axes[0], speed).set_xlabel("distance |v| t [m]", fontsize=8)
 
 
 def _horizon(variant, a, b, c, v, wheelbase):
@@ -194,7 +214,8 @@ def fig_pole_map(
     ax.set_ylabel(f"Im s [{unit}]")
     ax.set_title(title)
     if any(lab is not None for lab in labels) or zero_dynamics is not None:
-        ax.legend(fontsize=8, loc="upper left")
+        # below the axes: inside, it would hide the constant-damping rays and their labels
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)
     ax.grid(True, alpha=0.3)
     return fig
 
@@ -225,8 +246,8 @@ def fig_responses(
     Returns
     -------
     matplotlib.figure.Figure
-        Two panels: ε_G, ξ and γ versus time after the initial offset and after the step;
-        the top axis gives the distance travelled |v| t [m].
+        Two columns (after the initial offset, after the step), three rows: ε_G [mm],
+        ξ [deg] and γ [deg] versus time; the top axis gives the distance travelled |v| t [m].
     """
     res = responses(
         variant,
@@ -239,23 +260,15 @@ def fig_responses(
         horizon=horizon,
         wheelbase_plant=wheelbase_plant,
     )
-    fig = _figure(9.0, 3.6)
-    axes = fig.subplots(1, 2, sharey=True)
-    for ax, key, title in zip(
-        axes,
-        ("initial", "step"),
-        (f"initial offset {offset * 1e3:.0f} mm", f"lane change {offset * 1e3:.0f} mm"),
-        strict=True,
+    fig = _figure(9.0, 6.0)
+    axes = fig.subplots(3, 2, sharex=True, sharey="row")
+    for col, (key, title) in enumerate(
+        (
+            ("initial", f"initial offset {offset * 1e3:.0f} mm"),
+            ("step", f"lane change {offset * 1e3:.0f} mm"),
+        )
     ):
-        for i, (lab, ls) in enumerate(zip(_STATE_LABELS, ("-", "--", ":"), strict=True)):
-            ax.plot(res["t"], res[key][i], ls=ls, label=lab)
-        ax.set_title(f"({variant}) at v = {v:g} m/s: {title}")
-        ax.set_xlabel("t [s]")
-        ax.grid(True, alpha=0.3)
-        if abs(v) > 0:
-            sec = _distance_axis(ax, v)
-            sec.set_xlabel("distance |v| t [m]")
-    axes[0].legend(fontsize=8)
+        _state_rows(axes[:, col], res, key, f"({variant}) at v = {v:g} m/s: {title}", v)
     return fig
 
 
@@ -306,7 +319,11 @@ def fig_stable_speed_interval(variant, a, b, c, wheelbase, speeds, *, design_spe
             min(hi, vmax),
             color="C2",
             alpha=0.15,
-            label=f"stable for {lo:.3g} < v < {hi:.3g} m/s",
+            label=(
+                f"stable for {lo:.3g} < v < {hi:.3g} m/s"
+                if np.isfinite(hi)
+                else f"stable for every v > {lo:.3g} m/s"
+            ),
         )
     else:
         ax.plot([], [], " ", label="unstable at every speed")
@@ -422,7 +439,7 @@ def fig_time_vs_distance(variant, poles_time, poles_distance, speeds, wheelbase,
         t_end = min(r["t"][-1] for r in runs)
         d_end = min(r["distance"][-1] for r in runs)
         for k, (vk, r) in enumerate(zip(v, runs, strict=True)):
-            axes[row, 0].plot(r["t"], r["initial"][0] * 1e3, color=f"C{k}", label=f"v = {vk:g}")
+            axes[row, 0].plot(r["t"], r["initial"][0] * 1e3, color=f"C{k}", label=f"{vk:g}")
             axes[row, 1].plot(r["distance"], r["initial"][0] * 1e3, color=f"C{k}")
         axes[row, 0].set_xlim(0, t_end)
         axes[row, 1].set_xlim(0, d_end)
@@ -430,10 +447,10 @@ def fig_time_vs_distance(variant, poles_time, poles_distance, speeds, wheelbase,
         for col, xl in enumerate(("t [s]", "distance travelled [m]")):
             ax = axes[row, col]
             ax.set_xlabel(xl)
-            ax.set_ylabel("ε_G [mm]")
+            ax.set_ylabel(_STATES[0][0])
             ax.grid(True, alpha=0.3)
             ax.set_title(f"{domain}-domain poles [{unit}] — versus {xl.split()[0]}", fontsize=10)
-    axes[0, 0].legend(fontsize=8, title="m/s")
+    axes[0, 0].legend(fontsize=8, title="v [m/s]")
     return fig
 
 
@@ -476,30 +493,24 @@ def fig_placement(
         requested = requested * abs(speed)
     simple = derivation.law_of(variant) == "simple"
     zd = -speed / wheelbase if simple else None
-    fig = _figure(11.0, 7.5)
-    grid = fig.subplots(2, 2)
+    fig = _figure(12.0, 8.0)
+    left, right = fig.subfigures(1, 2, width_ratios=(1.0, 1.25))
+    pole_ax, interval_ax = left.subplots(2, 1, height_ratios=(1.4, 1.0))
     fig_pole_map(
         [requested, achieved],
         labels=["requested (in 1/s)", "closed loop"],
         zero_dynamics=zd,
-        ax=grid[0, 0],
+        ax=pole_ax,
         title=f"({variant}) a={a:.3g}, b={b:.3g}" + ("" if c is None else f", c={c:.3g}"),
     )
     res = responses(variant, a, b, c, speed, wheelbase, offset=offset)
-    for i, (lab, ls) in enumerate(zip(_STATE_LABELS, ("-", "--", ":"), strict=True)):
-        grid[0, 1].plot(res["t"], res["initial"][i], ls=ls, label=lab)
-        grid[1, 0].plot(res["t"], res["step"][i], ls=ls, label=lab)
-    for ax, title in ((grid[0, 1], "initial offset"), (grid[1, 0], "lane change (step)")):
-        ax.set_title(f"{title} {offset * 1e3:.0f} mm (python-control)", fontsize=10)
-        ax.set_xlabel("t [s]")
-        ax.grid(True, alpha=0.3)
-        sec = _distance_axis(ax, speed)
-        sec.set_xlabel("distance [m]", fontsize=8)
-    grid[0, 1].legend(fontsize=8)
+    grid = right.subplots(3, 2, sharex=True, sharey="row")
+    for col, (key, title) in enumerate((("initial", "initial offset"), ("step", "lane change"))):
+        _state_rows(grid[:, col], res, key, f"{title} {offset * 1e3:.0f} mm", speed)
     if speed_range is None:
         speed_range = (0.0, 3.0 * speed) if simple else (-3.0 * abs(speed), 3.0 * abs(speed))
     scan = np.linspace(speed_range[0], speed_range[1], 241)
-    fig_stable_speed_interval(variant, a, b, c, wheelbase, scan, design_speed=speed, ax=grid[1, 1])
+    fig_stable_speed_interval(variant, a, b, c, wheelbase, scan, design_speed=speed, ax=interval_ax)
     return fig
 
 
@@ -544,14 +555,16 @@ def fig_gain_table(table, *, query=None):
                 )
         ax.plot(v, entries, "o", color="C1", ms=4, label="entries")
         ax.set_xlabel("v [m/s]")
-        ax.set_title(name)
+        ax.set_ylabel(f"{name} [{_GAIN_UNITS[name]}]")
+        ax.set_title(f"gain {name}")
         ax.grid(True, alpha=0.3)
         ax.axvline(0.0, color="k", lw=0.5)
     axes[0].legend(fontsize=7)
     decay = -np.max(np.asarray(table.poles).real, axis=-1)
     axes[-1].plot(v, decay, "o", ms=4)
     axes[-1].set_xlabel("v [m/s]")
-    axes[-1].set_title("slowest decay −max Re s [1/s]", fontsize=9)
+    axes[-1].set_ylabel("−max Re s [1/s]")
+    axes[-1].set_title("slowest decay of the entries")
     axes[-1].grid(True, alpha=0.3)
     fig.suptitle(
         f"{table.mode} table, law ({table.variant}), guide {table.guide_point}, "
@@ -610,14 +623,15 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
     )
     unit = "1/s" if table.pole_domain == "time" else "1/m"
     panels = (
-        ("zeta", "min damping ratio ζ", thresholds.min_damping, "damping"),
-        ("decay", f"min decay rate [{unit}]", thresholds.min_decay, "decay"),
-        ("delay_margin_pose", "pose-only delay margin [s]", thresholds.delay, "delay_margin_pose"),
-    )
+        ("zeta", "min damping ratio", r"$\zeta$ [–]", thresholds.min_damping, "damping"),
+        ("decay", "min decay rate", f"decay [{unit}]", thresholds.min_decay, "decay"),
+        ("delay_margin_pose", "pose-only delay margin", "delay margin [s]", thresholds.delay,
+         "delay_margin_pose"),
+    )  # fmt: skip
     fig = _figure(12.0, 3.6)
     axes = fig.subplots(1, 3)
     failed = [] if report is None else [r for r in report.results if not r.passed]
-    for ax, (key, title, thr, crit) in zip(axes, panels, strict=True):
+    for ax, (key, title, ylabel, thr, crit) in zip(axes, panels, strict=True):
         for sign in (q < 0, q > 0, q == 0):
             if np.any(sign):
                 ax.plot(q[sign], np.asarray(m[key])[sign], color="C0", lw=1.2)
@@ -635,6 +649,7 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
                     label=f"worst point {r.speed:.3g} m/s",
                 )
         ax.set_xlabel("v [m/s]")
+        ax.set_ylabel(ylabel)
         ax.set_title(title, fontsize=10)
         ax.grid(True, alpha=0.3)
         if key == "delay_margin_pose":

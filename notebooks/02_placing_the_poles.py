@@ -37,7 +37,7 @@ import ipywidgets as widgets
 import numpy as np
 
 from tricycle_workbench.core.errors import TricycleInputError
-from tricycle_workbench.design import derivation, placement, plots, robustness
+from tricycle_workbench.design import derivation, gains, placement, plots, robustness
 from tricycle_workbench.plant.robot import default_robot
 
 robot = default_robot()
@@ -64,14 +64,31 @@ def dashboard(variant="12", real_pole=1.0, zeta=0.8, wn=1.0, speed=0.5, domain="
         return None
 
 
+wide = {"description_width": "initial"}
+domain_buttons = widgets.ToggleButtons(options=["time", "distance"], value="time")
+real_pole_slider = widgets.FloatSlider(value=1.0, min=0.1, max=4.0, step=0.1, style=wide)
+wn_slider = widgets.FloatSlider(value=1.0, min=0.1, max=4.0, step=0.1, style=wide)
+
+
+def label_pole_sliders(change=None):
+    """The pole sliders' unit follows the domain: 1/s (time) or 1/m (distance)."""
+    unit = gains.POLE_UNITS[domain_buttons.value]
+    real_pole_slider.description = f"λ [{unit}]"
+    wn_slider.description = f"ωₙ [{unit}]"
+
+
+label_pole_sliders()
+domain_buttons.observe(label_pole_sliders, names="value")
 dashboard_widget = widgets.interact(
     dashboard,
     variant=widgets.Dropdown(options=["12", "13", "11", "20", "21", "22"], value="12"),
-    real_pole=widgets.FloatSlider(value=1.0, min=0.1, max=4.0, step=0.1, description="λ"),
-    zeta=widgets.FloatSlider(value=0.8, min=0.1, max=1.5, step=0.05, description="ζ"),
-    wn=widgets.FloatSlider(value=1.0, min=0.1, max=4.0, step=0.1, description="ω_n"),
-    speed=widgets.FloatSlider(value=0.5, min=-1.5, max=1.5, step=0.05, description="v [m/s]"),
-    domain=widgets.ToggleButtons(options=["time", "distance"], value="time"),
+    real_pole=real_pole_slider,
+    zeta=widgets.FloatSlider(value=0.8, min=0.1, max=1.5, step=0.05, description="ζ [–]"),
+    wn=wn_slider,
+    speed=widgets.FloatSlider(
+        value=0.5, min=-1.5, max=1.5, step=0.05, description="v [m/s]", style=wide
+    ),
+    domain=domain_buttons,
 )
 # %% [markdown]
 # ## The gains of one design over speed
@@ -146,3 +163,42 @@ plots.fig_root_locus_speed("20", pair, np.linspace(0.1, 1.5, 29), L, design_spee
 plots.fig_time_vs_distance(
     "12", poles, placement.poles_from_spec("general", 0.8, 2.0), [0.25, 0.5, 1.0], L
 )
+
+# %% [markdown]
+# ## The committed table in python-control
+#
+# A gain table is also a python-control system (docs/python-control.md): `table.to_ss(v)` is
+# the linearised closed loop at speed v with the scheduled gains and, by default, the servo lag
+# `tricycle check` assumes; `table.to_tf(v)` its transfer function from the lateral-error
+# reference to ε. The committed general-law table at 0.5 m/s: a 100 mm lane change with and
+# without the lag, then the Bode plot of ε/ε_ref.
+
+# %%
+from importlib import resources
+
+import control
+from matplotlib.figure import Figure
+
+table = gains.load_gain_table(
+    resources.files("tricycle_workbench.validation").joinpath("data/gains_cruise_general.json")
+)
+T = np.linspace(0.0, 12.0, 601)
+lagged, ideal = table.to_ss(0.5), table.to_ss(0.5, servo_lag=False)
+print("poles with the servo lag [1/s]:", np.sort_complex(lagged.poles()).round(3))
+fig = Figure(figsize=(7.0, 3.5), layout="constrained")
+ax = fig.subplots()
+for sys, label in (
+    (ideal, "no servo lag: the table's poles"),
+    (lagged, "servo lag 0.05 s: check's loop"),
+):
+    ax.plot(T, 100.0 * control.step_response(sys["eps", "eps_ref"], T).outputs, label=label)
+ax.set_xlabel("time [s]")
+ax.set_ylabel(r"$\varepsilon_C$ [mm]")
+ax.set_title("100 mm lane change at 0.5 m/s (linearised loop)")
+ax.legend()
+fig
+
+# %%
+fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+control.bode_plot(table.to_tf(0.5), omega_limits=(0.05, 50.0), ax=fig.subplots(2, 1, squeeze=False))
+fig

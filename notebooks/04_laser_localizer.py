@@ -59,6 +59,12 @@ print("lab reflectors (illustrative, SPEC §9):", dict(zip(lab.ids, lab.xy.tolis
 
 # %%
 triple = [0, 2, 6]  # R1, R3, R7
+lab_frame = (  # the scene panel shows the whole lab (with a 1 m margin) at every pose
+    lab.xy[:, 0].min() - 1.0,
+    lab.xy[:, 0].max() + 1.0,
+    lab.xy[:, 1].min() - 1.0,
+    lab.xy[:, 1].max() + 1.0,
+)
 
 
 def show_triangle(x=8.0, y=4.0, heading_deg=20.0, delta_deg=3.0):
@@ -68,13 +74,14 @@ def show_triangle(x=8.0, y=4.0, heading_deg=20.0, delta_deg=3.0):
         np.radians(heading_deg),
         np.radians(delta_deg),
         names=[lab.ids[i] for i in triple],
+        bounds=lab_frame,
     )
 
 
 triangle_widget = widgets.interact(
     show_triangle,
-    x=widgets.FloatSlider(value=8.0, min=1.0, max=19.0, step=0.25),
-    y=widgets.FloatSlider(value=4.0, min=1.0, max=11.0, step=0.25),
+    x=widgets.FloatSlider(value=8.0, min=1.0, max=19.0, step=0.25, description="x [m]"),
+    y=widgets.FloatSlider(value=4.0, min=1.0, max=11.0, step=0.25, description="y [m]"),
     heading_deg=widgets.FloatSlider(
         value=20.0, min=-180.0, max=180.0, step=5.0, description="ψ [°]"
     ),

@@ -44,6 +44,40 @@ print(scenario.description)
 print("cruise gain table:", inputs["gains"]["cruise"], "poles", inputs["gains"]["cruise"].design)
 
 # %% [markdown]
+# ## The same loop in python-control, without the localizer
+#
+# `closed_loop_nlsys` is this experiment's loop (kinematics, law (20), servo lag, steering
+# limits) with the exact pose and a continuous law, as a python-control system: the floor the
+# localizer-in-the-loop runs above are measured against.
+
+# %%
+import control
+import numpy as np
+from matplotlib.figure import Figure
+
+from tricycle_workbench.validation.nlsys import closed_loop_nlsys, path_state
+from tricycle_workbench.validation.scenarios import build_paths
+
+(path,) = build_paths(scenario, robot)
+cruise = inputs["gains"]["cruise"]
+loop = closed_loop_nlsys(cruise, path, 0.2, robot=robot)
+T = np.linspace(0.0, 24.0, 1201)
+start = path_state(cruise, path, eps=0.11, robot=robot)
+ideal = control.input_output_response(loop, T, 0.0, start)
+eps, u = ideal.outputs[0], ideal.outputs[3]
+print(
+    f"exact pose, continuous law: max |ε_C| after 10 s {1e3 * np.max(np.abs(eps[T > 10])):.2f}"
+    f" mm, peak |γ̇ command| {np.degrees(np.max(np.abs(u))):.1f} deg/s"
+)
+fig = Figure(figsize=(7.0, 3.5), layout="constrained")
+ax = fig.subplots()
+ax.plot(T, 1e3 * eps)
+ax.set_xlabel("time [s]")
+ax.set_ylabel(r"$\varepsilon_C$ [mm]")
+ax.set_title("paper track, ideal loop (input_output_response)")
+fig
+
+# %% [markdown]
 # ## The paper's experiment, re-run
 #
 # One run per controller, with common random numbers (the same seed for the plant, the

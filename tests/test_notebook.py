@@ -1,5 +1,9 @@
 """tricycle_workbench.notebook: the display hook that makes the packages' figures interactive."""
 
+import base64
+import io
+
+import matplotlib.image
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
@@ -47,6 +51,27 @@ def test_interactive_canvas_is_an_ipympl_widget_with_a_toolbar():
     rgba = np.asarray(canvas.buffer_rgba())
     assert rgba.shape[:2] == (int(fig.bbox.height), int(fig.bbox.width))
     assert (rgba[..., :3] < 250).any(axis=-1).mean() > 0.01  # the line and axes are painted
+
+
+def test_canvas_state_never_holds_a_broken_image_url():
+    """The browser loads ``_data_url`` as an image: it must be absent or a ``data:`` PNG URL.
+
+    A frame drawn before the view is initialized left a bare base64 string there, which
+    JupyterLab logged as "HTMLImageElement provided is in the 'broken' state".
+    """
+    pytest.importorskip("ipympl")
+    fig = _figure()
+    canvas = notebook.interactive_canvas(fig)
+    assert canvas._data_url is None  # the first frame did not go through _data_url
+    bundle = canvas._repr_mimebundle_()  # what display() sends
+    assert canvas._data_url.startswith("data:image/png;base64,")
+    png = base64.b64decode(canvas._data_url.split(",", 1)[1])
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert bundle["image/png"] == canvas._data_url.split(",", 1)[1]
+    # the first frame is the figure: painted, at the figure's size in pixels
+    image = matplotlib.image.imread(io.BytesIO(png))
+    assert image.shape[:2] == (int(fig.bbox.height), int(fig.bbox.width))
+    assert (image[..., :3] < 0.98).any(axis=-1).mean() > 0.01  # the line and axes are painted
 
 
 def test_wide_figures_are_shown_at_most_max_width_pixels():

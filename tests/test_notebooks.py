@@ -5,15 +5,19 @@ nbclient on a fresh ``python3`` kernel. A first cell is injected (in this harnes
 turns every warning raised from our packages (``design``, ``plant``, ``validation``) into an
 error, so a warning of our code fails the run like an exception. The guard tests fail when a
 notebook exists that is not in :data:`NOTEBOOKS`, or when a ``.py`` and its paired
-``.ipynb`` hold different cells.
+``.ipynb`` hold different cells. The round-trip tests check that ``notebooks/jupytext.toml``
+keeps each ``.py`` byte-identical when JupyterLab saves the notebook (kernel metadata, cell
+metadata such as ``scrolled``, jupytext's version stamp: none reaches the ``.py``).
 """
 
+import shutil
 import time
 from pathlib import Path
 
 import jupytext
 import nbformat
 import pytest
+from jupytext.config import load_jupytext_configuration_file
 from nbclient import NotebookClient
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
@@ -66,6 +70,43 @@ def test_pair_in_sync(name):
     )
     formats = jupytext.read(py).metadata.get("jupytext", {}).get("formats", "")
     assert "py:percent" in formats and "ipynb" in formats, f"{py.name}: no jupytext pairing"
+
+
+def _jupytext_config():
+    return load_jupytext_configuration_file(str(NOTEBOOK_DIR / "jupytext.toml"))
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_py_ipynb_py_round_trip_is_byte_identical(name):
+    """.py → ipynb (as JupyterLab holds it, with kernel metadata) → .py with our config."""
+    config = _jupytext_config()
+    py = NOTEBOOK_DIR / f"{name}.py"
+    nb = jupytext.reads(py.read_text(encoding="utf-8"), fmt="py:percent", config=config)
+    nb = jupytext.reads(jupytext.writes(nb, fmt="ipynb", config=config), fmt="ipynb")
+    nb.metadata["language_info"] = {"name": "python", "version": "3.11.2"}  # a kernel's
+    nb.cells[0].metadata["scrolled"] = True  # what JupyterLab adds to cells
+    text = jupytext.writes(nb, fmt="py:percent", config=config)
+    assert text == py.read_text(encoding="utf-8"), f"{py.name} changes on a round trip"
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_saving_from_jupyterlab_keeps_the_py_byte_identical(name, tmp_path):
+    """Save the paired notebook through jupytext's contents manager, as JupyterLab does."""
+    contents = pytest.importorskip("jupytext").TextFileContentsManager
+    pytest.importorskip("jupyter_server", reason="jupyter_server needed (the notebooks extra)")
+    for suffix in (".py", ".ipynb"):
+        shutil.copy(NOTEBOOK_DIR / f"{name}{suffix}", tmp_path)
+    shutil.copy(NOTEBOOK_DIR / "jupytext.toml", tmp_path)
+    manager = contents(root_dir=str(tmp_path))
+    model = manager.get(f"{name}.ipynb")
+    nb = model["content"]
+    nb["metadata"]["language_info"] = {"name": "python", "version": "3.11.2"}
+    nb["metadata"]["widgets"] = {"application/vnd.jupyter.widget-state+json": {"state": {}}}
+    nb["cells"][1]["metadata"]["scrolled"] = True
+    nb["cells"][1]["metadata"]["execution"] = {"iopub.execute_input": "2026-01-01T00:00:00Z"}
+    manager.save({"type": "notebook", "content": nb}, f"{name}.ipynb")
+    saved = (tmp_path / f"{name}.py").read_text(encoding="utf-8")
+    assert saved == (NOTEBOOK_DIR / f"{name}.py").read_text(encoding="utf-8")
 
 
 def _errors(nb):

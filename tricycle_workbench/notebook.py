@@ -28,7 +28,8 @@ def interactive_canvas(fig, max_width=880):
     Returns
     -------
     ipympl.backend_nbagg.Canvas
-        The widget to display; the figure's existing canvas if it already is one.
+        The widget to display; the figure's existing canvas if it already is one. Its first
+        frame is drawn.
     """
     from ipympl.backend_nbagg import Canvas, FigureManager
 
@@ -37,7 +38,15 @@ def interactive_canvas(fig, max_width=880):
             fig.set_dpi(max_width / fig.get_figwidth())
         FigureManager(Canvas(fig), 0)  # sets fig.canvas and gives it a toolbar
         fig.canvas.header_visible = False  # no "Figure 0" title: these figures carry their own
-        fig.canvas.draw()  # first frame now: a view created later (e.g. in interact) shows it
+        # The first frame now, sent to the browser's model of the canvas, so that a view
+        # created later (e.g. in an interact output) shows it. Not through ``_data_url``:
+        # before the view has said "initialized" ipympl stores a frame there as a bare base64
+        # string (no "data:image/png;base64," prefix), the browser loads that as an image URL
+        # and logs "HTMLImageElement ... is in the 'broken' state". Displaying the canvas
+        # fills ``_data_url`` itself, with a proper data URL.
+        fig.canvas.syncing_data_url = False
+        fig.canvas.draw()
+        fig.canvas.syncing_data_url = True  # ipympl's default until the view is initialized
     return fig.canvas
 
 

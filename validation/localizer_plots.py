@@ -53,7 +53,7 @@ def _draw_triangle(ax, z, **kw):
     ax.plot(zz.real, zz.imag, color=kw.get("color"), lw=1.2)
 
 
-def fig_error_triangle(reflectors, p, psi, heading_error, *, names=None):
+def fig_error_triangle(reflectors, p, psi, heading_error, *, names=None, bounds=None):
     """The error triangle and the triangle of centres for one pose (SPEC §7.1, paper Fig. 2).
 
     Parameters
@@ -68,6 +68,10 @@ def fig_error_triangle(reflectors, p, psi, heading_error, *, names=None):
         δ [rad].
     names : sequence of str, optional
         Reflector labels.
+    bounds : (float, float, float, float), optional
+        Extent of the scene panel, (x_min, x_max, y_min, y_max) [m], e.g. the lab's; the
+        scene stays in frame whatever the circles do (their centres run off to infinity as P
+        nears the critical circle). Default: the reflectors and P with a 2 m margin.
 
     Returns
     -------
@@ -90,7 +94,7 @@ def fig_error_triangle(reflectors, p, psi, heading_error, *, names=None):
                 [rz[i].imag, far.imag],
                 color="0.5",
                 lw=0.8,
-                label="bearing lines ℓ_i from ψ̂" if i == 0 else None,
+                label=r"bearing lines $\ell_i$ from $\hat\psi$" if i == 0 else None,
             )
             ax.plot([pz.real, rz[i].real], [pz.imag, rz[i].imag], color="C2", lw=0.6, ls=":")
         for n, (i, _j) in enumerate(((0, 1), (0, 2), (1, 2))):
@@ -102,7 +106,7 @@ def fig_error_triangle(reflectors, p, psi, heading_error, *, names=None):
                 color="C0",
                 lw=0.6,
                 ls="--",
-                label="circles R_i R_j P" if n == 0 else None,
+                label=r"circles $R_i R_j P$" if n == 0 else None,
             )
         cc, rad = g["critical"]
         if np.isfinite(rad):
@@ -129,14 +133,17 @@ def fig_error_triangle(reflectors, p, psi, heading_error, *, names=None):
             ax.set_xlim(mid.real - span / 2, mid.real + span / 2)
             ax.set_ylim(mid.imag - span / 2, mid.imag + span / 2)
             ax.set_title(
-                f"zoom: error triangle (red), ratio √(A_e/A_c) = {g['ratio']:.4f}, "
+                rf"zoom: error triangle (red), ratio $\sqrt{{A_e/A_c}}$ = {g['ratio']:.4f}, "
                 f"2|sin δ| = {g['expected_ratio']:.4f}",
                 fontsize=9,
             )
         else:
-            allp = np.concatenate([rz, g["centres"], [pz]])
-            ax.set_xlim(allp.real.min() - 2, allp.real.max() + 2)
-            ax.set_ylim(allp.imag.min() - 2, allp.imag.max() + 2)
+            if bounds is None:
+                allp = np.append(rz, pz)
+                bounds = (allp.real.min() - 2, allp.real.max() + 2,
+                          allp.imag.min() - 2, allp.imag.max() + 2)  # fmt: skip
+            ax.set_xlim(bounds[0], bounds[1])
+            ax.set_ylim(bounds[2], bounds[3])
             err = np.hypot(fx.x - pz.real, fx.y - pz.imag)
             ax.set_title(
                 f"δ = {np.degrees(heading_error):.2f}°: triangle of centres (blue), "
@@ -158,24 +165,28 @@ def fig_accuracy_maps(maps, *, methods=("absolute", "relative", "total"), vmin=1
     methods : sequence of str
         Methods to show (each must be in ``maps["rms"]``).
     vmin, vmax : float
-        Colour range [m] (logarithmic).
+        Colour range [m] (logarithmic); the colour bar is labelled in mm, as the titles.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
     panels = [(m, _METHOD_LABELS.get(m, m), maps["rms"][m]) for m in methods]
-    panels.append(("floor", "linearised floor σ_θ²(HᵀH)⁻¹ (SPEC §7.5)", maps["floor"]))
+    panels.append(
+        ("floor", r"linearised floor $\sigma_\theta^2 (H^\top H)^{-1}$ (SPEC §7.5)", maps["floor"])
+    )
     ncol = 2
     nrow = (len(panels) + 1) // 2
     fig = _figure(11.0, 3.6 * nrow)
     axes = np.atleast_2d(fig.subplots(nrow, ncol)).ravel()
-    norm = colors.LogNorm(vmin, vmax)
+    norm = colors.LogNorm(1e3 * vmin, 1e3 * vmax)  # [mm]
     xy = maps["reflectors"]
     im = None
     for ax, (_, title, z) in zip(axes, panels, strict=False):
         zz = np.clip(np.where(np.isfinite(z), z, vmax), vmin, vmax)
-        im = ax.pcolormesh(maps["x"], maps["y"], zz, norm=norm, cmap="viridis", shading="nearest")
+        im = ax.pcolormesh(
+            maps["x"], maps["y"], 1e3 * zz, norm=norm, cmap="viridis", shading="nearest"
+        )
         ax.plot(xy[:, 0], xy[:, 1], "r*", ms=9)
         if maps["triple"] is not None:
             tri = xy[list(maps["triple"])]
@@ -192,7 +203,7 @@ def fig_accuracy_maps(maps, *, methods=("absolute", "relative", "total"), vmin=1
         ax.set_ylabel("y [m]")
     for ax in axes[len(panels) :]:
         ax.set_visible(False)
-    fig.colorbar(im, ax=axes.tolist(), label="RMS position error of P [m]")
+    fig.colorbar(im, ax=axes.tolist(), label="RMS position error of P [mm]")
     return fig
 
 

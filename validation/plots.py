@@ -34,6 +34,12 @@ FIGURE_FILES = {
     "overlay": "overlay_law_vs_peers.png",
 }
 
+#: Axis label of the localizer's lateral error of the guided point.
+_LATERAL = r"$e_\mathrm{lat}$ [mm]"
+
+#: Side of the zoomed inset of :func:`fig_planned_vs_real`, per metre of largest |ε| [m/m].
+_ZOOM_PER_DEVIATION = 6.0
+
 _LABELS = {"law": "our law", "pure-pursuit": "pure pursuit", "stanley": "Stanley"}
 
 
@@ -105,7 +111,7 @@ def fig_localizer_histogram(result, run=0):
     ax.axhline(23.0, color="tab:red", ls=":", lw=1, label="paper: always < 23 mm")
     ax.axhline(-23.0, color="tab:red", ls=":", lw=1)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("e_lat [mm]")
+    ax.set_ylabel(_LATERAL)
     ax.set_title("localizer lateral error of the guided point")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -116,13 +122,34 @@ def fig_localizer_histogram(result, run=0):
             f"mean |e| {np.mean(np.abs(good)):.2f} mm, max {np.max(np.abs(good)):.2f} mm",
             fontsize=9,
         )
-    axh.set_xlabel("samples")
-    axh.set_ylabel("e_lat [mm]")
+    axh.set_xlabel("samples [count]")
+    axh.set_ylabel(_LATERAL)
     return fig
 
 
+def _inset_corner(ax, xy):
+    """Axes-fraction bounds of the corner inset of ``ax`` that covers fewest of the points."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    u = (xy[:, 0] - x0) / (x1 - x0)
+    w = (xy[:, 1] - y0) / (y1 - y0)
+    size = 0.38
+    corners = [(0.03, 0.59), (0.59, 0.59), (0.03, 0.03), (0.59, 0.03)]
+    covered = [
+        np.count_nonzero((u > cu - 0.02) & (u < cu + size + 0.02) & (w > cw - 0.02)
+                         & (w < cw + size + 0.02))
+        for cu, cw in corners
+    ]  # fmt: skip
+    cu, cw = corners[int(np.argmin(covered))]
+    return [cu, cw, size, size]
+
+
 def fig_planned_vs_real(result, run=0):
-    """Fig. 10 analogue: planned versus real path of the guided point, in the lab."""
+    """Fig. 10 analogue: planned versus real path of the guided point, in the lab.
+
+    At lab scale a deviation of 0.1 m is a line width, so an inset zooms on the sample of
+    largest true lateral error |ε| (window side ``_ZOOM_PER_DEVIATION`` × that error, at
+    least 0.1 m), marked on the lab view.
+    """
     fig = _figure(7.0, 5.0)
     ax = fig.subplots()
     _planned(ax, result)
@@ -135,8 +162,31 @@ def fig_planned_vs_real(result, run=0):
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
     ax.set_title(f"{result.scenario.name}: planned vs real path ({_label(result.controller)})")
+    eps = np.abs(_leg_series(result, run, "eps"))
+    if np.any(np.isfinite(eps)):
+        ax.apply_aspect()  # final limits, to place the inset away from the path
+        i = int(np.nanargmax(eps))
+        half = 0.5 * max(_ZOOM_PER_DEVIATION * float(eps[i]), 0.1)
+        pts = [np.column_stack([x, y])[np.isfinite(x)]]
+        pts += [np.column_stack(p.point(np.linspace(0.0, p.length, 200))) for p in result.paths]
+        if refl is not None:
+            pts.append(refl[:, :2])
+        axin = ax.inset_axes(_inset_corner(ax, np.concatenate(pts)))
+        _planned(axin, result)
+        axin.plot(x, y, color="k", lw=1.0)
+        axin.plot([x[i]], [y[i]], "o", color="tab:red", ms=4)
+        axin.set_xlim(x[i] - half, x[i] + half)
+        axin.set_ylim(y[i] - half, y[i] + half)
+        axin.set_aspect("equal")
+        axin.tick_params(labelsize=6)
+        axin.grid(alpha=0.3)
+        axin.text(
+            0.03, 0.97, rf"zoom: max $|\varepsilon|$ = {1e3 * eps[i]:.0f} mm", fontsize=7,
+            ha="left", va="top", transform=axin.transAxes, bbox={"fc": "w", "ec": "none"},
+        )  # fmt: skip
+        ax.indicate_inset_zoom(axin, edgecolor="0.3")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncols=3, frameon=False)
     return fig
 
 
@@ -156,10 +206,10 @@ def fig_errors_time(result, run=0):
     eps = _leg_series(result, run, "eps")
     wheel = _leg_series(result, run, "wheel_error")
     ax1.plot(result.t, 1e3 * eps, lw=1.0)
-    ax1.set_ylabel("ε [mm]")
+    ax1.set_ylabel(r"$\varepsilon$ [mm]")
     ax1.grid(alpha=0.3)
     ax2.plot(result.t, np.degrees(wheel), lw=1.0, color="tab:green")
-    ax2.set_ylabel("ξ_r − ξ_r,ref [deg]")
+    ax2.set_ylabel(r"$\xi_r - \xi_{r,\mathrm{ref}}$ [deg]")
     ax2.set_xlabel("t [s]")
     ax2.grid(alpha=0.3)
     if result.scenario.compare_paper:
@@ -207,7 +257,7 @@ def fig_overlay(results, run=0):
     ax.legend(fontsize=8)
     ax.set_title(f"{first.scenario.name}: real paths")
     ax2.set_xlabel("distance along the path(s) [m]")
-    ax2.set_ylabel("ε [mm]")
+    ax2.set_ylabel(r"$\varepsilon$ [mm]")
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
     ax2.set_title("true lateral error of the guided point")
