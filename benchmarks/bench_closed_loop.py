@@ -15,10 +15,22 @@ Three measurements, side by side in this process:
    from the same sympy expressions and built outside the timed region; ``ratio`` =
    python-control time / ours (``ratio_including_build`` adds our CasADi build time);
 3. a ``paper-track`` Monte Carlo campaign on 2 local worker processes (1,000 runs; 60 in
-   quick mode): runs per second.
+   quick mode), the library call ``run_campaign`` with a batch of runs / 2: runs per second;
+4. the user's path: ``tricycle validate --scenario paper-track --runs N --workers 2
+   --no-figures --no-progress --format json`` in a subprocess with the CLI's other defaults
+   (its default batch size; interpreter start-up and imports included), our law alone
+   (``--peers none``, 1,000 runs; 20 in quick mode) and with the two peers (200 runs; 20):
+   wall time, runs per second, and CPU seconds per controller-run (the subprocess and its
+   workers, from ``getrusage``) — the peers' per-run cost next to our law's.
+
+The profile of a campaign batch, before and after issue 16, is in docs/simulation.md
+("Campaign performance").
 """
 
 import math
+import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -160,16 +172,52 @@ def _campaign(runs):
     }
 
 
+def _cli(runs, peers):
+    """``tricycle validate`` with its defaults in a subprocess (see the module docstring)."""
+    import json
+
+    cmd = [
+        sys.executable, "-m", "tricycle_workbench.validation.cli", "validate",
+        "--scenario", "paper-track", "--runs", str(runs), "--workers", "2", "--no-figures",
+        "--no-progress", "--format", "json",
+    ]  # fmt: skip
+    if peers is not None:
+        cmd += ["--peers", peers]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode not in (0, 1):
+        return {"command": " ".join(cmd[1:]), "error": proc.stderr.strip()[-300:]}
+    report = json.loads(proc.stdout)
+    kinds = 1 + len(report.get("peers", {}))
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {
+        "command": "tricycle " + " ".join(cmd[3:]),
+        "runs": runs,
+        "controllers": kinds,
+        "wall_s": wall,
+        "runs_per_s": runs / wall,
+        "controller_runs_per_s": kinds * runs / wall,
+        "cpu_s_per_controller_run": cpu / (kinds * runs),
+    }
+
+
 def run(quick=False):
     """Measure; see the module docstring."""
     inputs, path = _paper_inputs()
     one = _one_run(inputs)
     cont = _continuous(inputs, path, repeats=3 if quick else 5)
     camp = _campaign(60 if quick else 1000)
+    cli_law = _cli(20 if quick else 1000, "none")
+    cli_peers = _cli(20 if quick else 200, None)
     return {
         "paper_track_run": one,
         "continuous_time": cont,
         "campaign": camp,
+        "cli_validate_law": cli_law,
+        "cli_validate_with_peers": cli_peers,
         "baseline": (
             "python-control nlsys + input_output_response (RK45, loosest tolerance agreeing "
             "within 1e-6 m) on the same continuous-time closed loop"

@@ -20,6 +20,9 @@ REQUIRED = (
     "localizer_mean_abs_lateral_error_m",
     "localizer_std_lateral_error_m",
     "localizer_max_lateral_error_m",
+    "paper_localizer_mean_abs_lateral_error_m",
+    "paper_localizer_std_abs_lateral_error_m",
+    "paper_localizer_max_abs_lateral_error_m",
     "stable",
 )
 SPEEDS = np.round(np.arange(0.1, 1.51, 0.1), 10)
@@ -91,7 +94,8 @@ def test_json_contract_single_run_with_peers(capsys, short):
     for peer in rep["peers"].values():
         assert set(REQUIRED) <= set(peer)
     assert rep["paper"]["max_lateral_error_after_transient_m"] == 0.0165
-    assert rep["paper"]["localizer_max_lateral_error_m"] == 0.023
+    assert rep["paper"]["paper_localizer_max_abs_lateral_error_m"] == 0.023
+    assert "localizer_max_lateral_error_m" not in rep["paper"]
     assert _finite_tree(rep)
 
 

@@ -1,14 +1,22 @@
 """Tests of validation.metrics against naive, loop-based re-computations of the definitions."""
 
+import dataclasses
 import math
 import statistics
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from tricycle_workbench.core.errors import TricycleInputError
+from tricycle_workbench.design.gains import tune
+from tricycle_workbench.plant.error_model import GroundTruthErrors, default_error_model
+from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation import closed_loop as CL
 from tricycle_workbench.validation import metrics as M
+from tricycle_workbench.validation.scenarios import scenario_from_dict
 
 
 def _naive_leg(eps, wheel, s, lat, active, zero=1e-3):
@@ -190,3 +198,231 @@ def test_stability_uses_the_end_window_not_a_corner():
         t=t,
     )
     assert m["stable"].tolist() == [True, False]
+
+
+# -- paper-comparable localizer figures (1 Hz marks, ground-truth error) ---------------------
+
+
+def _brute_marks(t, active_row, period):
+    """Mark sample indices of one run: loop over marks, nearest active sample by argmin."""
+    idx = np.flatnonzero(active_row)
+    if idx.size == 0:
+        return []
+    t0, t1 = t[idx[0]], t[idx[-1]]
+    out = []
+    k = 0
+    while t0 + k * period <= t1 + 1e-12:
+        tau = t0 + k * period
+        out.append(int(idx[np.argmin(np.abs(t[idx] - tau))]))  # first (earlier) on a tie
+        k += 1
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    steps=arrays(np.float64, 400, elements=st.floats(0.005, 0.05)),
+    lat=arrays(np.float64, (3, 400), elements=st.floats(-0.05, 0.05)),
+    starts=st.lists(st.integers(0, 150), min_size=3, max_size=3),
+    lens=st.lists(st.integers(0, 250), min_size=3, max_size=3),
+    period=st.sampled_from([0.3, 1.0, 1.7]),
+)
+def test_paper_figures_match_brute_force_marks(steps, lat, starts, lens, period):
+    t = np.cumsum(steps)  # irregular sample times
+    active = np.zeros(lat.shape, bool)
+    for i in range(3):
+        active[i, starts[i] : starts[i] + lens[i]] = True
+    got = M.leg_metrics(
+        eps=np.zeros_like(lat),
+        wheel_error=np.zeros_like(lat),
+        s=np.zeros_like(lat),
+        loc_lat=lat,
+        active=active,
+        t=t,
+        mark_period=period,
+    )
+    for i in range(3):
+        marks = _brute_marks(t, active[i], period)
+        vals = np.abs(lat[i, marks]) if marks else np.zeros(1)
+        assert math.isclose(
+            got["paper_localizer_mean_abs_lateral_error_m"][i], vals.mean(), abs_tol=1e-12
+        )
+        assert math.isclose(
+            got["paper_localizer_std_abs_lateral_error_m"][i], vals.std(), abs_tol=1e-9
+        )
+        assert got["paper_localizer_max_abs_lateral_error_m"][i] == vals.max()
+
+
+def test_marks_skip_what_happens_between_them():
+    # 50 Hz samples, leg from t = 0.5 s to 25.5 s: marks at 0.5, 1.5, ..., 25.5 (26 marks)
+    t = np.round(np.arange(0.0, 30.0, 0.02), 10)
+    active = ((t >= 0.5 - 1e-9) & (t <= 25.5 + 1e-9))[None, :]
+    lat = np.full((1, t.size), 0.004)
+    on_mark = np.isclose((t - 0.5) % 1.0, 0.0, atol=1e-6) | np.isclose((t - 0.5) % 1.0, 1.0)
+    k = np.round(t - 0.5)
+    lat[0, on_mark] = np.where(k[on_mark] % 2 == 0, 0.010, -0.020)  # ±, so |·| matters
+    lat[0, np.isclose(t, 3.22)] = 0.5  # a spike between two marks
+    m = M.leg_metrics(
+        eps=np.zeros_like(lat),
+        wheel_error=np.zeros_like(lat),
+        s=np.zeros_like(lat),
+        loc_lat=lat,
+        active=active,
+        t=t,
+    )
+    assert on_mark[active[0]].sum() == 26
+    ref = np.array([0.010, 0.020] * 13)  # marks k = 0..25 alternate 10 mm and -20 mm
+    assert math.isclose(m["paper_localizer_mean_abs_lateral_error_m"][0], 0.015, abs_tol=1e-15)
+    assert math.isclose(m["paper_localizer_std_abs_lateral_error_m"][0], ref.std(), abs_tol=1e-15)
+    assert m["paper_localizer_max_abs_lateral_error_m"][0] == 0.020
+    assert m["localizer_max_lateral_error_m"][0] == 0.5  # every sample: the spike counts
+
+
+def test_ground_truth_noise_has_the_requested_std_and_sigma_zero_draws_nothing():
+    t = np.arange(0.0, 24.01, 0.02)
+    n = 2000
+    lat = np.full((n, t.size), 0.1)  # far from 0: |0.1 + z| = 0.1 + z for every draw
+    active = np.ones(lat.shape, bool)
+    kw = dict(eps=np.zeros_like(lat), wheel_error=np.zeros_like(lat), s=np.zeros_like(lat))
+    sigma = 0.004
+    m = M.leg_metrics(
+        **kw,
+        loc_lat=lat,
+        active=active,
+        t=t,
+        position_sigma=sigma,
+        rng=np.random.default_rng(5),
+    )
+    c = M.combine_legs([m, m])  # pooled: 2 legs x 2000 runs x 25 marks
+    assert m["_paper_count"].tolist() == [25] * n
+    # Monte Carlo: 50,000 draws, the std's standard error is sigma / sqrt(2 * 50,000) = 0.3 %;
+    # a run's std is over its 25 marks (ddof 0): E[std^2] = sigma^2 * 24 / 25
+    pooled_std = np.sqrt(np.mean(m["paper_localizer_std_abs_lateral_error_m"] ** 2))
+    assert abs(pooled_std / (sigma * math.sqrt(24 / 25)) - 1.0) < 0.015
+    assert abs(c["paper_localizer_mean_abs_lateral_error_m"].mean() - 0.1) < 3 * sigma / 223
+    # the per-sample figures do not see the ground truth's error
+    assert np.all(m["localizer_std_lateral_error_m"] < 1e-15)
+    # sigma 0: no draw at all, and the same figures with or without a generator
+    rng = np.random.default_rng(5)
+    before = rng.bit_generator.state
+    a = M.leg_metrics(**kw, loc_lat=lat, active=active, t=t, rng=rng)
+    b = M.leg_metrics(**kw, loc_lat=lat, active=active, t=t)
+    assert rng.bit_generator.state == before
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])
+    assert np.all(a["paper_localizer_std_abs_lateral_error_m"] < 1e-15)
+
+
+def test_paper_figures_pool_the_marks_of_every_leg():
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 40.0, 0.02)
+    lat1 = rng.normal(0.0, 0.01, (2, t.size))
+    lat2 = rng.normal(0.0, 0.02, (2, t.size))
+    act1 = np.zeros((2, t.size), bool)
+    act2 = np.zeros((2, t.size), bool)
+    act1[:, 10:700] = True  # leg 1 first, leg 2 later and of another length per run
+    act2[0, 800:1500] = True
+    act2[1, 760:1990] = True
+    legs = []
+    for lat, act in ((lat1, act1), (lat2, act2)):
+        z = np.zeros_like(lat)
+        legs.append(M.leg_metrics(eps=z, wheel_error=z, s=z, loc_lat=lat, active=act, t=t))
+    c = M.combine_legs(legs)
+    for i in range(2):
+        vals = np.abs(
+            np.concatenate(
+                [lat1[i, _brute_marks(t, act1[i], 1.0)], lat2[i, _brute_marks(t, act2[i], 1.0)]]
+            )
+        )
+        assert math.isclose(c["paper_localizer_mean_abs_lateral_error_m"][i], vals.mean())
+        assert math.isclose(
+            c["paper_localizer_std_abs_lateral_error_m"][i], vals.std(), rel_tol=1e-9
+        )
+        assert c["paper_localizer_max_abs_lateral_error_m"][i] == vals.max()
+
+
+def test_paper_figures_without_times_are_undefined_and_bad_period_is_an_input_error():
+    z = np.zeros((1, 5))
+    m = M.leg_metrics(eps=z, wheel_error=z, s=z, loc_lat=z, active=np.ones((1, 5), bool))
+    assert M.run_values(m, 0)["paper_localizer_max_abs_lateral_error_m"] is None
+    with pytest.raises(TricycleInputError, match="mark_period"):
+        M.mark_samples(np.arange(5.0), np.ones((1, 5), bool), 0.0)
+
+
+def test_paper_figures_are_the_ones_compared_with_the_paper():
+    assert M.PAPER_FIGURES["paper_localizer_mean_abs_lateral_error_m"] == 0.0097
+    assert M.PAPER_FIGURES["paper_localizer_std_abs_lateral_error_m"] == 0.0066
+    assert M.PAPER_FIGURES["paper_localizer_max_abs_lateral_error_m"] == 0.023
+    assert M.PAPER_FIGURES["localizer_max_lateral_error_m"] is None
+    assert set(M.PAPER_FIGURES) == set(M.METRIC_NAMES)
+
+
+def _two_leg_line():
+    leg = {
+        "mode": "cruise",
+        "path": {"start_m": [5.0, 6.0], "heading_deg": 0.0, "segments": []},
+        "speed": {"speed_mps": 0.5},
+    }
+    legs = [
+        {
+            **leg,
+            "name": "a",
+            "path": {**leg["path"], "segments": [{"type": "line", "length_m": 2.5}]},
+        },
+        {
+            **leg,
+            "name": "b",
+            "path": {
+                "start_m": [7.5, 6.0],
+                "heading_deg": 0.0,
+                "segments": [{"type": "line", "length_m": 1.5}],
+            },
+        },
+    ]
+    return scenario_from_dict(
+        {
+            "schema": "tricycle-scenario/1",
+            "name": "two-lines",
+            "initial": {"lateral_offset_m": 0.02, "steer": 0.0},
+            "legs": legs,
+        },
+        "two-lines.json",
+    )
+
+
+def test_closed_loop_paper_figures_come_from_the_marks_and_change_nothing_else():
+    sc = _two_leg_line()
+    robot = default_robot()
+    speeds = np.round(np.arange(0.1, 1.51, 0.1), 10)
+    table = tune("cruise", "simple", "20", [complex(-0.8, 0.6), complex(-0.8, -0.6)], speeds, robot)
+    model = default_error_model()
+    noisy = dataclasses.replace(model, ground_truth=GroundTruthErrors(position_sigma=0.003))
+
+    def run(errors):
+        return CL.simulate(sc, robot, {"cruise": table}, n=3, rng=CL.run_rng(7, 2), errors=errors)
+
+    exact, gt = run(model), run(noisy)
+    np.testing.assert_array_equal(exact.x, gt.x)  # the ground truth's error draws nothing else
+    (r0, l0), (r1, l1) = exact.metrics(), gt.metrics()
+    paper = [k for k in r0[0] if k.startswith("paper_")]
+    assert len(paper) == 3
+    pairs = list(zip(r0, r1, strict=True))
+    pairs += [p for leg in ("a", "b") for p in zip(l0[leg], l1[leg], strict=True)]
+    for a, b in pairs:
+        assert {k: v for k, v in a.items() if k not in paper} == {
+            k: v for k, v in b.items() if k not in paper
+        }
+        assert all(a[k] != b[k] for k in paper)
+    # exact ground truth: numpy on |e_lat| at the marks, marks found independently, pooled
+    for i in range(3):
+        marks = [exact.truth(k).loc_lat[i, _brute_marks(exact.t, exact.truth(k).active[i], 1.0)]
+                 for k in range(2)]  # fmt: skip
+        vals = np.abs(np.concatenate(marks))
+        assert vals.size >= 2 + 5  # ~5 s then ~3 s of driving
+        assert math.isclose(r0[i]["paper_localizer_mean_abs_lateral_error_m"], vals.mean())
+        assert math.isclose(
+            r0[i]["paper_localizer_std_abs_lateral_error_m"], vals.std(), rel_tol=1e-9
+        )
+        assert r0[i]["paper_localizer_max_abs_lateral_error_m"] == vals.max()
+    # a function of (seed, batch) only: the same on a second call and on a fresh simulation
+    assert gt.metrics() == (r1, l1)
+    assert run(noisy).metrics() == (r1, l1)

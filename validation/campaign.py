@@ -13,6 +13,15 @@ settings, never on the number of workers or on interruptions. With an output fol
 finished run is written atomically to ``runs/<controller>/run_<i>.json``; ``resume`` skips
 every run already on disk (and refuses a folder written with different settings, recorded in
 ``campaign.json``), so an interrupted campaign loses no finished run.
+
+Speed. A batch's cost is a fixed part (the Python work of every control period, about
+4 ms × the scenario's control steps) plus a part per run (the vectorised numpy work);
+:func:`default_batch_size` picks the batch size that minimises the campaign's makespan on the
+given workers under that model. The batch size is part of the random stream, so a campaign is
+reproduced by its settings *including* the batch size (recorded in ``campaign.json``, reused on
+``resume``): pass it explicitly to reproduce a campaign on another number of workers. The
+files of a finished batch are written together, by a pool of threads (each file still
+atomic), since the time of one file is mostly its ``fsync``.
 """
 
 import multiprocessing as mp
@@ -20,7 +29,7 @@ import os
 import sys
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -40,10 +49,13 @@ __all__ = [
     "WATCHDOG_PERIOD_S",
     "CampaignResult",
     "CampaignSpec",
+    "default_batch_size",
     "default_workers",
     "load_inputs",
+    "recorded_batch_size",
     "run_batch",
     "run_campaign",
+    "run_steps",
 ]
 
 _MANIFEST = "campaign.json"
@@ -55,6 +67,11 @@ SCHEDULER_TIMEOUT_S = 10.0
 MAX_BATCH_STEPS = 2e7
 #: Seconds between two checks, in a worker process, that its parent is still alive.
 WATCHDOG_PERIOD_S = 0.5
+#: A batch's fixed cost in units of the cost of one run in it (measured on paper-track,
+#: CPU time: 5.4 s fixed and 44 ms per run for our law, 6.9 s and 41 ms for pure pursuit).
+_FIXED_COST_RUNS = 150
+#: Threads writing the per-run files of a finished batch (the time of a file is its fsync).
+_WRITER_THREADS = 16
 
 
 @dataclass(frozen=True)
@@ -74,7 +91,7 @@ class CampaignSpec:
     batch_size : int
         Runs simulated together (vectorised) in one task.
     robot, map : str or None
-        Robot / map files (None = defaults, or the scenario's map).
+        Robot / map files (None = the scenario's ``robot`` / ``map`` field, else the defaults).
     gains_cruise, gains_manoeuvre : str or None
         Gain-table files (None = the scenario's, i.e. the embedded defaults).
     errors : str or None
@@ -113,6 +130,9 @@ def _default_gains_file(mode):
 def load_inputs(spec):
     """Load the scenario, robot, map, error model and gain tables of ``spec``.
 
+    ``spec.robot``, ``spec.map`` and ``spec.errors`` override the scenario's own ``robot``,
+    ``map`` and ``errors`` fields; ``None`` takes the scenario's.
+
     Returns
     -------
     dict
@@ -124,7 +144,8 @@ def load_inputs(spec):
         Any bad file, or a gain table whose wheelbase differs from the robot's (SPEC §10).
     """
     scenario = resolve_scenario(spec.scenario)
-    robot = load_robot(spec.robot)
+    robot_spec = spec.robot if spec.robot is not None else scenario.robot
+    robot = load_robot(None if robot_spec == "default" else robot_spec)
     map_spec = spec.map if spec.map is not None else scenario.map
     reflector_map = default_lab_map() if map_spec == "default" else load_map(map_spec)
     err_spec = spec.errors if spec.errors is not None else scenario.errors
@@ -159,6 +180,73 @@ def load_inputs(spec):
         "errors": errors,
         "gains": gains,
     }
+
+
+def run_steps(inputs):
+    """Most control steps of one run: the scenario's time limit over the control period.
+
+    Parameters
+    ----------
+    inputs : dict
+        As returned by :func:`load_inputs`.
+    """
+    paths = build_paths(inputs["scenario"], inputs["robot"])
+    limit = inputs["scenario"].default_time_limit([p.length for p in paths])
+    return limit / inputs["robot"].control_period
+
+
+def default_batch_size(runs, workers, controllers=1, steps=0.0):
+    """The batch size of least makespan for ``runs`` runs of each controller on ``workers``.
+
+    Model: a batch of b runs costs ``F + b`` (in units of one run, F = the batch's fixed
+    cost, ``_FIXED_COST_RUNS``); the ``controllers × ceil(runs / b)`` batches are shared by
+    the workers, so the makespan is ``ceil(batches / workers) · (F + b)``. Among the batch
+    counts of least makespan the smallest is taken (the largest batches: fewer random streams,
+    less overhead), within the memory bound ``b · steps <= MAX_BATCH_STEPS``.
+
+    Parameters
+    ----------
+    runs : int
+        Runs per controller.
+    workers : int
+        Worker processes (1 = in this process).
+    controllers : int
+        Controller kinds simulated (our law and the peers).
+    steps : float
+        Control steps of one run (:func:`run_steps`); 0 = no memory bound.
+
+    Returns
+    -------
+    int
+        Batch size in [1, runs].
+    """
+    runs, workers, controllers = int(runs), max(int(workers), 1), max(int(controllers), 1)
+    cap = runs if steps <= 0 else max(1, min(runs, int(MAX_BATCH_STEPS // steps)))
+    best = None
+    for count in range(-(-runs // cap), min(runs, 4 * workers + runs // cap) + 1):
+        size = -(-runs // count)
+        waves = -(-(controllers * -(-runs // size)) // workers)
+        cost = waves * (_FIXED_COST_RUNS + size)
+        if best is None or cost < best[0]:
+            best = (cost, size)
+    return best[1]
+
+
+def recorded_batch_size(out_dir):
+    """The batch size of the campaign in ``out_dir`` (``None`` when there is none yet).
+
+    Raises
+    ------
+    TricycleInputError
+        A damaged ``campaign.json``.
+    """
+    path = Path(out_dir) / _MANIFEST
+    if not path.exists():
+        return None
+    size = load_json(path, _MANIFEST_SCHEMA).get("batch_size")
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise input_error(str(path), "batch_size", size, "an integer >= 1")
+    return size
 
 
 def run_batch(spec, controller, batch, runs, inputs=None):
@@ -325,28 +413,34 @@ def run_campaign(
                 tasks.append((spec, controller, b, runs, set(missing)))
     bar = _Progress(sum(len(t[4]) for t in tasks), progress)
     written = 0
+    writer = ThreadPoolExecutor(_WRITER_THREADS) if out_dir is not None else None
 
     def collect(controller, pairs, keep):
         nonlocal written
-        for i, r in pairs:
-            if i not in keep:
-                continue
+        kept = [(i, r) for i, r in pairs if i in keep]
+        for i, r in kept:
             result.results[controller][i] = r
-            if out_dir is not None:
-                atomic_write_text(_run_file(out_dir, controller, i), dumps_json(r))
-            result.simulated += 1
+        if writer is not None:  # every file of the batch on disk before the batch counts
+            files = [(_run_file(out_dir, controller, i), dumps_json(r)) for i, r in kept]
+            for f in [writer.submit(atomic_write_text, *a) for a in files]:
+                f.result()
+        result.simulated += len(kept)
         bar.add(len(keep))
         written += 1
         if _stop_after is not None and written >= _stop_after:
             raise KeyboardInterrupt("stopped by _stop_after (test hook)")
 
-    if scheduler is not None:
-        _run_dask(scheduler, tasks, collect)
-    elif workers > 1 and len(tasks) > 1:
-        _run_processes(workers, tasks, collect)
-    else:
-        for spec_, controller, b, runs, keep in tasks:
-            collect(controller, run_batch(spec_, controller, b, runs, inputs), keep)
+    try:
+        if scheduler is not None:
+            _run_dask(scheduler, tasks, collect)
+        elif workers > 1 and len(tasks) > 1:
+            _run_processes(workers, tasks, collect)
+        else:
+            for spec_, controller, b, runs, keep in tasks:
+                collect(controller, run_batch(spec_, controller, b, runs, inputs), keep)
+    finally:
+        if writer is not None:
+            writer.shutdown()
     result.wall_time = time.perf_counter() - t0
     return result
 

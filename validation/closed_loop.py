@@ -43,7 +43,7 @@ from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design.curvature import arc_reference
 from tricycle_workbench.plant import goniometer, odometry, vehicle
-from tricycle_workbench.plant.error_model import load_error_model
+from tricycle_workbench.plant.error_model import GroundTruthErrors, load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.validation import metrics as M
 from tricycle_workbench.validation.controller_factory import make_controller
@@ -65,6 +65,9 @@ __all__ = [
 _BRAKE_FRACTION = 0.7
 _CREEP = 0.03
 _STOPPED = 5e-3
+#: Spawn-key suffix of the metrics' generator ("gt" in ASCII), far from the small integers
+#: that ``SeedSequence.spawn`` hands out.
+_METRICS_KEY = 0x6774
 
 
 @dataclass(frozen=True)
@@ -157,7 +160,10 @@ class ClosedLoopResult:
     ``ctrl_lateral, ctrl_xi_r, ctrl_s`` (the controller's own view); ``leg`` (index of the
     leg being driven, −1 waiting/stopped); ``fix_age_distance`` (dead reckoning since the last
     fix [m]). Per-run flags (N,): ``failsafe``, ``diverged``, ``timed_out``; ``leg_done``
-    (N, legs); ``reflector_xy`` (M, 2) the map used.
+    (N, legs); ``reflector_xy`` (M, 2) the map used. For the metrics: ``ground_truth``, the
+    error model's :class:`~tricycle_workbench.plant.error_model.GroundTruthErrors`, and
+    ``metrics_seed``, the :class:`numpy.random.SeedSequence` of its draws (derived from the
+    batch's generator without drawing from it: a function of (seed, batch) only).
     """
 
     scenario: object
@@ -186,6 +192,8 @@ class ClosedLoopResult:
     diverged: np.ndarray
     timed_out: np.ndarray
     leg_done: np.ndarray
+    ground_truth: GroundTruthErrors
+    metrics_seed: np.random.SeedSequence
     n_detections: int = 0
     wall_time: float = 0.0
     reflector_xy: np.ndarray | None = None
@@ -239,7 +247,14 @@ class ClosedLoopResult:
         return LegTruth(active, eps, wheel, head, s, lat)
 
     def leg_metrics(self):
-        """Per-leg metric arrays (N,), in leg order (:func:`validation.metrics.leg_metrics`)."""
+        """Per-leg metric arrays (N,), in leg order (:func:`validation.metrics.leg_metrics`).
+
+        The ground truth's position errors (``paper_localizer_*``) are drawn leg after leg from
+        a generator seeded by ``metrics_seed``, fresh on every call (same result each time);
+        with ``position_sigma = 0`` nothing is drawn.
+        """
+        gt = self.ground_truth
+        rng = np.random.default_rng(self.metrics_seed) if gt.position_sigma > 0 else None
         out = []
         for k in range(len(self.scenario.legs)):
             tr = self.truth(k)
@@ -254,6 +269,9 @@ class ClosedLoopResult:
                     active=tr.active,
                     t=self.t,
                     ok=ok,
+                    mark_period=gt.mark_period,
+                    position_sigma=gt.position_sigma,
+                    rng=rng,
                 )
             )
         return out
@@ -296,6 +314,17 @@ def run_rng(seed, batch=0):
         Batch index.
     """
     return np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(int(batch),)))
+
+
+def _metrics_seed(rng):
+    """The seed of the metrics' own draws: a child of ``rng``'s seed that nothing else uses.
+
+    Built from the entropy and spawn key of ``rng``'s :class:`numpy.random.SeedSequence`
+    (nothing is drawn from ``rng`` and its spawn counter is untouched), extended by a
+    constant, so that the metrics' random numbers depend only on how ``rng`` was seeded.
+    """
+    seq = rng.bit_generator.seed_seq
+    return np.random.SeedSequence(entropy=seq.entropy, spawn_key=(*seq.spawn_key, _METRICS_KEY))
 
 
 def initial_poses(scenario, path, robot, n, rng=None, randomise=False):
@@ -533,6 +562,8 @@ def simulate(
         diverged=diverged,
         timed_out=timed_out,
         leg_done=leg_done,
+        ground_truth=errors.ground_truth,
+        metrics_seed=_metrics_seed(rng),
         n_detections=n_det,
         wall_time=time.perf_counter() - t_wall,
         reflector_xy=np.asarray(reflector_map.xy, float),

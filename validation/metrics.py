@@ -21,8 +21,17 @@ Definitions
   O-guided one). The harness supplies it; this module only takes max ``|·|``.
 - Localizer lateral error ``e_lat``: the component, perpendicular to the true path of the guided
   point (its true direction of motion), of (estimated − true) position of that point. The
-  paper's pair "mean |e_lat|, standard deviation" is reported as the mean and the standard
-  deviation of ``|e_lat|`` over every control sample of the leg.
+  ``localizer_*`` figures are the mean, the standard deviation and the maximum of ``|e_lat|``
+  over every control sample of the leg.
+- Paper-comparable localizer figures ``paper_localizer_*``: the paper measured ``|e_lat|`` on
+  tracer marks, one per second, by photometry. Marks fall at ``t_start + k · mark_period``
+  (k = 0, 1, ...; ``t_start`` the leg's first active sample, no mark after its last one); each
+  mark takes ``e_lat`` of the control sample nearest its time (the earlier one on a tie), plus
+  the ground truth's own error, a Gaussian draw of std ``position_sigma`` per mark. The figures
+  are the mean, the standard deviation and the maximum of ``|e_lat + noise|`` over the marks of
+  the leg; over a scenario the marks of every leg are pooled. These, not the per-sample ones,
+  are compared with the paper (its maximum is taken over about 25 marks, ours per sample over
+  about 50 times as many, and a maximum grows with the number of samples).
 - ``stable``: the transient ended, every sample is finite, the max ``|ε|`` over the last 2 s
   of the leg does not exceed ``max(|ε0|, 50 mm)`` (no limit cycle or slow divergence after
   the first crossing; every embedded leg ends on a straight), and the harness's conditions
@@ -37,6 +46,8 @@ import math
 
 import numpy as np
 
+from tricycle_workbench.core.errors import input_error
+
 __all__ = [
     "METRIC_NAMES",
     "PAPER_FIGURES",
@@ -44,6 +55,7 @@ __all__ = [
     "distribution",
     "leg_metrics",
     "localizer_lateral_error",
+    "mark_samples",
     "run_values",
     "summarise_runs",
     "transient_end_index",
@@ -60,7 +72,16 @@ METRIC_NAMES = (
     "localizer_mean_abs_lateral_error_m",
     "localizer_std_lateral_error_m",
     "localizer_max_lateral_error_m",
+    "paper_localizer_mean_abs_lateral_error_m",
+    "paper_localizer_std_abs_lateral_error_m",
+    "paper_localizer_max_abs_lateral_error_m",
     "stable",
+)
+
+_PAPER_NAMES = (
+    "paper_localizer_mean_abs_lateral_error_m",
+    "paper_localizer_std_abs_lateral_error_m",
+    "paper_localizer_max_abs_lateral_error_m",
 )
 
 #: The paper's experimental figures (SPEC §8), for side-by-side reading; ``None`` = not given.
@@ -71,9 +92,12 @@ PAPER_FIGURES = {
     "settling_distance_m": None,
     "final_lateral_error_m": None,
     "final_heading_error_deg": None,
-    "localizer_mean_abs_lateral_error_m": 0.0097,
-    "localizer_std_lateral_error_m": 0.0066,
-    "localizer_max_lateral_error_m": 0.023,
+    "localizer_mean_abs_lateral_error_m": None,
+    "localizer_std_lateral_error_m": None,
+    "localizer_max_lateral_error_m": None,
+    "paper_localizer_mean_abs_lateral_error_m": 0.0097,
+    "paper_localizer_std_abs_lateral_error_m": 0.0066,
+    "paper_localizer_max_abs_lateral_error_m": 0.023,
     "stable": True,
 }
 
@@ -140,8 +164,86 @@ def transient_end_index(eps, active, zero_offset=1e-3):
 
 def _masked_max(values, mask):
     v = np.where(mask, np.abs(values), -np.inf)
-    m = v.max(axis=1)
+    m = v.max(axis=1, initial=-np.inf)
     return np.where(np.isfinite(m), m, 0.0)
+
+
+def mark_samples(t, active, mark_period=1.0):
+    """Control samples nearest the ground-truth marks of each run's leg.
+
+    Marks fall at ``t_start + k · mark_period`` (k = 0, 1, ...), where ``t_start`` is the
+    time of the run's first active sample, up to the time of its last active sample; each
+    mark takes the sample nearest its time (the earlier one on a tie).
+
+    Parameters
+    ----------
+    t : ndarray (T,)
+        Sample times, increasing [s].
+    active : ndarray of bool (N, T)
+        Samples that belong to the leg (a contiguous block per run).
+    mark_period : float
+        Time between two marks [s].
+
+    Returns
+    -------
+    index : ndarray of int (N, K)
+        Sample index of mark k of each run (K = the largest number of marks of any run).
+    valid : ndarray of bool (N, K)
+        False for the padding of runs with fewer marks (and for every mark of a run with no
+        active sample).
+    """
+    if not (isinstance(mark_period, (int, float)) and math.isfinite(mark_period)) or (
+        mark_period <= 0
+    ):
+        raise input_error("mark_samples", "mark_period", mark_period, "a positive time [s]")
+    t = np.asarray(t, float)
+    active = np.asarray(active, bool)
+    n, t_len = active.shape
+    has = active.any(axis=1)
+    if not has.any():
+        return np.zeros((n, 0), int), np.zeros((n, 0), bool)
+    first = np.where(has, np.argmax(active, axis=1), 0)
+    last = np.where(has, t_len - 1 - np.argmax(active[:, ::-1], axis=1), 0)
+    t0, t1 = t[first], t[last]
+    tol = 1e-9 * mark_period  # a mark on the last sample, up to rounding, counts
+    k_max = int(np.floor((np.where(has, t1 - t0, 0.0).max() + tol) / mark_period)) + 1
+    tau = t0[:, None] + mark_period * np.arange(k_max)[None, :]
+    valid = has[:, None] & (tau <= t1[:, None] + tol)
+    j = np.clip(np.searchsorted(t, tau), 1, max(t_len - 1, 1))
+    lo = np.maximum(j - 1, 0)
+    hi = np.minimum(j, t_len - 1)
+    idx = np.where(tau - t[lo] <= t[hi] - tau, lo, hi)
+    idx = np.clip(idx, first[:, None], last[:, None])
+    valid &= active[np.arange(n)[:, None], idx]
+    return idx, valid
+
+
+def _paper_localizer(loc_lat, lmask, t, mark_period, position_sigma, rng):
+    """The ``paper_localizer_*`` figures of one leg and their pooled sums (see module doc)."""
+    n = loc_lat.shape[0]
+    names = ("_paper_count", "_paper_sum_abs", "_paper_sum_abs2", *_PAPER_NAMES)
+    if t is None:  # no sample times, no marks: undefined
+        return {k: np.full(n, np.nan) for k in names}
+    idx, valid = mark_samples(t, lmask, mark_period)
+    val = loc_lat[np.arange(n)[:, None], idx]
+    if position_sigma > 0:
+        if rng is None:
+            raise input_error(
+                "leg_metrics", "rng", rng, "a numpy Generator when position_sigma > 0"
+            )
+        val = val + position_sigma * rng.standard_normal(val.shape)
+    pabs = np.where(valid, np.abs(val), 0.0)
+    count = valid.sum(axis=1)
+    total = pabs.sum(axis=1)
+    mean = total / np.maximum(count, 1)
+    var = np.where(valid, (pabs - mean[:, None]) ** 2, 0.0).sum(axis=1) / np.maximum(count, 1)
+    return dict(
+        zip(
+            names,
+            (count, total, (pabs**2).sum(axis=1), mean, np.sqrt(var), _masked_max(pabs, valid)),
+            strict=True,
+        )
+    )
 
 
 def leg_metrics(
@@ -157,6 +259,9 @@ def leg_metrics(
     t=None,
     end_window=2.0,
     ok=None,
+    mark_period=1.0,
+    position_sigma=0.0,
+    rng=None,
 ):
     """Metrics of one leg for N runs (vectorised).
 
@@ -181,18 +286,28 @@ def leg_metrics(
         ``max(|ε0|, bound_floor)`` [m] (a limit cycle or a slow divergence after the first
         crossing is not stable; a bounded tracking error in a corner is).
     t : ndarray (T,), optional
-        Sample times [s]; None = the end window is the whole post-transient window.
+        Sample times [s]; None = the end window is the whole post-transient window and the
+        ``paper_localizer_*`` figures are undefined (NaN): they need the marks' times.
     end_window : float
         Length of the end window: the last ``end_window`` seconds of the leg [s].
     ok : ndarray of bool (N,), optional
         Extra per-run condition for ``stable`` (e.g. path completed, no fail-safe stop,
         no divergence). Defaults to all True.
+    mark_period : float
+        Time between two ground-truth marks for the ``paper_localizer_*`` figures [s]
+        (:func:`mark_samples`).
+    position_sigma : float
+        Standard deviation of the ground truth's position error, drawn per mark and added to
+        the mark's ``e_lat`` [m]; 0 draws nothing.
+    rng : numpy.random.Generator, optional
+        Source of those draws (needed when ``position_sigma > 0``).
 
     Returns
     -------
     dict
         Metric name -> ndarray (N,) (float, with NaN standing for "undefined" in
-        ``settling_distance_m``; bool for ``stable``) plus ``settled`` (bool).
+        ``settling_distance_m``; bool for ``stable``) plus ``settled`` (bool) and private
+        ``_``-prefixed sums for :func:`combine_legs`.
     """
     eps = np.asarray(eps, float)
     n, t_len = eps.shape
@@ -224,6 +339,7 @@ def leg_metrics(
     lmean = labs.sum(axis=1) / lcount
     lvar = np.where(lmask, (np.abs(loc_lat) - lmean[:, None]) ** 2, 0.0).sum(axis=1) / lcount
     lmax = _masked_max(loc_lat, lmask)
+    paper = _paper_localizer(loc_lat, lmask, t, mark_period, position_sigma, rng)
     eps0 = np.abs(eps[rows, first])
     if t is None:
         window = after
@@ -244,12 +360,14 @@ def leg_metrics(
         "localizer_mean_abs_lateral_error_m": lmean,
         "localizer_std_lateral_error_m": np.sqrt(lvar),
         "localizer_max_lateral_error_m": lmax,
+        **{k: paper[k] for k in _PAPER_NAMES},
         "stable": stable,
         "settled": settled,
         "_count_after": count,
         "_loc_count": lmask.sum(axis=1),
         "_loc_sum_abs": labs.sum(axis=1),
         "_loc_sum_abs2": np.where(lmask, loc_lat**2, 0.0).sum(axis=1),
+        **{k: v for k, v in paper.items() if k.startswith("_")},
     }
 
 
@@ -257,8 +375,9 @@ def combine_legs(legs):
     """Whole-scenario metrics from per-leg metrics (N runs each).
 
     Maxima are maxima over legs; the RMS and the localizer mean/std are pooled over every
-    sample of every leg; the settling distance is the largest of the legs' (undefined if any
-    leg never settled); final errors are the last leg's; ``stable`` requires every leg stable.
+    sample of every leg, the ``paper_localizer_*`` mean/std over every mark of every leg; the
+    settling distance is the largest of the legs' (undefined if any leg never settled); final
+    errors are the last leg's; ``stable`` requires every leg stable.
 
     Parameters
     ----------
@@ -283,6 +402,9 @@ def combine_legs(legs):
     lsq = stack("_loc_sum_abs2").sum(axis=0)
     lmean = lsum / np.maximum(lcnt, 1)
     lvar = np.maximum(lsq / np.maximum(lcnt, 1) - lmean**2, 0.0)
+    pcnt = stack("_paper_count").sum(axis=0)
+    pmean = stack("_paper_sum_abs").sum(axis=0) / np.maximum(pcnt, 1)
+    pvar = np.maximum(stack("_paper_sum_abs2").sum(axis=0) / np.maximum(pcnt, 1) - pmean**2, 0.0)
     settling = stack("settling_distance_m")
     out = {
         "max_lateral_error_after_transient_m": stack("max_lateral_error_after_transient_m").max(0),
@@ -298,6 +420,11 @@ def combine_legs(legs):
         "localizer_mean_abs_lateral_error_m": lmean,
         "localizer_std_lateral_error_m": np.sqrt(lvar),
         "localizer_max_lateral_error_m": stack("localizer_max_lateral_error_m").max(0),
+        "paper_localizer_mean_abs_lateral_error_m": pmean,
+        "paper_localizer_std_abs_lateral_error_m": np.sqrt(pvar),
+        "paper_localizer_max_abs_lateral_error_m": stack(
+            "paper_localizer_max_abs_lateral_error_m"
+        ).max(0),
         "stable": np.all([np.asarray(leg["stable"], bool) for leg in legs], axis=0),
         "settled": np.all([np.asarray(leg["settled"], bool) for leg in legs], axis=0),
     }

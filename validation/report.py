@@ -31,16 +31,25 @@ _ROWS = (
     ("settling_distance_m", "settling distance", "m", 1.0),
     ("final_lateral_error_m", "final |ε| (at the end)", "mm", 1e3),
     ("final_heading_error_deg", "final |ξ| (at the end)", "deg", 1.0),
-    ("localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|", "mm", 1e3),
-    ("localizer_std_lateral_error_m", "localizer std |e_lat|", "mm", 1e3),
-    ("localizer_max_lateral_error_m", "localizer max |e_lat|", "mm", 1e3),
+    ("localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|, every sample", "mm", 1e3),
+    ("localizer_std_lateral_error_m", "localizer std |e_lat|, every sample", "mm", 1e3),
+    ("localizer_max_lateral_error_m", "localizer max |e_lat|, every sample", "mm", 1e3),
+    ("paper_localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|, at marks", "mm", 1e3),
+    ("paper_localizer_std_abs_lateral_error_m", "localizer std |e_lat|, at marks", "mm", 1e3),
+    ("paper_localizer_max_abs_lateral_error_m", "localizer max |e_lat|, at marks", "mm", 1e3),
     ("stable", "stable", "", None),
 )
 _COLUMN = {"law": "our law", "pure-pursuit": "pure pursuit", "stanley": "Stanley"}
 
 _PAPER_NOTE = (
     "the paper's experiment (SPEC §8: simple law (20), 0.2 m/s, arc R 1.24 m + 3 m, 110 mm "
-    "initial offset); the same numbers for every scenario, for side-by-side reading"
+    "initial offset); the same numbers for every scenario, for side-by-side reading; its "
+    "localizer figures are measured at tracer marks, so they face the paper_localizer_* ones"
+)
+_MARKS_NOTE = (
+    "localizer |e_lat|: 'every sample' = every control sample; 'at marks' = one mark per mark\n"
+    "period from each leg's start plus the ground truth's error (settings: ground_truth), as the\n"
+    "paper measured it (its figures face these)"
 )
 
 
@@ -141,17 +150,22 @@ def run_settings(inputs, spec):
     -------
     dict
         ``scenario_source``, ``errors``, ``pose_feedback``, ``wheelbase_m``,
-        ``control_period_s``, ``legs``, ``gains_<mode>`` for each gain table, ``initial``, and
+        ``control_period_s``, ``ground_truth`` (the marks of the ``paper_localizer_*``
+        figures), ``legs``, ``gains_<mode>`` for each gain table, ``initial``, and
         ``randomise`` when ``spec.runs > 1``.
     """
     sc = inputs["scenario"]
     robot = inputs["robot"]
+    gt = inputs["errors"].ground_truth
     out = {
         "scenario_source": sc.source,
         "errors": inputs["errors"].name,
         "pose_feedback": spec.pose_feedback,
         "wheelbase_m": robot.wheelbase,
         "control_period_s": robot.control_period,
+        "ground_truth": (
+            f"a mark every {gt.mark_period:g} s, position sigma {1e3 * gt.position_sigma:g} mm"
+        ),
         "legs": "; ".join(
             f"{leg.name}: {leg.mode}, guide {leg.guide_point}, "
             f"{'reverse' if leg.path.reverse else 'forward'}, "
@@ -174,6 +188,7 @@ def run_settings(inputs, spec):
         f"{math.degrees(sc.initial.heading_error):g} deg"
     )
     if spec.runs > 1:
+        out["batch_size"] = spec.batch_size
         rs = sc.randomise
         out["randomise"] = (
             f"sigma lateral {rs.lateral_offset_sigma:g} m, heading "
@@ -254,6 +269,8 @@ def format_table(report):
     lines.append("  ".join("-" * w for w in widths))
     for r in rows:
         lines.append(fmt.format(*r))
+    lines.append("")
+    lines.append(_MARKS_NOTE)
     for name, legs in [("our law", report.get("legs", {}))]:
         if len(legs) > 1:
             lines.append("")

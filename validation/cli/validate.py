@@ -24,8 +24,8 @@ The simulation, the campaign, matplotlib and the report are imported inside the 
 ``tricycle --help`` stays fast.
 """
 
-import argparse
 import sys
+from dataclasses import replace
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import atomic_write_text, check_output, dumps_json
@@ -56,7 +56,6 @@ def register(subparsers):
             "Stanley), print the metrics next to the paper's figures and write the figures. "
             "Exit 1 when a run of our law is unstable."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--list", action="store_true", help="list the embedded scenarios and exit")
     p.add_argument(
@@ -68,15 +67,24 @@ def register(subparsers):
     p.add_argument(
         "--gains-manoeuvre", default=None, help="manoeuvre gain table (default: the scenario's)"
     )
-    p.add_argument("--robot", default=None, help="robot file (default: the embedded robot)")
+    p.add_argument(
+        "--robot",
+        default=None,
+        help="robot file (default: the scenario's robot field, else the embedded robot)",
+    )
     p.add_argument("--map", default=None, help="reflector map file (default: the scenario's)")
     p.add_argument(
-        "--errors", default=None, help="error model: default | none | FILE (default: scenario's)"
+        "--errors", default=None, help="error model: default|paper|none|FILE (default: scenario's)"
     )
     p.add_argument("--runs", type=int, default=1, help="number of runs (>1: Monte Carlo)")
     add_seed(p, "random seed")
     p.add_argument(
-        "--batch-size", type=int, default=100, help="runs simulated together (vectorised)"
+        "--batch-size",
+        type=int,
+        default=None,
+        help="runs simulated together (vectorised; part of the random stream) (default: the "
+        "fastest for --runs, --workers and the controllers, recorded in campaign.json and "
+        "reused by --resume; pass it to reproduce a campaign with other --workers)",
     )
     p.add_argument("--workers", type=int, default=1, help="local worker processes")
     p.add_argument(
@@ -134,6 +142,8 @@ def _parse_peers(text, known):
     return out
 
 
+#: Default batch size with ``--scheduler`` (a cluster of unknown size).
+_SCHEDULER_BATCH = 100
 #: Upper bounds of the counts (memory and time: a batch is simulated as one array, a run
 #: takes about a second; 10**9 runs would never end).
 _MAX = {"--runs": 100_000, "--workers": 256, "--batch-size": 10_000, "--budget-runs": 1000}
@@ -155,7 +165,8 @@ def _handler(args):
         return 0
     _at_least_one("--runs", args.runs)
     _at_least_one("--workers", args.workers)
-    _at_least_one("--batch-size", args.batch_size)
+    if args.batch_size is not None:
+        _at_least_one("--batch-size", args.batch_size)
     _at_least_one("--budget-runs", args.budget_runs)
     if args.resume and args.out is None:
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
@@ -171,7 +182,7 @@ def _handler(args):
         controllers=kinds,
         runs=args.runs,
         seed=args.seed,
-        batch_size=min(args.batch_size, args.runs),
+        batch_size=min(args.batch_size or 1, args.runs),
         robot=args.robot,
         map=args.map,
         gains_cruise=args.gains_cruise,
@@ -181,6 +192,15 @@ def _handler(args):
         pose_feedback=args.pose_feedback,
     )
     inputs = campaign.load_inputs(spec)
+    if args.batch_size is None:
+        size = campaign.recorded_batch_size(args.out) if args.resume else None
+        if size is None and args.scheduler is not None:
+            size = _SCHEDULER_BATCH  # the cluster's size is not known here
+        elif size is None:
+            steps = campaign.run_steps(inputs)
+            size = campaign.default_batch_size(args.runs, args.workers, len(kinds), steps)
+            size = min(size, _MAX["--batch-size"])
+        spec = replace(spec, batch_size=min(size, args.runs))
     single = wall_time = sil_report = None
     if args.law_c:
         from tricycle_workbench.validation.sil import run_sil

@@ -356,20 +356,55 @@ def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, weig
     with np.errstate(all="ignore"):
         w = np.full(a.shape, 1.0 / sigma_bearing**2) if weights is None else weights
         wa, wb = w * a, w * b
-        saa, sab, sbb = (wa * a).sum(-1), (wa * b).sum(-1), (wb * b).sum(-1)
-        sa, sb, sw = wa.sum(-1), wb.sum(-1), w.sum(-1)
-        cxx, cxy, cyy = saa - sa * sa / sw, sab - sa * sb / sw, sbb - sb * sb / sw
-        det_s = cxx * cyy - cxy * cxy
-        e2 = (cxx + cyy) / det_s
-        e2 = np.where((det_s > 1e-12 * (cxx + cyy) ** 2) & (e2 >= 0), e2, np.inf)
+        sums = ((wa * a).sum(-1), (wa * b).sum(-1), (wb * b).sum(-1), wa.sum(-1), wb.sum(-1))
+    return _drms_from_sums(*sums, w.sum(-1), sigma_heading)
+
+
+def _drms_from_sums(saa, sab, sbb, sa, sb, sw, sigma_heading):
+    """:func:`triple_drms` from the sums Σwa², Σwab, Σwb², Σwa, Σwb, Σw over a triple.
+
+    The same operations in the same order as the plain expressions, mostly in place (the
+    same values, fewer temporaries).
+    """
+    scalar = np.ndim(saa) == 0 and np.ndim(sigma_heading) == 0
+    saa, sab, sbb, sa, sb, sw = (np.atleast_1d(v) for v in (saa, sab, sbb, sa, sb, sw))
+    with np.errstate(all="ignore"):
+        cxx = sa * sa
+        cxx /= sw
+        np.subtract(saa, cxx, out=cxx)
+        cxy = sa * sb
+        cxy /= sw
+        np.subtract(sab, cxy, out=cxy)
+        cyy = sb * sb
+        cyy /= sw
+        np.subtract(sbb, cyy, out=cyy)
+        det_s = cxx * cyy
+        det_s -= cxy * cxy
+        tr = cxx + cyy
+        e2 = tr / det_s
+        tr *= tr
+        tr *= 1e-12
+        ok = det_s > tr
+        ok &= e2 >= 0
+        e2[~ok] = np.inf
         if sigma_heading is not None:
-            det = saa * sbb - sab * sab
-            gx = (sbb * sa - sab * sb) / det
-            gy = (saa * sb - sab * sa) / det
-            f2 = (saa + sbb) / det + np.asarray(sigma_heading) ** 2 * (gx * gx + gy * gy)
-            f2 = np.where(det > 0, f2, np.inf)
-            e2 = np.minimum(e2, f2)
-        return np.sqrt(e2)
+            det = saa * sbb
+            det -= sab * sab
+            gx = sbb * sa
+            gx -= sab * sb
+            gx /= det
+            gy = saa * sb
+            gy -= sab * sa
+            gy /= det
+            gx *= gx
+            gy *= gy
+            gx += gy
+            f2 = saa + sbb
+            f2 /= det
+            f2 = f2 + np.asarray(sigma_heading) ** 2 * gx  # may broadcast to a larger shape
+            e2 = np.minimum(e2, np.where(det > 0, f2, np.inf))
+        e2 = np.sqrt(e2)
+        return e2[0] if scalar else e2
 
 
 def best_triples(
@@ -409,11 +444,23 @@ def best_triples(
     sh = sigma_heading
     if sh is not None and np.ndim(sh):
         sh = np.asarray(sh, dtype=float)[:, None]  # one value per row
-    w = None
-    if sigma_survey > 0.0:
-        d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
-        w = (1.0 / (sigma_bearing**2 + sigma_survey**2 / d2))[:, combos]
-    d = triple_drms(a[:, combos], b[:, combos], sigma_bearing, sh, weights=w)  # (N, T)
+    with np.errstate(all="ignore"):
+        if sigma_survey > 0.0:
+            d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
+            w = 1.0 / (sigma_bearing**2 + sigma_survey**2 / d2)
+        else:
+            w = np.full(a.shape, 1.0 / sigma_bearing**2)
+        # triple_drms's products per reflector (N, M) instead of per triple (N, T, 3), then
+        # summed per triple in the same order (x0 + x1) + x2: bit-identical to triple_drms
+        wa, wb = w * a, w * b
+        terms = (wa * a, wa * b, wb * b, wa, wb, w)
+    c0, c1, c2 = combos.T
+    sums = []
+    for q in terms:
+        s3 = q[:, c0] + q[:, c1]
+        s3 += q[:, c2]
+        sums.append(s3)
+    d = _drms_from_sums(*sums, sh)  # (N, T)
     # coincident or exactly collinear reflector triples are never chosen (relative tolerance)
     t = xy[combos]
     cr = (t[:, 0, 0] - t[:, 1, 0]) * (t[:, 2, 1] - t[:, 1, 1]) - (t[:, 2, 0] - t[:, 1, 0]) * (
