@@ -5,7 +5,8 @@ Owns :class:`ErrorModel` (an :class:`~tricycle_workbench.plant.odometry.Odometry
 reference measurement, which is not a localizer error: the metrics use it), the ideal model
 (exact odometry, point reflectors, no jitter, no missed or spurious detections: only the head
 encoder's quantisation, which is always on), the embedded default of SPEC §9
-(``plant/data/errors_default.json``) and the ``tricycle-errors/1`` file format::
+(``plant/data/errors_default.json``), the embedded profile calibrated to the paper's localizer
+figures (``plant/data/errors_paper.json``, ``"paper"``) and the ``tricycle-errors/1`` file format::
 
     {"schema": "tricycle-errors/1", "base": "ideal" | "default" (optional, default "ideal"),
      "odometry": {"traction_scale", "traction_scale_sigma", "traction_noise_sigma",
@@ -16,7 +17,8 @@ encoder's quantisation, which is always on), the embedded default of SPEC §9
                "miss_probability", "spurious_rate_hz", "beam_divergence_mrad",
                "encoder_eccentricity_mrad", "rate_ripple", "ripple_harmonic",
                "tilt_sigma_deg", "tilt_correlation_m", "mounting_roll_deg",
-               "mounting_pitch_deg", "latch_latency_s", "latch_jitter_s"},
+               "mounting_pitch_deg", "latch_latency_s", "latch_jitter_s",
+               "head_height_m"},
      "ground_truth": {"mark_period_s", "position_sigma_m"}}
 
 Every field is optional; a field left out takes the value of ``base`` (so ``"base":
@@ -42,6 +44,7 @@ __all__ = [
     "default_error_model",
     "ideal_error_model",
     "load_error_model",
+    "paper_error_model",
 ]
 
 ERRORS_SCHEMA = "tricycle-errors/1"
@@ -85,6 +88,7 @@ _LASER = {
     "mounting_pitch_deg": ("mounting_pitch", _DEG),
     "latch_latency_s": ("latch_latency", float),
     "latch_jitter_s": ("latch_jitter", float),
+    "head_height_m": ("head_height", float),
 }
 _GROUND_TRUTH = {
     "mark_period_s": ("mark_period", float),
@@ -122,6 +126,7 @@ ERRORS_RANGES = {
     "mounting_pitch_deg": (-10.0, 10.0, "deg"),
     "latch_latency_s": (0.0, 0.01, "s"),
     "latch_jitter_s": (0.0, 0.01, "s"),
+    "head_height_m": (0.0, 10.0, "m"),
     "mark_period_s": (0.01, 60.0, "s"),
     "position_sigma_m": (0.0, 0.1, "m"),
 }
@@ -239,6 +244,14 @@ def _from_file_dict(obj, source):
     return ErrorModel(odo, las, name=source, ground_truth=truth)
 
 
+def _embedded(name):
+    """The embedded model ``plant/data/errors_<name>.json``, named ``name``."""
+    source = f"plant/data/errors_{name}.json"
+    text = resources.files("tricycle_workbench.plant").joinpath(f"data/errors_{name}.json")
+    obj = load_json(source, ERRORS_SCHEMA, text=text.read_text("utf-8"))
+    return replace(_from_file_dict(obj, source), name=name)
+
+
 def default_error_model():
     """The embedded default error model of SPEC §9.
 
@@ -246,12 +259,20 @@ def default_error_model():
     -------
     ErrorModel
     """
-    name = "plant/data/errors_default.json"
-    text = resources.files("tricycle_workbench.plant").joinpath("data/errors_default.json")
-    text = text.read_text("utf-8")
-    obj = load_json(name, ERRORS_SCHEMA, text=text)
-    model = _from_file_dict(obj, name)
-    return replace(model, name="default")
+    return _embedded("default")
+
+
+def paper_error_model():
+    """The embedded profile calibrated to the paper's localizer figures (SPEC §8).
+
+    ``plant/data/errors_paper.json``: magnitudes of the paper's hardware class, fitted by
+    ``benchmarks/calibrate_paper_errors.py`` (``docs/error-model.md``, calibration section).
+
+    Returns
+    -------
+    ErrorModel
+    """
+    return _embedded("paper")
 
 
 def load_error_model(path=None):
@@ -260,8 +281,9 @@ def load_error_model(path=None):
     Parameters
     ----------
     path : str or Path or None
-        ``None`` or ``"ideal"``: the ideal model; ``"default"``: SPEC §9; otherwise a
-        ``tricycle-errors/1`` file.
+        ``None``, ``"ideal"`` or ``"none"``: the ideal model; ``"default"``: SPEC §9;
+        ``"paper"``: the profile calibrated to the paper; otherwise a ``tricycle-errors/1``
+        file.
 
     Returns
     -------
@@ -272,8 +294,10 @@ def load_error_model(path=None):
     TricycleInputError
         Unreadable file, bad JSON or schema, unknown field, value out of range.
     """
-    if path is None or str(path) == "ideal":
+    if path is None or str(path) in ("ideal", "none"):
         return ideal_error_model()
     if str(path) == "default":
         return default_error_model()
+    if str(path) == "paper":
+        return paper_error_model()
     return _from_file_dict(load_json(path, ERRORS_SCHEMA), str(path))

@@ -35,9 +35,11 @@ eccentricity e·sin(β + φ_e) and the reading error (ρ/k)·sin(kβ + φ_r) of 
 ripples as ω_h(1 + ρ cos(kβ + φ_r)) while its angle is interpolated in time, the tilt of the
 scan plane (:func:`tilt_bearing_error`; roll and pitch are a mounting tilt plus first-order
 Gauss–Markov processes in the distance travelled by O, advanced once per :meth:`Goniometer.detect`
-and interpolated linearly in time inside it) and the latch latency τ + σ_τ·n (the encoder is
-read τ after the reflection: the reading gains the actual head rate times the latency; the
-time stamp is not moved). They change the reading only, never the crossing instant (the
+and interpolated linearly in time inside it), the lever arm of the head height under the floor
+tilt (the head centre moves by h times the tilt: the exact bearing change from the moved centre;
+first order, and correlated over metres like the tilt) and the latch latency τ + σ_τ·n (the
+encoder is read τ after the reflection: the reading gains the actual head rate times the latency;
+the time stamp is not moved). They change the reading only, never the crossing instant (the
 instant moves by the error over ω_h, a few µs: the vehicle moves well under 1 µm). Their
 random numbers (phases per run, tilt processes, latency jitter) come from one generator spawned
 from ``rng`` when the first of them is on (spawning consumes no number of ``rng``), so the other
@@ -102,6 +104,11 @@ class LaserErrors:
         Mean delay τ from the reflection to the encoder latch [s].
     latch_jitter : float
         Standard deviation σ_τ of that delay, per detection [s].
+    head_height : float
+        Height h of the head centre above the floor, about which the chassis rolls and
+        pitches [m]: the floor tilt moves the head centre by (h·cos r·sin p, −h·sin r) in the
+        chassis frame (first order in the tilt; needs ``tilt_sigma`` > 0, the mounting tilt is
+        part of the surveyed head position).
     """
 
     survey_sigma: float = 0.0
@@ -122,6 +129,7 @@ class LaserErrors:
     mounting_pitch: float = 0.0
     latch_latency: float = 0.0
     latch_jitter: float = 0.0
+    head_height: float = 0.0
 
     def __post_init__(self):
         src = "LaserErrors"
@@ -136,6 +144,7 @@ class LaserErrors:
             "tilt_sigma",
             "latch_latency",
             "latch_jitter",
+            "head_height",
         ):
             require_number(getattr(self, name), src, name, lo=0.0)
         for name in ("mounting_yaw", "mounting_roll", "mounting_pitch"):
@@ -382,7 +391,7 @@ class Goniometer:
         self._tilt = a * start + err.tilt_sigma * np.sqrt(1.0 - a * a) * noise
         return start, self._tilt
 
-    def _head_error(self, traj, t_star, run, tilt):
+    def _head_error(self, traj, t_star, run, refl, h, tilt):
         """Reading error of the head at the crossings (eccentricity, ripple, tilt, latency)."""
         err = self.errors
         beta = self.beam_angle(t_star, run)
@@ -403,6 +412,8 @@ class Goniometer:
                 frac = ((t_star - traj.t[0]) / (traj.t[-1] - traj.t[0]))[:, None]
                 now = start[run] + frac * (end[run] - start[run])
                 roll, pitch = roll + now[:, 0], pitch + now[:, 1]
+                if err.head_height > 0.0:
+                    out += self._lever_arm_error(traj, t_star, run, refl, h, now)
             out += tilt_bearing_error(beta, roll, pitch)
         if err.latch_latency > 0.0 or err.latch_jitter > 0.0:
             tau = np.full(beta.shape, err.latch_latency)
@@ -410,6 +421,19 @@ class Goniometer:
                 tau = tau + err.latch_jitter * self._aux.standard_normal(beta.shape)
             out += rate * tau
         return out
+
+    def _lever_arm_error(self, traj, t_star, run, refl, h, floor_tilt):
+        """Bearing change from the head centre moved by its height times the floor tilt [rad]."""
+        x, y, psi = _advance(traj, t_star, run, h)
+        height = self.errors.head_height
+        roll, pitch = floor_tilt[:, 0], floor_tilt[:, 1]
+        fwd, left = height * np.cos(roll) * np.sin(pitch), -height * np.sin(roll)
+        c, s = np.cos(psi), np.sin(psi)
+        p = self.robot.laser_offset
+        rx = self.true_xy[run, refl, 0] - (x + p * c)
+        ry = self.true_xy[run, refl, 1] - (y + p * s)
+        moved = np.arctan2(ry - (s * fwd + c * left), rx - (c * fwd - s * left))
+        return wrap_angle(moved - np.arctan2(ry, rx))
 
     def _polish(self, traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h, tilt):
         target = k_hi[c_idx + 1, run, refl] * _TWO_PI
@@ -441,7 +465,7 @@ class Goniometer:
         run, refl, t_star, d = run[keep], refl[keep], t_star[keep], d[keep]
         reading = self.beam_angle(t_star, run) - err.mounting_yaw
         if err.head_errors_on:
-            reading = reading + self._head_error(traj, t_star, run, tilt)
+            reading = reading + self._head_error(traj, t_star, run, refl, h, tilt)
         if err.bearing_jitter > 0.0:
             reading = reading + err.bearing_jitter * self.rng.standard_normal(reading.shape)
         res = rob.encoder_resolution

@@ -27,6 +27,7 @@ NEW_LASER = {
     "mounting_pitch_deg": (-0.3, "mounting_pitch", math.radians(-0.3)),
     "latch_latency_s": (1e-4, "latch_latency", 1e-4),
     "latch_jitter_s": (2e-5, "latch_jitter", 2e-5),
+    "head_height_m": (1.5, "head_height", 1.5),
 }
 
 
@@ -123,3 +124,7 @@ def test_ground_truth_dataclass_validates():
     with pytest.raises(TricycleInputError, match="position_sigma"):
         GroundTruthErrors(position_sigma=-1e-3)
     assert ErrorModel().ground_truth.mark_period == 1.0
+
+
+def test_none_is_the_ideal_model():
+    assert load_error_model("none") == ideal_error_model() == load_error_model(None)

@@ -419,3 +419,34 @@ def test_bad_head_errors_refused():
     ):
         with pytest.raises(TricycleInputError, match=name):
             LaserErrors(**kw)
+
+
+def test_head_height_lever_arm_first_order():
+    # standing vehicles keep their floor tilt: the readings with and without the head height
+    # differ by the bearing change of the head centre moved by (h·sin p, −h·sin r)
+    sigma, height, n = math.radians(1.0), 2.0, 12
+    gmap = default_lab_map()
+    rng = np.random.default_rng(5)
+    phase, psi = rng.uniform(0.0, 2 * math.pi, n), rng.uniform(-math.pi, math.pi, n)
+    base_err = LaserErrors(tilt_sigma=sigma, tilt_correlation=3.0)
+    out = []
+    for err in (base_err, replace(base_err, head_height=height)):
+        out.append(_run(ROBOT, gmap, 9.0, 6.0, psi, 0.0, 0.0, 0.5, n=n, errors=err, seed=4,
+                        head_phase=phase))  # fmt: skip
+    (base, gon), (on, _) = out
+    np.testing.assert_array_equal(on.t, base.t)
+    diff = np.mod(on.bearing - base.bearing + math.pi, 2 * math.pi) - math.pi
+    roll, pitch = gon.tilt[base.run, 0], gon.tilt[base.run, 1]
+    theta = phase[base.run] + OMEGA_H * base.t  # the beam angle at the crossing
+    p = np.column_stack([9.0 + 0.8 * np.cos(psi), 6.0 + 0.8 * np.sin(psi)])[base.run]
+    d = np.linalg.norm(gmap.xy[base.reflector] - p, axis=1)
+    first = height * (pitch * np.sin(theta) + roll * np.cos(theta)) / d
+    second = (height * (np.abs(roll) + np.abs(pitch)) / d) ** 2
+    assert np.all(np.abs(diff - first) < 1.01 * RES + second)
+    assert np.ptp(first) > 50 * RES  # the test sees the effect
+
+
+def test_head_height_without_floor_tilt_changes_nothing():
+    diff, _, _, _ = _reading_diff(LaserErrors(mounting_roll=0.02, head_height=2.0), n=4,
+                                  base_errors=LaserErrors(mounting_roll=0.02))  # fmt: skip
+    np.testing.assert_array_equal(diff, 0.0)

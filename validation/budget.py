@@ -46,7 +46,7 @@ SOURCES = {
     "rate_ripple": ("laser", ("rate_ripple", "ripple_harmonic")),
     "head_tilt": (
         "laser",
-        ("tilt_sigma", "tilt_correlation", "mounting_roll", "mounting_pitch"),
+        ("tilt_sigma", "tilt_correlation", "mounting_roll", "mounting_pitch", "head_height"),
     ),
     "latch_latency": ("laser", ("latch_latency",)),
     "latch_jitter": ("laser", ("latch_jitter",)),

@@ -13,7 +13,7 @@ File format ``tricycle-scenario/1`` (JSON object; unknown fields are errors)::
      "name": "my-scenario", "description": "...",
      "robot": "default" | "FILE",           # tricycle-robot/1 (relative to this file)
      "map": "default" | "FILE",             # tricycle-map/1 (relative to this file)
-     "errors": "default" | "none" | "FILE",  # error model, SPEC §9 (plant.errors_model)
+     "errors": "default" | "paper" | "none" | "FILE",  # error model (plant.error_model)
      "gains": {"cruise": "default" | "FILE", "manoeuvre": "default" | "FILE"},   # optional
      "initial": {"lateral_offset_m": 0.11, "heading_error_deg": 0.0,
                  "steer": "reference" | <deg>},        # relative to leg 0's guided point
@@ -581,7 +581,7 @@ def scenario_from_dict(obj, source="<scenario>", base=None):
         map=_resolve_file(obj.get("map", "default"), source, "map", base, ("default",)),
         robot=_resolve_file(obj.get("robot", "default"), source, "robot", base, ("default",)),
         errors=_resolve_file(
-            obj.get("errors", "default"), source, "errors", base, ("default", "none")
+            obj.get("errors", "default"), source, "errors", base, ("default", "paper", "none")
         ),
         gains=gains,
         compare_paper=compare,

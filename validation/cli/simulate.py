@@ -59,10 +59,11 @@ def register(subparsers):
     add_seed(p, "random seed of the error draws (default: 0)")
     p.add_argument(
         "--errors",
-        metavar="default|none|FILE",
+        metavar="default|paper|none|FILE",
         default=None,
-        help="error model: 'default' (SPEC §9), 'none' (ideal except quantisation, the same as "
-        "leaving it out) or a tricycle-errors/1 file (default: ideal except quantisation)",
+        help="error model: 'default' (SPEC §9), 'paper' (calibrated to the paper's localizer "
+        "figures), 'none' (ideal except quantisation, the same as leaving it out) or a "
+        "tricycle-errors/1 file (default: ideal except quantisation)",
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(func=_handler)
