@@ -22,14 +22,22 @@ figures are in :mod:`tricycle_workbench.validation.localizer_plots`):
 - :func:`dynamic_consistency`: straight drives at several speeds
   (:func:`tricycle_workbench.plant.simulate.simulate`) localised by
   :class:`tricycle_workbench.validation.localizer.dynamic.DynamicLocalizer` with and without
-  propagation of the bearings (consistent versus inconsistent triangulation, SPEC §7.3).
+  propagation of the bearings (consistent versus inconsistent triangulation, SPEC §7.3);
+- :func:`estimator_comparison`: the best triple, least squares and the EKF on the same
+  open-loop drives (straight and the paper's track, common random numbers) under any error
+  model — their errors, and the NEES and 95 % coverage of the covariance each one reports —
+  with the readings' actual error statistics (bias, spread, tails, correlation).
 
 Every study returns plain numbers and arrays (dicts), no figure. No triangulation is
 implemented here: the methods come from :mod:`tricycle_workbench.validation.localizer`.
 """
 
-import numpy as np
+from dataclasses import replace
 
+import numpy as np
+from scipy.stats import chi2
+
+from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.plant.simulate import CommandSeries, simulate
@@ -47,12 +55,15 @@ from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 from tricycle_workbench.validation.localizer.relative import circle_centres
 
 __all__ = [
+    "COMPARISON_DRIVES",
+    "ESTIMATORS",
     "accuracy_maps",
     "accuracy_study",
     "critical_circle",
     "critical_circle_profile",
     "dynamic_consistency",
     "error_triangle",
+    "estimator_comparison",
 ]
 
 
@@ -446,7 +457,6 @@ def dynamic_consistency(
             n=runs,
             head_phase=rng.uniform(0, 2 * np.pi, runs),
         )
-        det = log.detections
         setups = [
             (f"{method}/{label}", DynamicLocalizer, LocalizerConfig(method=method, compensate=comp))
             for method in methods
@@ -455,26 +465,336 @@ def dynamic_consistency(
         if ekf:
             setups.append(("ekf", EKFLocalizer, LocalizerConfig(method="ekf")))
         for key, cls, config in setups:
-            loc = cls(robot, reflector_map, runs, config)
-            loc.reset(log.x[0], log.y[0], log.psi[0], t=0.0)
-            ex, ey, ep = [], [], []
-            for i in range(len(log.t) - 1):
-                t0, t1 = log.t[i], log.t[i + 1]
-                loc.set_odometry(log.v_meas[i], log.gamma_meas[i])
-                sel = (det.t > t0) & (det.t <= t1)
-                if np.any(sel):
-                    loc.process(det.run[sel], det.t[sel], det.bearing[sel])
-                loc.propagate(t1)
-                est = loc.estimate()
-                ex.append(est.x - log.x[i + 1])
-                ey.append(est.y - log.y[i + 1])
-                ep.append(np.angle(np.exp(1j * (est.psi - log.psi[i + 1]))))
+            x, y, psi, _, _ = _localize(robot, reflector_map, log, cls, config)
             use = log.t[1:] > 0.5
-            e = np.hypot(np.asarray(ex), np.asarray(ey))[use]
+            e = np.hypot(x - log.x[1:], y - log.y[1:])[use]
+            ep = np.angle(np.exp(1j * (psi - log.psi[1:])))[use]
             res = results.setdefault(key, {"rms": [], "max": [], "heading_rms": []})
             res["rms"].append(float(np.sqrt(np.mean(e**2))))
             res["max"].append(float(np.max(e)))
-            res["heading_rms"].append(float(np.sqrt(np.mean(np.asarray(ep)[use] ** 2))))
+            res["heading_rms"].append(float(np.sqrt(np.mean(ep**2))))
     for key, res in results.items():
         out[key] = {name: np.asarray(vals) for name, vals in res.items()}
+    return out
+
+
+def _localize(robot, reflector_map, log, cls, config, hold="zoh"):
+    """Run one localizer over an open-loop log: estimates at the control instants t[1:].
+
+    ``hold``: the odometry sample of each control instant held over the next period
+    (``"zoh"``), or the line through the samples at both ends of the period, the detections
+    being processed at its end (``"linear"``, the closed-loop harness's default).
+
+    Returns x, y, psi (K, N) [m, m, rad], cov (K, N, 3, 3) and status (K, N).
+    """
+    det = log.detections
+    runs = log.x.shape[1]
+    loc = cls(robot, reflector_map, runs, config)
+    loc.reset(log.x[0], log.y[0], log.psi[0], t=0.0)
+    loc.set_odometry(log.v_meas[0], log.gamma_meas[0])
+    xs, ys, ps, covs, sts = [], [], [], [], []
+    for i in range(len(log.t) - 1):
+        t0, t1 = log.t[i], log.t[i + 1]
+        if hold == "linear":
+            loc.set_odometry_ramp(
+                t0, log.v_meas[i], log.gamma_meas[i], t1, log.v_meas[i + 1], log.gamma_meas[i + 1]
+            )
+        else:
+            loc.set_odometry(log.v_meas[i], log.gamma_meas[i])
+        sel = (det.t > t0) & (det.t <= t1)
+        if np.any(sel):
+            loc.process(det.run[sel], det.t[sel], det.bearing[sel])
+        loc.propagate(t1)
+        est = loc.estimate()
+        xs.append(est.x)
+        ys.append(est.y)
+        ps.append(est.psi)
+        covs.append(est.cov)
+        sts.append(est.status)
+    return tuple(np.asarray(a) for a in (xs, ys, ps, covs, sts))
+
+
+#: Drives of :func:`estimator_comparison`: (kind, cruise speed of C [m/s]).
+COMPARISON_DRIVES = (("straight", 0.2), ("arc", 0.2), ("straight", 1.0), ("arc", 1.0))
+#: Estimators of :func:`estimator_comparison`: name -> (localizer class, method, solver).
+ESTIMATORS = {
+    "triangulation": (DynamicLocalizer, "hybrid", "triple"),
+    "lsq": (DynamicLocalizer, "hybrid", "lsq"),
+    "ekf": (EKFLocalizer, "ekf", "triple"),
+}
+#: The paper's track for C (SPEC §8, ``plant.paths.paper_track``): start, arc radius [m].
+_TRACK_START_C = (8.0, 4.0)
+_TRACK_RADIUS = 1.24
+_TRACK_LENGTH = 0.5 * np.pi * _TRACK_RADIUS + 3.0
+
+
+def _time_to_cover(s, speed, acc):
+    """Time for C to cover s [m] from rest, accelerating at ``acc`` to ``speed`` [s]."""
+    ramp = speed / acc
+    if s < 0.5 * speed * ramp:
+        return float(np.sqrt(2.0 * s / acc))
+    return float(ramp + (s - 0.5 * speed * ramp) / speed)
+
+
+def _drive(robot, kind, speed, length):
+    """Open-loop commands and initial pose of O for one drive of :func:`estimator_comparison`.
+
+    ``straight``: C from the paper track's start (8, 4), heading +x. ``arc``: the paper's track
+    driven open loop — C on its path's start tangent with the steering angle of the 1.24 m arc,
+    held for the quarter turn, then steered back to straight in whole control periods at most
+    at the robot's rate limit. C covers ``length`` [m] after accelerating from rest at the
+    robot's limit.
+    """
+    acc = robot.accel_max or np.inf
+    period = robot.control_period
+    t_end = period * np.ceil(_time_to_cover(length, speed, acc) / period)
+    cx, cy = _TRACK_START_C
+    if kind == "straight":
+        cmd = CommandSeries(t=np.array([0.0, t_end]), v=np.full(2, speed), u=np.zeros(2))
+        return cmd, (cx - robot.wheelbase, cy, 0.0, 0.0)
+    if not robot.wheelbase / _TRACK_RADIUS < np.sin(robot.steer_max):
+        raise input_error(None, "drives", kind, "a robot that can steer C on the 1.24 m arc")
+    # C's path heads +x: the chassis heads ψ = −γ (SPEC §4.3: ξ_ref = −γ_ref)
+    gamma = float(np.arcsin(robot.wheelbase / _TRACK_RADIUS))
+    x0, y0 = cx - robot.wheelbase * np.cos(-gamma), cy - robot.wheelbase * np.sin(-gamma)
+    t_arc = period * round(_time_to_cover(0.5 * np.pi * _TRACK_RADIUS, speed, acc) / period)
+    if t_arc >= t_end:
+        cmd = CommandSeries(t=np.array([0.0, t_end]), v=np.full(2, speed), u=np.zeros(2))
+    else:  # back to straight in whole control periods, at most at the rate limit
+        k = int(np.ceil(gamma / (robot.steer_rate_max * period) - 1e-9))
+        t_back = min(t_arc + k * period, t_end)
+        t = np.unique([0.0, t_arc, t_back, t_end])
+        u = np.where(t == t_arc, -gamma / (k * period), 0.0)
+        cmd = CommandSeries(t=t, v=np.full(t.size, speed), u=u)
+    return cmd, (float(x0), float(y0), -gamma, gamma)
+
+
+def _true_pose_at(log, run, t):
+    """True pose of O at detection times: cubic Hermite in position, linear in heading."""
+    period = log.t[1] - log.t[0]
+    i = np.clip(np.floor(t / period).astype(np.int64), 0, len(log.t) - 2)
+    s = (t - log.t[i]) / period
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    out = []
+    for k in (i, i + 1):
+        v_o = log.v[k, run] * np.cos(log.gamma[k, run])  # speed of O
+        out.append((log.x[k, run], log.y[k, run], log.psi[k, run], v_o))
+    (x0, y0, p0, v0), (x1, y1, p1, v1) = out
+    x = h00 * x0 + h10 * period * v0 * np.cos(p0) + h01 * x1 + h11 * period * v1 * np.cos(p1)
+    y = h00 * y0 + h10 * period * v0 * np.sin(p0) + h01 * y1 + h11 * period * v1 * np.sin(p1)
+    return x, y, p0 + s * wrap_angle(p1 - p0)
+
+
+def _bearing_errors(robot, reflector_map, log):
+    """Error of every associated reading (plus Δ/2) against the map bearing from the true pose.
+
+    Returns the errors (K,) [rad] and, per detection, the run, the reflector and the time.
+    """
+    det = log.detections
+    keep = det.reflector >= 0
+    run, refl, t = det.run[keep], det.reflector[keep], det.t[keep]
+    x, y, psi = _true_pose_at(log, run, t)
+    p = robot.laser_offset
+    xy = np.asarray(reflector_map.xy, dtype=float)[refl]
+    theta = np.arctan2(xy[:, 1] - y - p * np.sin(psi), xy[:, 0] - x - p * np.cos(psi)) - psi
+    z = det.bearing[keep] + 0.5 * robot.encoder_resolution
+    return wrap_angle(z - theta), run, refl, t
+
+
+def _bearing_summary(err, run, refl, t):
+    """Mean, std, excess kurtosis and the correlation of the error of a reflector's reading
+    with its reading one revolution later (0 for white noise)."""
+    order = np.lexsort((t, refl, run))
+    e, key = err[order], (run[order] * 100003 + refl[order])
+    same = key[1:] == key[:-1]
+    a, b = e[:-1][same], e[1:][same]
+    c = e - e.mean()
+    return {
+        "mean": float(e.mean()),
+        "std": float(e.std()),
+        "rms": float(np.sqrt(np.mean(e**2))),
+        "excess_kurtosis": float(np.mean(c**4) / np.mean(c**2) ** 2 - 3.0),
+        "revolution_correlation": float(np.corrcoef(a, b)[0, 1]) if a.size > 2 else float("nan"),
+    }
+
+
+def _anees(nees, runs, dof):
+    """Run-averaged NEES (K, N) against the two-sided 95 % bounds χ²_{dof·N}(0.025, 0.975)/N."""
+    lo, hi = chi2.ppf([0.025, 0.975], dof * runs) / runs
+    per_instant = nees.mean(axis=1)
+    anees = float(per_instant.mean())
+    verdict = "consistent" if lo <= anees <= hi else ("optimistic" if anees > hi else "pessimistic")
+    inside = float(np.mean((per_instant >= lo) & (per_instant <= hi)))
+    return anees, (float(lo), float(hi)), inside, verdict
+
+
+def _mahalanobis(err, cov):
+    """eᵀΣ⁻¹e of samples (K, N, d); ``inf`` where Σ is singular (it claims a zero spread)."""
+    ok = np.linalg.det(cov) > 0.0
+    safe = np.where(ok[..., None, None], cov, np.eye(cov.shape[-1]))
+    val = np.einsum("kni,kni->kn", err, np.linalg.solve(safe, err[..., None])[..., 0])
+    return np.where(ok, val, np.inf)
+
+
+def _consistency(err, cov, runs):
+    """NEES of the pose and of the position, and coverage, for error samples (K, N, 3)."""
+    nees, d2 = _mahalanobis(err, cov), _mahalanobis(err[..., :2], cov[..., :2, :2])
+    out = {"nees_median": float(np.median(nees))}
+    for key, val, dof in (("nees", nees, 3), ("nees_position", d2, 2)):
+        anees, bounds, inside, verdict = _anees(val, runs, dof)
+        out[f"{key}_mean"] = anees
+        out[f"{key}_bounds"] = bounds
+        out[f"{key}_inside"] = inside
+        out["verdict" if dof == 3 else "verdict_position"] = verdict
+    out["coverage95"] = float(np.mean(d2 <= chi2.ppf(0.95, 2)))
+    return out
+
+
+def _error_stats(err, psi_true):
+    """Mean, p95 and max of the 2-D position, lateral and heading errors (K, N, 3)."""
+    pos = np.hypot(err[..., 0], err[..., 1])
+    lat = np.abs(-err[..., 0] * np.sin(psi_true) + err[..., 1] * np.cos(psi_true))
+    head = np.abs(err[..., 2])
+    out = {}
+    for name, e in (("position", pos), ("lateral", lat), ("heading", head)):
+        out[f"{name}_mean"] = float(e.mean())
+        out[f"{name}_p95"] = float(np.percentile(e, 95))
+        out[f"{name}_max"] = float(e.max())
+    return out
+
+
+def estimator_comparison(
+    robot,
+    reflector_map,
+    errors,
+    *,
+    drives=COMPARISON_DRIVES,
+    length=_TRACK_LENGTH,
+    runs=20,
+    seed=0,
+    estimators=tuple(ESTIMATORS),
+    config=None,
+    sigma_bearing=None,
+    warmup=1.0,
+    samples=False,
+):
+    """Consistent triangulation, least squares and EKF on the same drives, and their covariance.
+
+    Each drive (open loop, :func:`tricycle_workbench.plant.simulate.simulate`, ``runs`` runs
+    with random head phases) is simulated once and its detections and odometry are fed to
+    every estimator (common random numbers): ``triangulation`` (the dynamic localizer, best
+    triple), ``lsq`` (the same, refined by least squares on every fresh bearing) and ``ekf``.
+    At every control instant after ``warmup`` the estimate of O is compared with the truth,
+    and the error e = (x̂ − x, ŷ − y, ψ̂ − ψ) with the estimator's own reported covariance Σ:
+    NEES eᵀΣ⁻¹e (χ² with 3 degrees of freedom when the covariance is right) and the coverage
+    of the reported 95 % position ellipse. The verdict compares the average NEES (mean over
+    runs per instant, then over instants) with the two-sided 95 % χ² bounds of a mean of
+    ``runs`` values, χ²₃ₙ(0.025, 0.975)/N.
+
+    Parameters
+    ----------
+    robot : tricycle_workbench.plant.robot.Robot
+    reflector_map : tricycle_workbench.plant.maps.ReflectorMap
+    errors : tricycle_workbench.plant.error_model.ErrorModel
+        Odometry and goniometer errors of the simulation (``ground_truth`` is not used).
+    drives : sequence of (str, float)
+        ``("straight" | "arc", speed of C [m/s])``; ``arc`` is the paper's track (the 1.24 m
+        arc of C, a quarter turn, then straight) driven open loop from its start.
+    length : float
+        Distance covered by C per drive [m] (default the paper's track, 4.95 m).
+    runs : int
+        Runs per drive.
+    seed : int
+        Seed of the first drive (drive k uses ``seed + k``).
+    estimators : sequence of str
+        Keys of :data:`ESTIMATORS`.
+    config : tricycle_workbench.validation.localizer.dynamic.LocalizerConfig, optional
+        Base settings of every estimator (its ``method`` and ``solver`` are replaced).
+    sigma_bearing : None, float or "matched"
+        Bearing noise the estimators assume [rad]: ``None`` = the config's; ``"matched"`` = the
+        RMS of the actual errors of the drives' readings (every source included, measured
+        against the true pose and the map). When it differs from the config's, ``max_fix_drms``
+        is scaled by the same factor so that the same geometries pass the filter.
+    warmup : float
+        Instants before this time are not scored [s].
+    samples : bool
+        Also return, per drive and estimator, ``error`` (K, N, 3) and ``cov`` (K, N, 3, 3).
+
+    Returns
+    -------
+    dict
+        ``sigma_bearing`` [rad] assumed; ``bearing_error`` (the readings' ``mean``, ``std``,
+        ``rms`` [rad], ``excess_kurtosis`` [-] and ``revolution_correlation`` [-], pooled over
+        the drives); ``drives`` {label ``"<kind>@<speed>"``: {estimator: stats}} and ``all``
+        {estimator: stats pooled over the drives}. Stats: ``position_*``, ``lateral_*``
+        (across the true heading) [m] and ``heading_*`` [rad] as ``_mean``, ``_p95``,
+        ``_max`` of the absolute error; ``nees_mean``, ``nees_median``, ``nees_bounds`` (lo,
+        hi), ``nees_inside`` (fraction of instants whose run-averaged NEES is inside) and
+        ``verdict`` (``"consistent"``, ``"optimistic"``: covariance too small,
+        ``"pessimistic"``) of the pose (3 degrees of freedom); ``nees_position_mean``,
+        ``nees_position_bounds``, ``nees_position_inside`` and ``verdict_position`` of the
+        position alone (2 degrees of freedom); ``coverage95`` (fraction of samples inside the
+        reported 95 % position ellipse).
+    """
+    for name in estimators:
+        if name not in ESTIMATORS:
+            raise input_error(None, "estimators", name, " | ".join(ESTIMATORS))
+    for kind, speed in drives:
+        if kind not in ("straight", "arc") or not speed > 0:
+            raise input_error(None, "drives", (kind, speed), "('straight' | 'arc', speed > 0)")
+    config = LocalizerConfig() if config is None else config
+    rng = np.random.default_rng(seed)
+    logs = []
+    for k, (kind, speed) in enumerate(drives):
+        cmd, initial = _drive(robot, kind, speed, length)
+        phase = rng.uniform(0, 2 * np.pi, runs)
+        log = simulate(
+            robot, reflector_map, cmd, initial, errors=errors, seed=seed + k, n=runs,
+            head_phase=phase,
+        )  # fmt: skip
+        logs.append(log)
+    parts = [_bearing_errors(robot, reflector_map, log) for log in logs]
+    err, run, refl, t = (np.concatenate([p[i] for p in parts]) for i in range(4))
+    drive = np.repeat(np.arange(len(parts)), [p[0].size for p in parts])
+    bearing = _bearing_summary(err, drive * runs + run, refl, t)  # runs of every drive apart
+    assumed = DynamicLocalizer(robot, reflector_map, 1, config).sigma_bearing
+    if sigma_bearing is not None:
+        sigma = bearing["rms"] if sigma_bearing == "matched" else float(sigma_bearing)
+        config = replace(
+            config, sigma_bearing=sigma, max_fix_drms=config.max_fix_drms * sigma / assumed
+        )
+        assumed = sigma
+    out = {"sigma_bearing": assumed, "bearing_error": bearing, "drives": {}, "all": {}}
+    pooled = {name: ([], [], []) for name in estimators}
+    for (kind, speed), log in zip(drives, logs, strict=True):
+        label = f"{kind}@{speed:g}"
+        out["drives"][label] = {}
+        use = log.t[1:] > warmup
+        psi_true = log.psi[1:][use]
+        for name in estimators:
+            cls, method, solver = ESTIMATORS[name]
+            x, y, psi, cov, _ = _localize(
+                robot,
+                reflector_map,
+                log,
+                cls,
+                replace(config, method=method, solver=solver),
+                hold="linear",
+            )
+            dpsi = wrap_angle(psi - log.psi[1:])
+            err = np.stack([x - log.x[1:], y - log.y[1:], dpsi], axis=-1)[use]
+            cov = cov[use]
+            stats = {**_error_stats(err, psi_true), **_consistency(err, cov, runs)}
+            if samples:
+                stats.update(error=err, cov=cov)
+            out["drives"][label][name] = stats
+            for acc, val in zip(pooled[name], (err, cov, psi_true), strict=True):
+                acc.append(val)
+    for name, (errs, covs, psis) in pooled.items():
+        err, cov = np.concatenate(errs), np.concatenate(covs)
+        out["all"][name] = {
+            **_error_stats(err, np.concatenate(psis)),
+            **_consistency(err, cov, runs),
+        }
     return out
