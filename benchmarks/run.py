@@ -3,7 +3,9 @@
 Each ``benchmarks/bench_<name>.py`` defines ``run(quick: bool) -> dict`` returning its measured
 figures plus ``baseline`` (what it is compared with, in words) and ``ratio`` (how many times
 faster than that baseline, measured in this same process). Benchmarks are measurements, not
-tests: nothing here fails on a slow machine.
+tests: nothing here fails on a slow machine. Before each benchmark its name (and its place in
+the list) is written to stderr, and after it its wall time, so that a long run shows what it is
+doing; stdout keeps the results (and only the JSON object with ``--json``).
 
 Usage::
 
@@ -54,10 +56,12 @@ def main(argv=None):
             parser.error(f"unknown benchmark(s) {', '.join(unknown)}; known: {', '.join(names)}")
         names = [n for n in names if n in args.only]
     results = {}
-    for name in names:
+    for k, name in enumerate(names, start=1):
+        print(f"[{k}/{len(names)}] running {name} ...", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
         res = _load(name).run(quick=args.quick)
         res["wall_s"] = time.perf_counter() - t0
+        print(f"[{k}/{len(names)}] {name}: {res['wall_s']:.1f} s wall", file=sys.stderr, flush=True)
         results[name] = res
         if not args.json:
             print(f"== {name}  (ratio {_fmt(res.get('ratio'))} vs {res.get('baseline')})")

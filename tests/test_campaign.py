@@ -11,6 +11,7 @@ from tricycle_workbench.design.export import write_gain_table
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import campaign as C
+from tricycle_workbench.validation import progress as P
 
 SPEEDS = np.round(np.arange(0.1, 1.51, 0.1), 10)
 
@@ -119,7 +120,7 @@ def test_workers_give_the_same_results_as_one_process(spec_of):
     runs = one.per_run_metrics("law")
     assert len(runs) == 4 and all(r["stable"] for r in runs)
     # randomised initial conditions: the runs differ
-    assert len({r["settling_distance_m"] for r in runs}) == 4
+    assert len({r["transient_end_distance_m"] for r in runs}) == 4
 
 
 def test_dask_local_cluster_on_loopback(spec_of):
@@ -148,3 +149,53 @@ def test_scheduler_without_dask_is_a_clear_input_error(spec_of, monkeypatch):
     with pytest.raises(TricycleInputError) as err:
         C.run_campaign(spec_of(runs=2), None, scheduler="tcp://127.0.0.1:1", progress=False)
     assert "cluster" in str(err.value)
+
+
+class _Stream:
+    """A stderr stand-in that says whether it is a terminal."""
+
+    def __init__(self, tty):
+        self.tty, self.parts = tty, []
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, text):
+        self.parts.append(text)
+
+    def flush(self):
+        pass
+
+    @property
+    def text(self):
+        return "".join(self.parts)
+
+
+def test_progress_counts_runs_not_runs_times_controllers(spec_of, capsys):
+    # stderr captured by pytest is not a terminal: plain lines, the last one at the end
+    C.run_campaign(spec_of(runs=4, controllers=("law", "stanley")), progress=True)
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    lines = [x for x in err.splitlines() if "campaign" in x]
+    assert lines and lines[-1].startswith("tricycle validate: campaign: 4/4 runs (100 %)")
+    assert "ETA" in lines[-1]
+    C.run_campaign(spec_of(runs=2), progress=False)
+    assert capsys.readouterr().err == ""
+
+
+def test_progress_is_a_tqdm_bar_on_a_terminal_and_occasional_lines_in_a_log(monkeypatch):
+    tty = _Stream(True)
+    bar = P.Progress(10, "job", stream=tty)
+    for _ in range(10):
+        bar.add(1)
+    assert "job:" in tty.text and "10/10 runs" in tty.text and "\r" in tty.text  # redrawn
+    monkeypatch.setattr(P, "LINE_INTERVAL", 3600.0)
+    log = _Stream(False)
+    bar = P.Progress(6, "job", stream=log)
+    for _ in range(12):
+        bar.add(0.5)  # fractional counts (one controller of two) add up to the total
+    assert log.text.splitlines() == [log.text.splitlines()[-1]]  # one line: at the end
+    assert log.text.startswith("job: 6/6 runs (100 %)")
+    off = _Stream(True)
+    P.Progress(5, "job", stream=off, enabled=False).add(5)
+    assert off.text == ""

@@ -4,7 +4,9 @@ The fixture ``tests/data/campaign_reference.json`` holds the per-run result dict
 campaign writes per run: whole-scenario metrics, per-leg metrics, flags) of small campaigns
 over every embedded scenario, our law and the two peers, for three seeds, computed by the code
 of the revision named in the fixture (before the campaign engine was optimised, issue 16).
-The current code must reproduce every field present there to 1e-12 (relative and absolute).
+The current code must reproduce every field present there to 1e-12 (relative and absolute),
+under its current name (:data:`RENAMED`: the fixture's ``settling_distance_m`` is the distance
+to the first 10 % crossing, now ``transient_end_distance_m``).
 
 Regenerate (only when a change of results is intended and reviewed) with the code to record::
 
@@ -35,6 +37,8 @@ SCENARIOS = ("paper-track", "lab-tour", "pallet-pick", "reverse-docking")
 CONTROLLERS = ("law", "pure-pursuit", "stanley")
 SEEDS = (0, 1, 7)
 TOL = 1e-12
+#: Fixture field name -> current name (metrics renamed since the fixture was recorded).
+RENAMED = {"settling_distance_m": "transient_end_distance_m"}
 
 
 def _specs():
@@ -66,7 +70,8 @@ def _same(want, got, where):
         if not isinstance(got, dict):
             return [f"{where}: got {type(got).__name__}, expected a dict"]
         bad = []
-        for k, v in want.items():
+        for k0, v in want.items():
+            k = RENAMED.get(k0, k0)
             if k not in got:
                 bad.append(f"{where}.{k}: missing")
             else:

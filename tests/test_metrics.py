@@ -31,13 +31,23 @@ def _naive_leg(eps, wheel, s, lat, active, zero=1e-3):
             hits = [k for k in idx if abs(eps[i, k]) < 0.1 * e0]
             end, settled = (hits[0], True) if hits else (idx[0], False)
         after = [k for k in idx if k >= end]
+        # SPEC §11: last sample outside the 2 % band; never settled if it is the last one
+        outside = [k for k in idx if abs(eps[i, k]) > 0.02 * e0]
+        if e0 < zero or not outside:
+            settle = 0.0
+        elif outside[-1] == idx[-1]:
+            settle = None
+        else:
+            settle = abs(s[i, outside[-1]] - s[i, idx[0]])
         lat_abs = [abs(lat[i, k]) for k in idx]
         out.append(
             {
                 "max": max(abs(eps[i, k]) for k in after),
                 "rms": math.sqrt(sum(eps[i, k] ** 2 for k in after) / len(after)),
                 "wheel": math.degrees(max(abs(wheel[i, k]) for k in after)),
-                "settling": abs(s[i, end] - s[i, idx[0]]) if settled else None,
+                "transient_end": abs(s[i, end] - s[i, idx[0]]) if settled else None,
+                "settling": settle,
+                "whole_max": max(abs(eps[i, k]) for k in idx),
                 "final": abs(eps[i, idx[-1]]),
                 "lmean": statistics.fmean(lat_abs),
                 "lstd": statistics.pstdev(lat_abs),
@@ -71,10 +81,13 @@ def test_leg_metrics_match_naive_definition(eps, lat, starts, lens):
         assert math.isclose(
             got["max_wheel_orientation_error_after_transient_deg"][i], r["wheel"], abs_tol=1e-9
         )
-        if r["settling"] is None:
-            assert math.isnan(got["settling_distance_m"][i])
-        else:
-            assert math.isclose(got["settling_distance_m"][i], r["settling"], abs_tol=1e-12)
+        for key, name in (("transient_end", "transient_end_distance_m"),
+                          ("settling", "settling_distance_m")):  # fmt: skip
+            if r[key] is None:
+                assert math.isnan(got[name][i])
+            else:
+                assert math.isclose(got[name][i], r[key], abs_tol=1e-12)
+        assert got["max_lateral_error_m"][i] == r["whole_max"]
         assert math.isclose(got["final_lateral_error_m"][i], r["final"], abs_tol=1e-12)
         assert math.isclose(got["localizer_mean_abs_lateral_error_m"][i], r["lmean"], abs_tol=1e-12)
         assert math.isclose(got["localizer_std_lateral_error_m"][i], r["lstd"], abs_tol=1e-9)
@@ -108,6 +121,90 @@ def test_zero_initial_offset_ends_transient_at_start_and_nonconvergence_flags():
     # the never-settled run keeps a (pessimistic) number, not NaN
     assert m["max_lateral_error_after_transient_m"][1] == 0.3
     assert M.run_values(m, 1)["settling_distance_m"] is None
+    assert M.run_values(m, 1)["transient_end_distance_m"] is None
+
+
+def test_settling_distance_of_an_exponential_is_the_2_percent_exit_distance():
+    # eps = e0 exp(-t) at 0.5 m/s: |eps| > 0.02 e0 last just before t = ln 50; s = 0.5 t.
+    # The 10 % crossing (transient end) is at ln 10, much earlier.
+    t = np.linspace(0.0, 12.0, 12001)
+    eps = (0.2 * np.exp(-t))[None, :]
+    s = 0.5 * t[None, :]
+    m = M.leg_metrics(
+        eps=eps, wheel_error=0 * eps, s=s, loc_lat=0 * eps, active=np.ones_like(eps, bool)
+    )
+    assert m["settling_distance_m"][0] == pytest.approx(0.5 * math.log(50.0), abs=1e-3)
+    assert m["transient_end_distance_m"][0] == pytest.approx(0.5 * math.log(10.0), abs=1e-3)
+
+
+def test_settling_distance_takes_the_last_exit_after_an_overshoot_and_none_at_the_end():
+    # a damped oscillation re-enters the band several times: the LAST exit counts
+    t = np.linspace(0.0, 20.0, 20001)
+    e0, sigma, omega = 0.1, 0.3, 2.0
+    eps = e0 * np.exp(-sigma * t) * np.cos(omega * t)
+    out = np.nonzero(np.abs(eps) > 0.02 * e0)[0]
+    # independent: the envelope bound says no exit after ln(50)/sigma
+    assert t[out[-1]] <= math.log(50.0) / sigma
+    grow = np.concatenate([eps[:10000], np.linspace(0.0, 0.01, 10001)])  # leaves at the end
+    both = np.stack([eps, grow])
+    m = M.leg_metrics(
+        eps=both,
+        wheel_error=0 * both,
+        s=np.tile(t, (2, 1)),
+        loc_lat=0 * both,
+        active=np.ones_like(both, bool),
+    )
+    assert m["settling_distance_m"][0] == t[out[-1]]
+    assert math.isnan(m["settling_distance_m"][1])
+
+
+def _naive_actuators(u, w, g, rate_lim, angle_lim, active, period):
+    out = []
+    for i in range(u.shape[0]):
+        idx = [k for k in range(u.shape[1]) if active[i, k]]
+        nr = sum(1 for k in idx if rate_lim[i, k])
+        na = sum(1 for k in idx if angle_lim[i, k])
+        out.append(
+            {
+                "time_at_steer_rate_limit_s": nr * period,
+                "time_at_steer_rate_limit_fraction": nr / len(idx),
+                "time_at_steer_angle_limit_s": na * period,
+                "time_at_steer_angle_limit_fraction": na / len(idx),
+                "peak_commanded_steer_rate_degps": math.degrees(max(abs(u[i, k]) for k in idx)),
+                "peak_wheel_steer_rate_degps": math.degrees(max(abs(w[i, k]) for k in idx)),
+                "peak_steer_angle_deg": math.degrees(max(abs(g[i, k]) for k in idx)),
+            }
+        )
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    u=arrays(np.float64, (2, 15), elements=st.floats(-1.2, 1.2)),
+    g=arrays(np.float64, (2, 15), elements=st.floats(-1.0, 1.0)),
+    cut=st.integers(2, 13),
+)
+def test_actuator_figures_match_naive_counts_per_leg_and_pooled(u, g, cut):
+    t = 0.05 * np.arange(15)
+    rate_lim = np.abs(u) >= 1.0
+    angle_lim = np.abs(g) >= 0.9
+    w = 0.7 * u[:, ::-1]
+    z = np.zeros_like(u)
+    act1 = np.zeros_like(u, bool)
+    act1[:, :cut] = True
+    act2 = ~act1
+    kw = dict(steer_rate=u, wheel_rate=w, gamma=g, rate_limited=rate_lim,
+              angle_limited=angle_lim, t=t)  # fmt: skip
+    legs = [M.leg_metrics(eps=z, wheel_error=z, s=z, loc_lat=z, active=a, **kw)
+            for a in (act1, act2)]  # fmt: skip
+    for leg, act in zip(legs, (act1, act2), strict=True):
+        for i, r in enumerate(_naive_actuators(u, w, g, rate_lim, angle_lim, act, 0.05)):
+            for k, v in r.items():
+                assert leg[k][i] == pytest.approx(v, abs=1e-12)
+    whole = M.combine_legs(legs)
+    for i, r in enumerate(_naive_actuators(u, w, g, rate_lim, angle_lim, act1 | act2, 0.05)):
+        for k, v in r.items():
+            assert whole[k][i] == pytest.approx(v, abs=1e-12)
 
 
 @settings(max_examples=100, deadline=None)

@@ -25,6 +25,7 @@ from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.plant.error_model import ideal_error_model
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.metrics import transient_end_index
+from tricycle_workbench.validation.progress import Progress
 
 __all__ = ["MAX_BUDGET_RUNS", "SOURCES", "budget", "format_budget", "sources_of"]
 
@@ -96,7 +97,18 @@ def _only(model, robot, name):
     return dataclasses.replace(ideal, **{section: part}, name=name), fine
 
 
-def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None, controller="law"):
+def budget(
+    scenario,
+    robot,
+    gains,
+    model,
+    *,
+    runs=8,
+    seed=0,
+    reflector_map=None,
+    controller="law",
+    progress=False,
+):
     """Run the error budget of ``scenario``.
 
     Parameters
@@ -112,6 +124,9 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
     seed : int
     reflector_map : tricycle_workbench.plant.maps.ReflectorMap, optional
     controller : str
+    progress : bool
+        Progress on stderr (:class:`~tricycle_workbench.validation.progress.Progress`),
+        counting runs over every configuration.
 
     Returns
     -------
@@ -132,6 +147,7 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
     rows = []
     base = None
     configs = [("none", None)] + [(s, s) for s in sources_of(model)] + [("all", "all")]
+    bar = Progress(len(configs) * runs, "tricycle validate: error budget", enabled=progress)
     for label, name in configs:
         if name == "all":
             m, r = model, robot
@@ -161,6 +177,7 @@ def budget(scenario, robot, gains, model, *, runs=8, seed=0, reflector_map=None,
         row["contribution_rms_m"] = d_rms
         row["contribution_max_m"] = d_max
         rows.append(row)
+        bar.add(runs)
     singles = rows[1:-1]
     rss = math.sqrt(sum((r["contribution_rms_m"] or 0.0) ** 2 for r in singles))
     return {

@@ -41,6 +41,7 @@ from tricycle_workbench.plant.error_model import load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.plant.robot import load_robot
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+from tricycle_workbench.validation.progress import Progress
 from tricycle_workbench.validation.scenarios import build_paths, resolve_scenario
 
 __all__ = [
@@ -168,7 +169,9 @@ def load_inputs(spec):
     batch = min(spec.batch_size, spec.runs)
     if batch * steps > MAX_BATCH_STEPS:
         raise input_error(
-            "--batch-size", None, batch,
+            "--batch-size",
+            None,
+            batch,
             f"at most {MAX_BATCH_STEPS:g} run-steps per batch (this scenario takes up to "
             f"{steps:.4g} control steps per run: lower --batch-size, or shorten the scenario or "
             "its time_limit_s)",
@@ -319,26 +322,6 @@ def _check_manifest(out_dir, spec, resume):
         atomic_write_text(path, dumps_json(want))
 
 
-class _Progress:
-    """A one-line progress bar on stderr (only when there is something to do)."""
-
-    def __init__(self, total, enabled):
-        self.total, self.done, self.enabled = total, 0, enabled and total > 0
-        self.t0 = time.perf_counter()
-
-    def add(self, k):
-        self.done += k
-        if not self.enabled:
-            return
-        frac = self.done / self.total
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        rate = self.done / max(time.perf_counter() - self.t0, 1e-9)
-        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} runs  {rate:.1f} runs/s")
-        sys.stderr.flush()
-        if self.done >= self.total:
-            sys.stderr.write("\n")
-
-
 @dataclass
 class CampaignResult:
     """Per-run results of a campaign: ``results[controller][i]`` = run i's result dict."""
@@ -383,7 +366,9 @@ def run_campaign(
     resume : bool
         Continue the campaign in ``out_dir``, skipping runs already written.
     progress : bool
-        Progress bar on stderr.
+        Progress on stderr (:class:`~tricycle_workbench.validation.progress.Progress`),
+        counting runs (a run of every controller counts one; a batch of one controller
+        advances the count by its runs over the number of controllers) with an ETA.
     _stop_after : int, optional
         Testing hook: raise ``KeyboardInterrupt`` after this many batches were written.
 
@@ -411,7 +396,10 @@ def run_campaign(
             if missing:
                 # the whole batch is re-simulated (its random stream), only missing runs kept
                 tasks.append((spec, controller, b, runs, set(missing)))
-    bar = _Progress(sum(len(t[4]) for t in tasks), progress)
+    per_run = 1.0 / len(spec.controllers)
+    bar = Progress(
+        sum(len(t[4]) for t in tasks) * per_run, "tricycle validate: campaign", enabled=progress
+    )
     written = 0
     writer = ThreadPoolExecutor(_WRITER_THREADS) if out_dir is not None else None
 
@@ -425,7 +413,7 @@ def run_campaign(
             for f in [writer.submit(atomic_write_text, *a) for a in files]:
                 f.result()
         result.simulated += len(kept)
-        bar.add(len(keep))
+        bar.add(len(keep) * per_run)
         written += 1
         if _stop_after is not None and written >= _stop_after:
             raise KeyboardInterrupt("stopped by _stop_after (test hook)")
@@ -489,7 +477,9 @@ def _run_processes(workers, tasks, collect):
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "fork")
     keep = {}
     with ProcessPoolExecutor(
-        max_workers=int(workers), mp_context=ctx, initializer=_watch_parent,
+        max_workers=int(workers),
+        mp_context=ctx,
+        initializer=_watch_parent,
         initargs=(os.getpid(),),
     ) as pool:
         futs = {}
@@ -518,7 +508,9 @@ def _run_dask(address, tasks, collect):
         client = Client(address, timeout=SCHEDULER_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise input_error(
-            "--scheduler", None, address,
+            "--scheduler",
+            None,
+            address,
             f"a reachable Dask scheduler (none answered within {SCHEDULER_TIMEOUT_S:g} s: "
             f"{type(exc).__name__})",
         ) from None

@@ -156,12 +156,20 @@ class ClosedLoopResult:
 
     Arrays of shape (N, T) unless stated; ``t`` is (T,). Truth: ``x, y, psi`` (pose of O),
     ``gamma``, ``v``; robot software: ``x_hat, y_hat, psi_hat`` (localizer estimate propagated
-    to the sample time), ``gamma_meas, v_meas`` (encoders), ``u_cmd, v_cmd`` (demands),
-    ``ctrl_lateral, ctrl_xi_r, ctrl_s`` (the controller's own view); ``leg`` (index of the
-    leg being driven, −1 waiting/stopped); ``fix_age_distance`` (dead reckoning since the last
-    fix [m]). Per-run flags (N,): ``failsafe``, ``diverged``, ``timed_out``; ``leg_done``
-    (N, legs); ``reflector_xy`` (M, 2) the map used. For the metrics: ``ground_truth``, the
-    error model's :class:`~tricycle_workbench.plant.error_model.GroundTruthErrors`, and
+    to the sample time), ``gamma_meas, v_meas`` (encoders), ``u_cmd, v_cmd`` (demands: ``u_cmd``
+    is the steering rate held from this sample to the next), ``ctrl_lateral, ctrl_xi_r,
+    ctrl_s`` (the controller's own view); ``leg`` (index of the leg being driven, −1
+    waiting/stopped); ``fix_age_distance`` (dead reckoning since the last fix [m]);
+    ``loc_status`` (the localizer's last status, ``EST_*`` of
+    :mod:`tricycle_workbench.validation.localizer.dynamic`; 0 = fix with exact feedback).
+    Actuators: ``gamma_ref`` (the servo reference, clipped at ±``steer_max``) and
+    ``wheel_rate`` (the wheel's steering rate at the sample [rad/s]: with a servo lag τ,
+    ``(γ_ref − γ)/τ`` clipped to ±``steer_rate_max``, exact for the first-order servo; without
+    lag, the mean rate over the period that ends at the sample); :attr:`rate_limited` and
+    :attr:`angle_limited` are the saturation flags. Per-run flags (N,): ``failsafe``,
+    ``diverged``, ``timed_out``; ``leg_done`` (N, legs); ``reflector_xy`` (M, 2) the map
+    used. For the metrics: ``ground_truth``, the error model's
+    :class:`~tricycle_workbench.plant.error_model.GroundTruthErrors`, and
     ``metrics_seed``, the :class:`numpy.random.SeedSequence` of its draws (derived from the
     batch's generator without drawing from it: a function of (seed, batch) only).
     """
@@ -188,6 +196,9 @@ class ClosedLoopResult:
     ctrl_s: np.ndarray
     leg: np.ndarray
     fix_age_distance: np.ndarray
+    loc_status: np.ndarray
+    gamma_ref: np.ndarray
+    wheel_rate: np.ndarray
     failsafe: np.ndarray
     diverged: np.ndarray
     timed_out: np.ndarray
@@ -202,6 +213,16 @@ class ClosedLoopResult:
     def n(self):
         """Number of runs."""
         return self.x.shape[0]
+
+    @property
+    def rate_limited(self):
+        """Steering-rate command at the limit, ``|u_cmd| >= steer_rate_max`` (N, T) bool."""
+        return np.abs(self.u_cmd) >= self.robot.steer_rate_max
+
+    @property
+    def angle_limited(self):
+        """Servo reference clipped at the angle limit, ``|γ_ref| >= steer_max`` (N, T) bool."""
+        return np.abs(self.gamma_ref) >= self.robot.steer_max
 
     def truth(self, k):
         """Ground-truth error signals of leg ``k`` (:class:`LegTruth`, cached)."""
@@ -256,6 +277,7 @@ class ClosedLoopResult:
         gt = self.ground_truth
         rng = np.random.default_rng(self.metrics_seed) if gt.position_sigma > 0 else None
         out = []
+        rate_limited, angle_limited = self.rate_limited, self.angle_limited
         for k in range(len(self.scenario.legs)):
             tr = self.truth(k)
             ok = self.leg_done[:, k] & ~self.failsafe & ~self.diverged & ~self.timed_out
@@ -272,6 +294,11 @@ class ClosedLoopResult:
                     mark_period=gt.mark_period,
                     position_sigma=gt.position_sigma,
                     rng=rng,
+                    steer_rate=self.u_cmd,
+                    wheel_rate=self.wheel_rate,
+                    gamma=self.gamma,
+                    rate_limited=rate_limited,
+                    angle_limited=angle_limited,
                 )
             )
         return out
@@ -454,9 +481,14 @@ def simulate(
     u_cmd = np.zeros(n)
     v_cmd = np.zeros(n)
 
+    prev_gamma = state.gamma
+
     def record(leg_idx, out, est):
         if not opts.record:
             return
+        rec["wheel_rate"].append(_wheel_rate(robot, state, prev_gamma, dt))
+        rec["gamma_ref"].append(state.gamma_cmd)
+        rec["loc_status"].append(est[4])
         rec["t"].append(state.t)
         for name in ("x", "y", "psi", "gamma", "v"):
             rec[name].append(getattr(state, name))
@@ -516,6 +548,7 @@ def simulate(
             if state.t >= t_leg_end:
                 timed_out |= ~(leg_done[:, k] | stopped_flag)
                 break
+            prev_gamma = state.gamma
             state, traj = vehicle.step(sim_robot, state, v_cmd, u_cmd, dt, return_trajectory=True)
             if exact:
                 loc.state = state
@@ -590,7 +623,18 @@ _REC_KEYS = (
     "ctrl_s",
     "leg",
     "fix_age_distance",
+    "loc_status",
+    "gamma_ref",
+    "wheel_rate",
 )
+
+
+def _wheel_rate(robot, state, prev_gamma, dt):
+    """The wheel's steering rate at ``state.t`` [rad/s] (see :class:`ClosedLoopResult`)."""
+    if robot.steer_lag > 0.0:
+        rate = (state.gamma_cmd - state.gamma) / robot.steer_lag
+        return np.clip(rate, -robot.steer_rate_max, robot.steer_rate_max)
+    return (state.gamma - prev_gamma) / dt
 
 
 def _sanitize(out):
@@ -619,7 +663,7 @@ class _ExactPose:
 
     def estimate(self, t):
         st = self.state
-        return st.x, st.y, st.psi, np.zeros(st.n)
+        return st.x, st.y, st.psi, np.zeros(st.n), np.zeros(st.n, np.int8)
 
 
 class _LocalizerLink:
@@ -662,4 +706,4 @@ class _LocalizerLink:
 
     def estimate(self, t):
         e = self.loc.estimate()
-        return e.x, e.y, e.psi, e.distance_since_fix
+        return e.x, e.y, e.psi, e.distance_since_fix, e.status

@@ -12,9 +12,25 @@ Definitions
   ``|ε(t0)|``; when the initial offset is zero (below ``zero_offset``, default 1 mm, the size of
   the localizer's noise) it ends at the start. When it never ends the run is flagged
   ``settled = False``, the "after transient" window is the whole leg (so the figures stay
-  numbers and stay pessimistic) and ``settling_distance_m`` is ``None``.
-- ``settling_distance_m``: arc length travelled along the path by the guided point's projection
-  from the start of the leg to the end of the transient [m].
+  numbers and stay pessimistic) and ``transient_end_distance_m`` is ``None``. The
+  ``*_after_transient_*`` figures are taken over the samples from the end of the transient to
+  the end of the leg; ``max_lateral_error_m`` is the max ``|ε|`` over the whole leg (transient
+  included).
+- ``transient_end_distance_m``: arc length travelled along the path by the guided point's
+  projection from the start of the leg to the end of the transient (the distance to the first
+  10 % crossing) [m].
+- ``settling_distance_m`` (SPEC §11, the definition of the design's prediction): arc length
+  travelled along the path by the guided point's projection from the start of the leg to the
+  LAST active sample with ``|ε| > 0.02 |ε0|`` [m]; 0 when no sample is outside that band or
+  when ``|ε0| < zero_offset``; ``None`` when the leg's last sample is still outside it (never
+  settled).
+- Actuators (when the harness supplies them): ``time_at_steer_rate_limit_s`` and
+  ``time_at_steer_angle_limit_s`` count the active samples whose saturation flag is raised
+  (the rate command held for the next period at ``|u| >= steer_rate_max``; the servo
+  reference clipped at ``|γ_ref| >= steer_max``), one control period each [s];
+  ``*_fraction`` divides that count by the leg's active samples; ``peak_commanded_steer_rate``
+  (max ``|u|``), ``peak_wheel_steer_rate`` (max ``|γ̇|`` of the wheel) and
+  ``peak_steer_angle`` (max ``|γ|``) are maxima over the leg [deg/s, deg].
 - Wheel-orientation error: ``ξ_r − ξ_r,ref`` where ξ_r = ψ + γ − θ_p is the drive wheel's
   orientation error relative to the path direction (chassis-forward convention, SPEC §4.1) and
   ξ_r,ref its value on the steady reference (0 for a C-guided path, γ_ref = atan(L κ) for an
@@ -49,6 +65,7 @@ import numpy as np
 from tricycle_workbench.core.errors import input_error
 
 __all__ = [
+    "ACTUATOR_NAMES",
     "METRIC_NAMES",
     "PAPER_FIGURES",
     "combine_legs",
@@ -57,6 +74,7 @@ __all__ = [
     "localizer_lateral_error",
     "mark_samples",
     "run_values",
+    "settling_index",
     "summarise_runs",
     "transient_end_index",
 ]
@@ -66,7 +84,9 @@ METRIC_NAMES = (
     "max_lateral_error_after_transient_m",
     "rms_lateral_error_after_transient_m",
     "max_wheel_orientation_error_after_transient_deg",
+    "max_lateral_error_m",
     "settling_distance_m",
+    "transient_end_distance_m",
     "final_lateral_error_m",
     "final_heading_error_deg",
     "localizer_mean_abs_lateral_error_m",
@@ -76,6 +96,17 @@ METRIC_NAMES = (
     "paper_localizer_std_abs_lateral_error_m",
     "paper_localizer_max_abs_lateral_error_m",
     "stable",
+)
+
+#: Actuator metric names (reported when the harness supplies the actuator signals).
+ACTUATOR_NAMES = (
+    "time_at_steer_rate_limit_s",
+    "time_at_steer_rate_limit_fraction",
+    "time_at_steer_angle_limit_s",
+    "time_at_steer_angle_limit_fraction",
+    "peak_commanded_steer_rate_degps",
+    "peak_wheel_steer_rate_degps",
+    "peak_steer_angle_deg",
 )
 
 _PAPER_NAMES = (
@@ -89,7 +120,9 @@ PAPER_FIGURES = {
     "max_lateral_error_after_transient_m": 0.0165,
     "rms_lateral_error_after_transient_m": None,
     "max_wheel_orientation_error_after_transient_deg": 3.8,
+    "max_lateral_error_m": None,
     "settling_distance_m": None,
+    "transient_end_distance_m": None,
     "final_lateral_error_m": None,
     "final_heading_error_deg": None,
     "localizer_mean_abs_lateral_error_m": None,
@@ -160,6 +193,67 @@ def transient_end_index(eps, active, zero_offset=1e-3):
     idx = np.where(zero, first, idx)
     settled = (ended | zero) & has
     return idx, settled
+
+
+def settling_index(eps, active, zero_offset=1e-3, band=0.02):
+    """Index of the last exit from the settling band of each run (SPEC §11).
+
+    Parameters
+    ----------
+    eps : ndarray (N, T)
+        True lateral error of the guided point [m].
+    active : ndarray of bool (N, T)
+        Samples that belong to the leg (a contiguous block per run).
+    zero_offset : float
+        Initial offsets below this are treated as zero (settled at the start) [m].
+    band : float
+        Half-width of the band as a fraction of ``|ε0|`` (0.02: the 2 % band).
+
+    Returns
+    -------
+    index : ndarray of int (N,)
+        The last active sample with ``|ε| > band · |ε0|``; the first active sample when there
+        is none or when ``|ε0| < zero_offset``.
+    settled : ndarray of bool (N,)
+        False when the leg's last active sample is still outside the band (or the run has no
+        active sample).
+    """
+    eps = np.asarray(eps, float)
+    active = np.asarray(active, bool)
+    n, t_len = eps.shape
+    has = active.any(axis=1)
+    first = np.where(has, np.argmax(active, axis=1), 0)
+    last = np.where(has, t_len - 1 - np.argmax(active[:, ::-1], axis=1), 0)
+    eps0 = np.abs(eps[np.arange(n), first])
+    outside = active & (np.abs(eps) > band * eps0[:, None])
+    any_out = outside.any(axis=1)
+    exit_idx = np.where(any_out, t_len - 1 - np.argmax(outside[:, ::-1], axis=1), first)
+    zero = eps0 < zero_offset
+    idx = np.where(zero, first, exit_idx)
+    settled = has & (zero | ~any_out | (exit_idx < last))
+    return idx, settled
+
+
+def _actuators(steer_rate, wheel_rate, gamma, rate_limited, angle_limited, active, t):
+    """The actuator figures of one leg (see the module doc) and their pooled counts."""
+    count = active.sum(axis=1)
+    t_arr = np.asarray(t, float)
+    period = (t_arr[-1] - t_arr[0]) / (t_arr.size - 1) if t_arr.size > 1 else 0.0
+    n_rate = (active & np.asarray(rate_limited, bool)).sum(axis=1)
+    n_angle = (active & np.asarray(angle_limited, bool)).sum(axis=1)
+    frac = np.maximum(count, 1)
+    return {
+        "time_at_steer_rate_limit_s": n_rate * period,
+        "time_at_steer_rate_limit_fraction": n_rate / frac,
+        "time_at_steer_angle_limit_s": n_angle * period,
+        "time_at_steer_angle_limit_fraction": n_angle / frac,
+        "peak_commanded_steer_rate_degps": np.degrees(_masked_max(steer_rate, active)),
+        "peak_wheel_steer_rate_degps": np.degrees(_masked_max(wheel_rate, active)),
+        "peak_steer_angle_deg": np.degrees(_masked_max(gamma, active)),
+        "_act_count": count,
+        "_act_rate_count": n_rate,
+        "_act_angle_count": n_angle,
+    }
 
 
 def _masked_max(values, mask):
@@ -262,6 +356,11 @@ def leg_metrics(
     mark_period=1.0,
     position_sigma=0.0,
     rng=None,
+    steer_rate=None,
+    wheel_rate=None,
+    gamma=None,
+    rate_limited=None,
+    angle_limited=None,
 ):
     """Metrics of one leg for N runs (vectorised).
 
@@ -301,13 +400,19 @@ def leg_metrics(
         the mark's ``e_lat`` [m]; 0 draws nothing.
     rng : numpy.random.Generator, optional
         Source of those draws (needed when ``position_sigma > 0``).
+    steer_rate, wheel_rate, gamma : ndarray (N, T), optional
+        Commanded steering rate ``u`` [rad/s], the wheel's steering rate [rad/s] and the
+        steering angle [rad]; with the two flags and ``t`` they add :data:`ACTUATOR_NAMES`.
+    rate_limited, angle_limited : ndarray of bool (N, T), optional
+        Saturation flags of each sample: rate command at the limit, servo reference clipped at
+        the angle limit.
 
     Returns
     -------
     dict
         Metric name -> ndarray (N,) (float, with NaN standing for "undefined" in
-        ``settling_distance_m``; bool for ``stable``) plus ``settled`` (bool) and private
-        ``_``-prefixed sums for :func:`combine_legs`.
+        ``settling_distance_m`` and ``transient_end_distance_m``; bool for ``stable``) plus
+        ``settled`` (bool) and private ``_``-prefixed sums for :func:`combine_legs`.
     """
     eps = np.asarray(eps, float)
     n, t_len = eps.shape
@@ -327,7 +432,9 @@ def leg_metrics(
     has = active.any(axis=1)
     first = np.where(has, np.argmax(active, axis=1), 0)
     last = np.where(has, t_len - 1 - np.argmax(active[:, ::-1], axis=1), 0)
-    settling = np.where(settled, np.abs(s[rows, idx] - s[rows, first]), np.nan)
+    transient_end = np.where(settled, np.abs(s[rows, idx] - s[rows, first]), np.nan)
+    s_idx, in_band = settling_index(eps, active, zero_offset)
+    settling = np.where(in_band, np.abs(s[rows, s_idx] - s[rows, first]), np.nan)
     final_eps = np.abs(eps[rows, last])
     if heading_error is None:
         final_head = np.degrees(np.abs(wheel_error[rows, last]))
@@ -350,17 +457,25 @@ def leg_metrics(
     stable = settled & all_finite & has & bounded
     if ok is not None:
         stable = stable & np.asarray(ok, bool)
+    act = {}
+    if steer_rate is not None:
+        if t is None:
+            raise input_error("leg_metrics", "t", t, "sample times with the actuator signals")
+        act = _actuators(steer_rate, wheel_rate, gamma, rate_limited, angle_limited, active, t)
     return {
         "max_lateral_error_after_transient_m": max_eps,
         "rms_lateral_error_after_transient_m": rms,
         "max_wheel_orientation_error_after_transient_deg": max_wheel,
+        "max_lateral_error_m": _masked_max(eps, active),
         "settling_distance_m": settling,
+        "transient_end_distance_m": transient_end,
         "final_lateral_error_m": final_eps,
         "final_heading_error_deg": final_head,
         "localizer_mean_abs_lateral_error_m": lmean,
         "localizer_std_lateral_error_m": np.sqrt(lvar),
         "localizer_max_lateral_error_m": lmax,
         **{k: paper[k] for k in _PAPER_NAMES},
+        **act,
         "stable": stable,
         "settled": settled,
         "_count_after": count,
@@ -377,7 +492,8 @@ def combine_legs(legs):
     Maxima are maxima over legs; the RMS and the localizer mean/std are pooled over every
     sample of every leg, the ``paper_localizer_*`` mean/std over every mark of every leg; the
     settling distance is the largest of the legs' (undefined if any leg never settled); final
-    errors are the last leg's; ``stable`` requires every leg stable.
+    errors are the last leg's; ``stable`` requires every leg stable. For the actuators: times
+    add up, fractions are pooled over every active sample, peaks are maxima.
 
     Parameters
     ----------
@@ -405,16 +521,20 @@ def combine_legs(legs):
     pcnt = stack("_paper_count").sum(axis=0)
     pmean = stack("_paper_sum_abs").sum(axis=0) / np.maximum(pcnt, 1)
     pvar = np.maximum(stack("_paper_sum_abs2").sum(axis=0) / np.maximum(pcnt, 1) - pmean**2, 0.0)
-    settling = stack("settling_distance_m")
+
+    def worst(key):  # the largest of the legs', undefined if any leg's is
+        v = stack(key)
+        return np.where(np.isnan(v).any(0), np.nan, np.nan_to_num(v).max(0))
+
     out = {
         "max_lateral_error_after_transient_m": stack("max_lateral_error_after_transient_m").max(0),
         "rms_lateral_error_after_transient_m": np.sqrt(rms2.sum(0) / np.maximum(cnt.sum(0), 1)),
         "max_wheel_orientation_error_after_transient_deg": stack(
             "max_wheel_orientation_error_after_transient_deg"
         ).max(0),
-        "settling_distance_m": np.where(
-            np.isnan(settling).any(0), np.nan, np.nan_to_num(settling).max(0)
-        ),
+        "max_lateral_error_m": stack("max_lateral_error_m").max(0),
+        "settling_distance_m": worst("settling_distance_m"),
+        "transient_end_distance_m": worst("transient_end_distance_m"),
         "final_lateral_error_m": np.asarray(legs[-1]["final_lateral_error_m"], float),
         "final_heading_error_deg": np.asarray(legs[-1]["final_heading_error_deg"], float),
         "localizer_mean_abs_lateral_error_m": lmean,
@@ -425,10 +545,25 @@ def combine_legs(legs):
         "paper_localizer_max_abs_lateral_error_m": stack(
             "paper_localizer_max_abs_lateral_error_m"
         ).max(0),
+        **_combine_actuators(legs, stack),
         "stable": np.all([np.asarray(leg["stable"], bool) for leg in legs], axis=0),
         "settled": np.all([np.asarray(leg["settled"], bool) for leg in legs], axis=0),
     }
     return out
+
+
+def _combine_actuators(legs, stack):
+    """Whole-scenario actuator figures (empty when the legs have none)."""
+    if "_act_count" not in legs[0]:
+        return {}
+    count = np.maximum(stack("_act_count").sum(0), 1)
+    out = {}
+    for limit in ("rate", "angle"):
+        out[f"time_at_steer_{limit}_limit_s"] = stack(f"time_at_steer_{limit}_limit_s").sum(0)
+        out[f"time_at_steer_{limit}_limit_fraction"] = stack(f"_act_{limit}_count").sum(0) / count
+    for key in ACTUATOR_NAMES[4:]:
+        out[key] = stack(key).max(0)
+    return {k: out[k] for k in ACTUATOR_NAMES}
 
 
 def _scalar(value, key):
@@ -467,7 +602,12 @@ def distribution(values):
         lo = math.floor(pos)
         hi = min(lo + 1, arr.size - 1)
         frac = pos - lo
-        v = arr[lo] if frac == 0.0 else arr[lo] + (arr[hi] - arr[lo]) * frac
+        if frac == 0.0:
+            v = arr[lo]
+        elif math.isinf(arr[hi]):  # reaches an undefined run (no inf - inf)
+            v = math.inf
+        else:
+            v = arr[lo] + (arr[hi] - arr[lo]) * frac
         out[name] = float(v) if math.isfinite(v) else None
     return out
 

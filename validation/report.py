@@ -2,9 +2,10 @@
 
 Owns the report dictionary that ``tricycle validate --format json`` prints (the contract of
 issue 6: ``scenario``, ``runs``, ``seed``, ``metrics``, ``legs``, ``peers``, ``peer_legs``,
-``paper``, ...), its text table, the single-run comparison (one run per controller with
-common random numbers) that the command line and the notebooks share, the summary of a Monte
-Carlo campaign (:func:`summarise_campaign`) and the report's ``settings`` (:func:`run_settings`).
+and ``paper`` when the scenario compares with the paper, ...), its text table, the single-run
+comparison (one run per controller with common random numbers) that the command line and the
+notebooks share, the summary of a Monte Carlo campaign (:func:`summarise_campaign`) and the
+report's ``settings`` (:func:`run_settings`).
 """
 
 import math
@@ -28,7 +29,9 @@ _ROWS = (
     ("max_lateral_error_after_transient_m", "max |ε| after transient", "mm", 1e3),
     ("rms_lateral_error_after_transient_m", "rms ε after transient", "mm", 1e3),
     ("max_wheel_orientation_error_after_transient_deg", "max |ξ_r| after transient", "deg", 1.0),
-    ("settling_distance_m", "settling distance", "m", 1.0),
+    ("max_lateral_error_m", "max |ε| over the whole run", "mm", 1e3),
+    ("settling_distance_m", "settling distance (last exit from 2 % band)", "m", 1.0),
+    ("transient_end_distance_m", "distance to the first 10 % crossing", "m", 1.0),
     ("final_lateral_error_m", "final |ε| (at the end)", "mm", 1e3),
     ("final_heading_error_deg", "final |ξ| (at the end)", "deg", 1.0),
     ("localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|, every sample", "mm", 1e3),
@@ -37,6 +40,13 @@ _ROWS = (
     ("paper_localizer_mean_abs_lateral_error_m", "localizer mean |e_lat|, at marks", "mm", 1e3),
     ("paper_localizer_std_abs_lateral_error_m", "localizer std |e_lat|, at marks", "mm", 1e3),
     ("paper_localizer_max_abs_lateral_error_m", "localizer max |e_lat|, at marks", "mm", 1e3),
+    ("time_at_steer_rate_limit_s", "time at steering-rate limit", "s", 1.0),
+    ("time_at_steer_rate_limit_fraction", "  fraction of the run", "%", 1e2),
+    ("time_at_steer_angle_limit_s", "time at steering-angle limit", "s", 1.0),
+    ("time_at_steer_angle_limit_fraction", "  fraction of the run", "%", 1e2),
+    ("peak_commanded_steer_rate_degps", "peak |γ̇| commanded", "deg/s", 1.0),
+    ("peak_wheel_steer_rate_degps", "peak |γ̇| of the wheel", "deg/s", 1.0),
+    ("peak_steer_angle_deg", "peak |γ|", "deg", 1.0),
     ("stable", "stable", "", None),
 )
 _COLUMN = {"law": "our law", "pure-pursuit": "pure pursuit", "stanley": "Stanley"}
@@ -197,7 +207,7 @@ def run_settings(inputs, spec):
     return out
 
 
-def assemble(scenario, runs, seed, summary, settings=None):
+def assemble(scenario, runs, seed, summary, settings=None, compare_paper=False):
     """The report dictionary from per-controller summaries (``"law"`` must be present).
 
     Parameters
@@ -211,6 +221,9 @@ def assemble(scenario, runs, seed, summary, settings=None):
         ``{"median", "p95", "max"}`` for several).
     settings : dict, optional
         Settings to report.
+    compare_paper : bool
+        Add the paper's figures (``paper``, ``paper_note``): the scenario compares with the
+        paper (its ``compare_paper`` field).
     """
     peers = [k for k in summary if k != "law"]
     report = {"scenario": scenario, "runs": runs, "seed": seed}
@@ -219,15 +232,18 @@ def assemble(scenario, runs, seed, summary, settings=None):
     report["metrics"], report["legs"] = summary["law"]
     report["peers"] = {k: summary[k][0] for k in peers}
     report["peer_legs"] = {k: summary[k][1] for k in peers}
-    report["paper"] = {k: v for k, v in M.PAPER_FIGURES.items() if v is not None}
-    report["paper_note"] = _PAPER_NOTE
+    if compare_paper:
+        report["paper"] = {k: v for k, v in M.PAPER_FIGURES.items() if v is not None}
+        report["paper_note"] = _PAPER_NOTE
     return report
 
 
 def report_from_results(results, *, seed=0, settings=None):
     """The report of single runs (:func:`single_runs`), ready for :func:`format_table`."""
-    scenario = next(iter(results.values())).scenario.name
-    return assemble(scenario, 1, seed, summarise_single(results), settings)
+    scenario = next(iter(results.values())).scenario
+    return assemble(
+        scenario.name, 1, seed, summarise_single(results), settings, scenario.compare_paper
+    )
 
 
 def _cell(value, scale):
@@ -241,6 +257,27 @@ def _cell(value, scale):
     if isinstance(value, int) and not isinstance(value, bool):
         return str(value)
     return f"{value * scale:.2f}" if abs(value * scale) < 1000 else f"{value * scale:.3g}"
+
+
+def _leg_line(m):
+    """One leg's row of the text report (missing figures are left out)."""
+    parts = [
+        ("max |ε| after the transient", "max_lateral_error_after_transient_m", "mm", 1e3),
+        ("max |ε| over the whole leg", "max_lateral_error_m", "mm", 1e3),
+        ("settling distance (2 %)", "settling_distance_m", "m", 1.0),
+        ("final |ε|", "final_lateral_error_m", "mm", 1e3),
+        ("final |ξ|", "final_heading_error_deg", "deg", 1.0),
+        ("at rate limit", "time_at_steer_rate_limit_s", "s", 1.0),
+        ("at angle limit", "time_at_steer_angle_limit_s", "s", 1.0),
+        ("peak |γ̇| cmd", "peak_commanded_steer_rate_degps", "deg/s", 1.0),
+        ("peak |γ|", "peak_steer_angle_deg", "deg", 1.0),
+    ]
+    text = []
+    for label, key, unit, scale in parts:
+        if key in m:
+            cell = _cell(m[key], scale)
+            text.append(f"{label} {cell}" if cell == "n/a" else f"{label} {cell} {unit}")
+    return ", ".join([*text, f"stable {_cell(m['stable'], None)}"])
 
 
 def format_table(report):
@@ -259,6 +296,7 @@ def format_table(report):
             row.append("" if pv is None else ("yes" if pv is True else _cell(pv, scale)))
         rows.append(row)
     widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
+    rows = [r for r, (key, *_) in zip(rows, _ROWS, strict=True) if any(key in m for _, m in cols)]
     lines = []
     title = f"scenario {report['scenario']}: {report['runs']} run(s), seed {report['seed']}"
     if report["runs"] > 1:
@@ -276,12 +314,7 @@ def format_table(report):
             lines.append("")
             lines.append(f"per leg ({name}):")
             for leg, m in legs.items():
-                lines.append(
-                    f"  {leg}: max |ε| {_cell(m['max_lateral_error_after_transient_m'], 1e3)} mm, "
-                    f"final |ε| {_cell(m['final_lateral_error_m'], 1e3)} mm, final |ξ| "
-                    f"{_cell(m['final_heading_error_deg'], 1.0)} deg, stable "
-                    f"{_cell(m['stable'], None)}"
-                )
+                lines.append(f"  {leg}: " + _leg_line(m))
     flags = []
     for kind, m in cols:
         for flag in ("failsafe_stop", "diverged", "timed_out"):

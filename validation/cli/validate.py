@@ -2,7 +2,9 @@
 
 Runs a scenario (embedded name or ``tricycle-scenario/1`` file) with our law and the peers on
 the same plant, localizer and paths, prints the metrics (text table or the ``--format json``
-contract of issue 6), writes the figures into ``--out`` and exits 1 when a run of our law is
+contract of issue 6), writes the figures and the per-run time series
+(:mod:`tricycle_workbench.validation.timeseries`, the first ``--timeseries-runs`` runs) into
+``--out`` and exits 1 when a run of our law is
 unstable (diverged, stopped by the fail-safe, timed out, or never settled), 0 otherwise, 2 on
 bad input. With ``--runs N > 1`` it runs a Monte Carlo campaign
 (:mod:`tricycle_workbench.validation.campaign`) and reports median / 95th percentile / maximum
@@ -15,8 +17,10 @@ JSON contract (one object on stdout)::
      "legs": {LEG: {<metric>: ...}},
      "peers": {"pure-pursuit": {<metric>: ...}, "stanley": {...}},
      "peer_legs": {"pure-pursuit": {LEG: {...}}, ...},
-     "paper": {<metric>: number (the paper's experimental figure, SPEC §8)},
-     "figures": [PNG files written], "exit_code": 0 | 1,
+     "paper": {<metric>: number (the paper's experimental figure, SPEC §8)} (only when the
+               scenario compares with the paper, its compare_paper field),
+     "figures": [PNG files written],
+     "timeseries": {"folder", "runs", "files", "bytes"} (only with --out), "exit_code": 0 | 1,
      "sil": {...} (only with --law-c: the C files per mode, the modes left to Python, the
              largest trajectory / heading / steering / metric difference to the Python law)}
 
@@ -123,8 +127,21 @@ def register(subparsers):
         "Python law's run",
     )
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
+    p.add_argument(
+        "--timeseries-runs",
+        type=int,
+        default=_TIMESERIES_RUNS,
+        metavar="K",
+        help="with --out: write the time series (CSV, one file per run and controller, "
+        f"DIR/timeseries/<controller>/run_<i>.csv) of the first K runs; 0 = none "
+        f"(default: {_TIMESERIES_RUNS})",
+    )
     p.add_argument("--format", choices=("text", "json"), default="text", help="output format")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (a bar on a terminal, a line every 10 s in a log)",
+    )
     p.set_defaults(func=_handler)
     return p
 
@@ -142,11 +159,14 @@ def _parse_peers(text, known):
     return out
 
 
+#: Default ``--timeseries-runs``: a few runs to look at, not a campaign's worth of CSV.
+_TIMESERIES_RUNS = 10
 #: Default batch size with ``--scheduler`` (a cluster of unknown size).
 _SCHEDULER_BATCH = 100
 #: Upper bounds of the counts (memory and time: a batch is simulated as one array, a run
 #: takes about a second; 10**9 runs would never end).
-_MAX = {"--runs": 100_000, "--workers": 256, "--batch-size": 10_000, "--budget-runs": 1000}
+_MAX = {"--runs": 100_000, "--workers": 256, "--batch-size": 10_000, "--budget-runs": 1000,
+        "--timeseries-runs": 100_000}  # fmt: skip
 
 
 def _at_least_one(option, value):
@@ -154,6 +174,46 @@ def _at_least_one(option, value):
     if value < 1 or (hi is not None and value > hi):
         expected = "an integer >= 1" if hi is None else f"an integer in [1, {hi}]"
         raise input_error(option, None, value, expected)
+
+
+def _write_timeseries(spec, inputs, single, out_dir, k):
+    """Time series of the first ``k`` runs of each controller into ``out_dir``.
+
+    A single run's come from its simulation; a campaign's are simulated again, batch by batch
+    (only the batches holding runs ``< k``), with the campaign's random streams: the same runs.
+    """
+    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+    from tricycle_workbench.validation.timeseries import write_timeseries
+
+    files = []
+    if single is not None:
+        for res in single.values():
+            files += write_timeseries(res, out_dir)
+    else:
+        opts = SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback)
+        for b, runs in spec.batches():
+            if runs[0] >= k:
+                break
+            for kind in spec.controllers:
+                res = simulate(
+                    inputs["scenario"],
+                    inputs["robot"],
+                    inputs["gains"],
+                    kind,
+                    n=len(runs),
+                    rng=run_rng(spec.seed, b),
+                    reflector_map=inputs["map"],
+                    errors=inputs["errors"],
+                    options=opts,
+                )
+                keep = [j for j, i in enumerate(runs) if i < k]
+                files += write_timeseries(res, out_dir, keep, first_index=runs[0])
+    return {
+        "folder": f"{out_dir}/timeseries",
+        "runs": min(k, spec.runs),
+        "files": len(files),
+        "bytes": sum(f.stat().st_size for f in files),
+    }
 
 
 def _handler(args):
@@ -168,6 +228,8 @@ def _handler(args):
     if args.batch_size is not None:
         _at_least_one("--batch-size", args.batch_size)
     _at_least_one("--budget-runs", args.budget_runs)
+    if args.timeseries_runs != 0:
+        _at_least_one("--timeseries-runs", args.timeseries_runs)
     if args.resume and args.out is None:
         raise input_error("--resume", None, True, "an --out folder holding the campaign")
     if args.out is not None:
@@ -229,11 +291,16 @@ def _handler(args):
         args.seed,
         summary,
         settings=R.run_settings(inputs, spec),
+        compare_paper=inputs["scenario"].compare_paper,
     )
     if wall_time is not None:
         report["wall_time_s"] = wall_time
     if sil_report is not None:
         report["sil"] = sil_report
+    if args.out is not None and args.timeseries_runs > 0:
+        report["timeseries"] = _write_timeseries(
+            spec, inputs, single, args.out, args.timeseries_runs
+        )
     figures = []
     if args.out is not None and not args.no_figures:
         from tricycle_workbench.validation.plots import write_figures
@@ -254,6 +321,7 @@ def _handler(args):
             runs=args.budget_runs,
             seed=args.seed,
             reflector_map=inputs["map"],
+            progress=not args.no_progress,
         )
     code = 0 if report["metrics"]["stable"] else 1
     report["exit_code"] = code
