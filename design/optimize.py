@@ -1,7 +1,9 @@
 """Gains that minimise the error distance under actuator limits: an NLP in CasADi + Ipopt (#13).
 
-Owns ``tricycle tune --optimize``: for every speed entry of a general-law table, the closed-loop
-poles that minimise the error distance J = (1/|e0|) ∫|ε_G||v| dt from the design initial
+Owns ``tricycle tune --optimize``: for every speed entry of a general-law table (or a simple-law
+cruise table: its two gains, the pair of s² + b s + a v, the zero-dynamics pole −v/L fixed), the
+closed-loop poles that minimise the error distance J = (1/|e0|) ∫|ε_G||v| dt (plus, with a noise
+weight w, w · std(ε_G)/|e0| under localizer pose noise) from the design initial
 condition (ε_G, ξ, γ) = (e0, ξ0, 0), in the loop ``tricycle check`` evaluates (the integrator
 chain with the steering-servo lag τ, see :mod:`tricycle_workbench.design.response`), subject to
 
@@ -15,6 +17,11 @@ chain with the steering-servo lag τ, see :mod:`tricycle_workbench.design.respon
   τ s⁴ + s³ + p2 s² + p1 s + p0, is parametrised as τ (s² + α1 s + β1)(s² + α2 s + β2) with
   α1 + α2 = 1/τ (its s³ coefficient), α, β > 0 — so Routh–Hurwitz holds by construction — and
   ζ ≥ ζ_min of each factor is the smooth α² ≥ 4 ζ_min² β;
+- the simple law: its row K = (a, b + a L, b + v/L) adds the equality
+  k_ξ = (k_γ − v/L) + k_ε L on the same parametrisation;
+- the noise term: std(ε_G) of the ZOH-sampled loop (as
+  :func:`~tricycle_workbench.design.response.noise_std`) by a discrete Lyapunov equation
+  solved as a linear system in the CasADi graph (:func:`_noise_std_expr`);
 - each constraint as ``check`` evaluates it: after every solve the entry is evaluated exactly
   (:func:`design.response.predict` on a long horizon; check's
   :class:`~tricycle_workbench.design.robustness.LoopModel` with the plant wheelbase over
@@ -37,10 +44,10 @@ import numpy as np
 from scipy.linalg import expm
 
 from tricycle_workbench.core.errors import TricycleInputError, input_error
-from tricycle_workbench.design.derivation import guide_point_of
+from tricycle_workbench.design.derivation import feedback_row, guide_point_of, law_of
 from tricycle_workbench.design.gains import POLE_UNITS, GainTable, _resolve_variant
 from tricycle_workbench.design.placement import poles_of_gains
-from tricycle_workbench.design.response import PoseNoise, predict
+from tricycle_workbench.design.response import PoseNoise, _open_matrices, _zoh_batch, predict
 from tricycle_workbench.design.robustness import LoopModel
 
 __all__ = ["EntryResult", "Infeasible", "OptimizeSpec", "optimize_entries", "optimize_table"]
@@ -48,6 +55,7 @@ __all__ = ["EntryResult", "Infeasible", "OptimizeSpec", "optimize_entries", "opt
 _BAND = 0.02
 _BIG = 1e6
 _SQUARINGS = 7  # the shooting interval is 2^7 RK4 steps
+_REFINE = 2  # iterative-refinement steps of the NLP's Lyapunov solve
 
 
 class Infeasible(TricycleInputError):
@@ -83,9 +91,12 @@ class OptimizeSpec:
     wheelbase_tolerance : float
         L′ ∈ L(1 ± tol) for the damping requirement.
     noise_weight : float
-        Weight of the noise-induced std in the cost (only 0 is implemented: J alone).
+        w ≥ 0 [m]: the cost is J + w · std(ε_G) / |e0|, the std caused by ``noise`` in the
+        ZOH-sampled loop (:func:`~tricycle_workbench.design.response.noise_std`), computed in
+        the NLP by a discrete Lyapunov equation; 0: J alone.
     noise : PoseNoise or None
-        Recorded (and used for the predicted std).
+        The pose noise of the noise term (required, non-zero, with ``noise_weight`` > 0);
+        recorded, and used for the predicted std.
     nodes : int
         Shooting intervals of the discretised response.
     schedule_margin : float
@@ -122,8 +133,11 @@ class OptimizeSpec:
             x = getattr(self, name)
             if x is not None and not (math.isfinite(x) and x >= 0):
                 raise input_error(src, name, x, "a finite number >= 0")
-        if self.noise_weight != 0:
-            raise input_error(src, "noise_weight", self.noise_weight, "0 (J alone; not yet)")
+        w = self.noise_weight
+        if not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
+            raise input_error(src, "noise_weight", w, "a finite weight >= 0 [m]")
+        if w > 0 and (self.noise is None or self.noise.zero):
+            raise input_error(src, "noise_weight", w, "a non-zero pose noise with it")
 
     @classmethod
     def from_record(cls, rec):
@@ -148,7 +162,11 @@ class OptimizeSpec:
         """The ``design.optimize`` record of the table (JSON-ready)."""
         noise = self.noise or PoseNoise()
         return {
-            "objective": "error_distance",
+            "objective": (
+                "error_distance"
+                if self.noise_weight == 0
+                else "error_distance + noise_weight * std_eps / |initial_offset|"
+            ),
             "method": "casadi ipopt, multiple shooting (rk integrator), exact re-check",
             "initial_offset_m": float(self.initial_offset),
             "initial_heading_rad": float(self.initial_heading),
@@ -243,7 +261,11 @@ def _theta_of(p, tau):
 
 
 class _Problem:
-    """The parametric NLP of one entry (general law, guide point ℓ), built once per (τ, settling).
+    """The parametric NLP of one entry (guide point ℓ), built once per problem shape.
+
+    The shape: τ, nodes, the settling mask, the noise term (None, "white" or "gauss-markov";
+    its parameters: the open loop's ZOH map, the noise and the weight) and the simple law's
+    equality on the row.
 
     Every quantity that changes between entries and re-solves (speed, wheelbase, guide offset,
     initial condition, interval length, limits, damping target, delay cap, the settling mask) is
@@ -254,7 +276,7 @@ class _Problem:
     bilinear and the derivatives of Φ appear once, not once per node.
     """
 
-    def __init__(self, tau, nodes, settling):
+    def __init__(self, tau, nodes, settling, noise=None, simple=False):
         self.tau, self.N = float(tau), int(nodes)
         N, nx = self.N, 4 if tau > 0 else 3
         theta = ca.SX.sym("theta", 3)
@@ -316,7 +338,15 @@ class _Problem:
         add(scale[0] - 4 * prm["zeta2"] * b1, 0.0, ca.inf, "damping")
         add(scale[1] - 4 * prm["zeta2"] * b2, 0.0, ca.inf, "damping")
         add(ca.log(p0) - prm["logp0cap"], -ca.inf, 0.0, "delay")
+        if simple:  # K = (a, b + a L, b + v/L) of the simple law's two gains
+            add(K[1] - (K[2] - v / L) - K[0] * L, 0.0, 0.0, "law")
         J = ca.fabs(v) / ca.fabs(prm["e0"]) * prm["dt"] * (ca.sum1(S) - 0.5 * (S[0] + S[N]))
+        if noise is not None:
+            pn = ca.SX.sym("pn", nx * nx + nx + 4)
+            std = _noise_std_expr(K, prm["ell"], pn, nx, noise == "gauss-markov")
+            self.std = ca.Function("std", [theta, P, pn], [std])
+            J = J + pn[-1] * std / ca.fabs(prm["e0"])
+            pz.append(pn)
         z = ca.vertcat(theta, ca.vec(W), ca.vec(X), S)
         nlp = {"x": z, "p": ca.vertcat(*pz), "f": J, "g": ca.vertcat(*g)}
         opts = {
@@ -343,12 +373,11 @@ class _Problem:
         self.lbx, self.ubx = np.full(nz, -np.inf), np.full(nz, np.inf)
         self.lbx[:3], self.ubx[:3] = -25.0, 25.0
         self.lbg, self.ubg, self.names = np.array(lbg), np.array(ubg), np.array(names)
-        self.nx, self.settling = nx, settling
+        self.nx, self.settling, self.noise, self.simple = nx, settling, noise, simple
         self.gfun = ca.Function("g", [z, ca.vertcat(*pz)], [ca.vertcat(*g)])
 
     def solve(self, params, theta0, mask=None, z0=None):
-        pv = self._pvec(params)
-        pall = np.concatenate([pv, mask]) if self.settling else pv
+        pall = self._pall(params, mask)
         # initial states: the previous solution, or the exact response of the warm start
         duals = {}
         solver = self.solver
@@ -409,13 +438,83 @@ class _Problem:
     def _pvec(params):
         return np.array([params[k] for k in _P_NAMES], dtype=float)
 
+    def _pall(self, params, mask):
+        parts = [self._pvec(params)]
+        if self.settling:
+            parts.append(mask)
+        if self.noise is not None:
+            parts.append(params["noise"])
+        return np.concatenate(parts)
+
+
+def _noise_std_expr(K, ell, pn, nx, markov):
+    """std(ε_G) under pose noise as a CasADi expression of the law's row K (see noise_std).
+
+    ``pn`` = (vec Φ (column-major), Γ, σ_ε, σ_ξ, φ, w): the ZOH map of the open loop at T (it
+    does not depend on the gains), the noise and the weight. The sampled loop
+    x[k+1] = (Φ − Γ K) x[k] − Γ (k_ε n_ε + k_ξ n_ξ), with k_ε = K0, k_ξ = K1 − ℓ K0, is augmented
+    by the Gauss–Markov states n[k+1] = φ n[k] + √(1 − φ²) σ w[k] when ``markov``; its
+    steady-state covariance P = F P Fᵀ + G Gᵀ is the linear system (I − F ⊗ F) vec P = vec GGᵀ
+    restricted to the lower triangle of the symmetric P, solved in the graph (``ca.solve``).
+    """
+    Phi = ca.reshape(pn[: nx * nx], nx, nx)
+    Gam = pn[nx * nx : nx * nx + nx]
+    sig_e, sig_x, phi = pn[nx * nx + nx], pn[nx * nx + nx + 1], pn[nx * nx + nx + 2]
+    Kfull = ca.vertcat(K, ca.DM.zeros(nx - 3))
+    Acl = Phi - ca.mtimes(Gam, Kfull.T)
+    Bn = -ca.horzcat(Gam * K[0], Gam * (K[1] - ell * K[0]))
+    if markov:
+        F = ca.vertcat(ca.horzcat(Acl, Bn), ca.horzcat(ca.DM.zeros(2, nx), phi * ca.DM.eye(2)))
+        r = ca.sqrt(1.0 - phi**2)
+        G = ca.vertcat(ca.DM.zeros(nx, 2), ca.diag(ca.vertcat(r * sig_e, r * sig_x)))
+    else:
+        F, G = Acl, ca.horzcat(Bn[:, 0] * sig_e, Bn[:, 1] * sig_x)
+    m = F.shape[0]
+    low = [(i, j) for j in range(m) for i in range(j, m)]
+    D = np.zeros((m * m, len(low)))  # vec P = D vech P
+    for k, (i, j) in enumerate(low):
+        D[i + j * m, k] = D[j + i * m, k] = 1.0
+    E = np.zeros((len(low), m * m))  # vech P = E vec P
+    for k, (i, j) in enumerate(low):
+        E[k, i + j * m] = 1.0
+    M = ca.mtimes([ca.DM(E), ca.DM.eye(m * m) - ca.kron(F, F), ca.DM(D)])
+    q = ca.mtimes(ca.DM(E), ca.vec(ca.mtimes(G, G.T)))
+    Q, R = ca.qr(M)
+    x = ca.solve(R, ca.mtimes(Q.T, q))
+    for _ in range(_REFINE):  # the symbolic QR is not pivoted: iterative refinement
+        x = x + ca.solve(R, ca.mtimes(Q.T, q - ca.mtimes(M, x)))
+    Pv = ca.mtimes(ca.DM(D), x)
+    P = ca.reshape(Pv, m, m)
+    ce = ca.vertcat(1.0, ell, ca.DM.zeros(m - 2))
+    return ca.sqrt(ca.mtimes([ce.T, P, ce]))
+
+
+def _noise_params(robot, v, noise, weight):
+    """The ``pn`` parameters of :func:`_noise_std_expr`: ZOH map of the open loop at T."""
+    A, B = _open_matrices(np.array([v]), float(robot.wheelbase), float(robot.steer_lag))
+    T = float(robot.control_period)
+    Phi, Gam = _zoh_batch(A, B[None], T)
+    tc = float(noise.correlation_time)
+    phi = math.exp(-T / tc) if tc > 0 else 0.0
+    return np.concatenate(
+        [Phi[0].ravel(order="F"), Gam[0, :, 0], [noise.sigma_eps, noise.sigma_xi, phi, weight]]
+    )
+
 
 # ---------------------------------------------------------------------------------------------
 # exact evaluation as check sees it
 # ---------------------------------------------------------------------------------------------
-def _gains(theta, tau, v, L):
+def _gains(theta, tau, v, L, simple=False):
     (p2, p1, p0), _ = _coefficients(np.asarray(theta, dtype=float), tau)
-    return p0 * L / v**2, p1 * L / v, p2, (p2, p1, p0)
+    return (*_gains_of(np.array([p2, p1, p0]), v, L, simple), (p2, p1, p0))
+
+
+def _gains_of(p, v, L, simple):
+    """(a, b, c) of the nominal cubic's coefficients p = (p2, p1, p0) (..., 3); c None for the
+    simple law, whose row K = (a, b + a L, b + v/L) gives a = p0 L/v², b = p2 − v/L."""
+    if simple:
+        return p[..., 2] * L / v**2, p[..., 0] - v / L, None
+    return p[..., 2] * L / v**2, p[..., 1] * L / v, p[..., 0]
 
 
 def _evaluate(variant, spec, robot, v, a, b, c):
@@ -441,8 +540,16 @@ def _evaluate(variant, spec, robot, v, a, b, c):
         "delay": float(nominal["delay_margin_pose"]),
         "stable": bool(nominal["stable"]),
         "error_distance": float(pred["error_distance"][0]),
+        "cost": _cost(spec, float(pred["error_distance"][0]), float(pred["std_eps"][0])),
         "pred": {k: float(x[0]) for k, x in pred.items()},
     }
+
+
+def _cost(spec, J, std_eps):
+    """The objective J + w · std(ε_G) / |e0| [m] (J alone when w = 0)."""
+    if spec.noise_weight == 0:
+        return J
+    return J + spec.noise_weight * std_eps / abs(spec.initial_offset)
 
 
 def _violations(spec, ev):
@@ -468,32 +575,60 @@ def _violations(spec, ev):
 _PROBLEMS = {}
 
 
-def _problem(tau, nodes, settling):
-    """The cached NLP of (τ, nodes, settling)."""
-    key = (float(tau), int(nodes), bool(settling))
+def _problem(tau, nodes, settling, noise=None, simple=False):
+    """The cached NLP of (τ, nodes, settling, noise term: None, "white" or "gauss-markov",
+    simple law)."""
+    key = (float(tau), int(nodes), bool(settling), noise, bool(simple))
     if key not in _PROBLEMS:
-        _PROBLEMS[key] = _Problem(tau, nodes, settling)
+        _PROBLEMS[key] = _Problem(tau, nodes, settling, noise, simple)
     return _PROBLEMS[key]
 
 
-def _grid_candidates(v, spec, robot):
-    """Cubic coefficients (p2, p1, p0) of a coarse grid of real pole + pair designs (m, 3).
+def _cold_start(prob, params, theta, mask, z_warm):
+    """The start of a solve: ``z_warm``; for a cold solve of a noise-weighted problem, the
+    primal optimum of J alone from θ (far from it the sampled loop's Lyapunov solution is
+    steep, and Ipopt wanders there), else None (the exact response of θ)."""
+    if z_warm is not None or prob.noise is None:
+        return z_warm
+    pre = _problem(prob.tau, prob.N, prob.settling, None, prob.simple)
+    pre = pre.solve(params, theta, mask, None)
+    return pre["z"] if pre["ok"] else None
+
+
+def _noise_kind(spec):
+    """The noise term of the spec's NLP: None (w = 0), "white" or "gauss-markov"."""
+    if spec.noise_weight == 0:
+        return None
+    return "gauss-markov" if spec.noise.correlation_time > 0 else "white"
+
+
+def _grid_candidates(v, spec, robot, simple=False):
+    """Cubic coefficients (p2, p1, p0) of a coarse grid of designs (m, 3), and each one's ζ.
 
     At t = 0 the law commands |u| = a |e0| = p0 L |e0| / v², so the rate limit bounds
     p0 = λ ω_n² ≤ p0_max = u_max v² / (L |e0|): the grid spreads a fraction r of p0_max over
-    the real pole λ = k ω_n and the pair (ζ, ω_n).
+    the real pole λ = k ω_n and the pair (ζ, ω_n). Simple law: the factor s² + b s + a v with
+    (ζ, ω_n), ζ > 1 two reals, times (s + v/L); a ≤ u_max / |e0| bounds ω_n² = a v.
     """
     L = float(robot.wheelbase)
     u_max = spec.rate_headroom * robot.steer_rate_max
+    out, zs = [], []
+    if simple:
+        for r in np.geomspace(0.05, 0.97, 12):
+            w = math.sqrt(r * u_max * v / abs(spec.initial_offset))
+            for z in (0.5, 0.6, 0.7, 0.8, 0.9, 0.999, 1.2, 1.6, 2.4):
+                out.append(np.polymul([1.0, 2 * z * w, w * w], [1.0, v / L])[1:])
+                zs.append(z)
+        return np.array(out), np.array(zs)
     p0_max = u_max * v * v / (L * abs(spec.initial_offset))
-    out = []
     for r in (0.3, 0.6, 0.85, 0.97):
         for k in np.geomspace(0.05, 5.0, 9):
             w = (r * p0_max / k) ** (1.0 / 3.0)
             for z in (0.5, 0.6, 0.7, 0.8, 0.9, 0.999):
                 pair = w * complex(-z, math.sqrt(1 - z * z))
                 out.append(np.real(np.poly([-k * w, pair, pair.conjugate()]))[1:])
-    return np.array(out)
+                zs.append(z)
+    return np.array(out), np.array(zs)
 
 
 def _grid_start(variant, spec, robot, v):
@@ -505,18 +640,21 @@ def _grid_start(variant, spec, robot, v):
     Returns
     -------
     best : float
-        The best J of a screened grid design [m] (inf: none).
+        The best cost (J, plus the noise term when weighted) of a screened grid design [m]
+        (inf: none).
     starts : list of ndarray
         θ of the best design of the oscillatory (ζ ≤ 0.7) and of the well-damped (ζ ≥ 0.8)
         branch, the better one first (the first candidate when none passes the screen).
     """
     L, tau = float(robot.wheelbase), float(robot.steer_lag)
-    p = _grid_candidates(v, spec, robot)
-    a, b, c = p[:, 2] * L / v**2, p[:, 1] * L / v, p[:, 0]
+    simple = law_of(variant) == "simple"
+    p, zeta_pair = _grid_candidates(v, spec, robot, simple)
+    a, b, c = _gains_of(p, v, L, simple)
     pred = predict(
         variant, a, b, c, np.full(a.shape, v), L, steer_lag=tau,
         initial_offset=spec.initial_offset, initial_heading=spec.initial_heading,
         period=float(robot.control_period), steps=4000,
+        noise=spec.noise if spec.noise_weight > 0 else None,
     )  # fmt: skip
     model = LoopModel(variant, L, tau, None, "time", L)
     zeta = model.metrics(a, b, c, np.full(a.shape, v), which={"poles"})["zeta"]
@@ -529,13 +667,14 @@ def _grid_start(variant, spec, robot, v):
         ok &= pred["overshoot"] <= 0.9 * spec.max_overshoot
     if spec.max_settling_distance is not None:
         ok &= pred["settling_distance"] <= spec.max_settling_distance
-    J = np.where(ok, pred["error_distance"], np.inf)
-    zeta_pair = np.tile(np.array([0.5, 0.6, 0.7, 0.8, 0.9, 0.999]), J.size // 6)
+    J = np.where(ok, _cost(spec, pred["error_distance"], pred["std_eps"]), np.inf)
     best = [
         int(np.argmin(np.where(sel, J, np.inf))) for sel in (zeta_pair <= 0.7, zeta_pair >= 0.8)
     ]
     best = sorted((i for i in best if np.isfinite(J[i])), key=lambda i: J[i]) or [0]
-    return float(np.min(J)), [_theta_of(_with_servo(p[i], tau), tau) for i in best]
+    # the simple law's start is its gains exactly (then the NLP's law constraint holds)
+    quartics = [p[i] if simple else _with_servo(p[i], tau) for i in best]
+    return float(np.min(J)), [_theta_of(q, tau) for q in quartics]
 
 
 def _with_servo(p, tau):
@@ -562,7 +701,9 @@ def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
     L, tau = float(robot.wheelbase), float(robot.steer_lag)
     ell = L if guide_point_of(variant) == "C" else 0.0
     settling = spec.max_settling_distance is not None
-    prob = _problem(tau, spec.nodes, settling)
+    kind = _noise_kind(spec)
+    simple = law_of(variant) == "simple"
+    prob = _problem(tau, spec.nodes, settling, kind, simple)
     # horizon from the warm start's slowest closed-loop pole, extended when the tail matters
     horizon = None if reach is None else _horizon(reach, v, tau)
     tight = {"rate": 1.0, "steer": 1.0, "overshoot": 1.0, "settling": 1.0}
@@ -575,7 +716,7 @@ def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
     last = None
     best_ok = None
     for _ in range(12):
-        a, b, c, p = _gains(theta, tau, v, L)
+        a, b, c, p = _gains(theta, tau, v, L, simple)
         if horizon is None:  # about 4 settling times of the start (see the retiming below)
             horizon = _horizon(_evaluate(variant, spec, robot, v, a, b, c)["settling"], v, tau)
             if not math.isfinite(horizon):
@@ -591,6 +732,8 @@ def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
             "band": _BAND * abs(spec.initial_offset) * tight["settling"],
             "zeta2": max(zeta_t, 0.0) ** 2, "logp0cap": logcap,
         }  # fmt: skip
+        if kind is not None:
+            params["noise"] = _noise_params(robot, v, spec.noise, spec.noise_weight)
         mask = None
         if settling:
             t = np.arange(prob.N + 1) * params["dt"]
@@ -598,19 +741,21 @@ def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
             mask = (t * abs(v) >= reach).astype(float)
         if duals is not None and z_warm is None:
             z_warm = (prob._initial(params, theta), *duals)
-        res = prob.solve(params, theta, mask, z_warm)
+        res = prob.solve(params, theta, mask, _cold_start(prob, params, theta, mask, z_warm))
         solves += 1
         if not res["ok"] and duals is not None:  # the borrowed multipliers misled it: cold
-            res = prob.solve(params, theta, mask, None)
+            res = prob.solve(params, theta, mask, _cold_start(prob, params, theta, mask, None))
             solves += 1
         duals = None
         if not res["ok"]:
             return best_ok, res, solves
         theta, z_warm = res["theta"], res["warm"]
-        a, b, c, p = _gains(theta, tau, v, L)
+        a, b, c, p = _gains(theta, tau, v, L, simple)
         if math.log(p[2]) >= logcap - 1e-6:  # the delay cap (set from the exact margin) binds
             res["active"].add("delay")
         ev = _evaluate(variant, spec, robot, v, a, b, c)
+        if kind is not None:  # the std of the NLP's own expression, at the solution
+            ev["noise_std_nlp"] = float(prob.std(theta, prob._pvec(params), params["noise"]))
         last = (res, ev, a, b, c, p)
         bad = _violations(spec, ev)
         # horizon: about 4 settling times of the solution (long enough for the tail of J,
@@ -678,7 +823,7 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
             nearest = known[min(near, key=lambda k: abs(k - v))]
             chains = [
                 (
-                    _theta_of(_coefficients_of(nearest, robot), tau),
+                    _theta_of(_coefficients_of(nearest, robot, variant), tau),
                     None,
                     nearest.metrics["settling"],
                 )
@@ -690,10 +835,8 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
             solves += n
             if got is not None:
                 ev = got[1]
-                links.append(
-                    (ev["error_distance"], got[0]["theta"], got[0]["warm"][1:], ev["settling"])
-                )
-                if found is None or got[1]["error_distance"] < found[1]["error_distance"]:
+                links.append((ev["cost"], got[0]["theta"], got[0]["warm"][1:], ev["settling"]))
+                if found is None or got[1]["cost"] < found[1]["cost"]:
                     found = got
 
         for theta, duals, reach in chains:
@@ -702,7 +845,7 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
         # grid's best design is always a start too, and every grid branch when still behind
         grid_j, grid_starts = _grid_start(variant, spec, robot, v)
         for k, start in enumerate(grid_starts):
-            if k == 0 or found is None or found[1]["error_distance"] > grid_j:
+            if k == 0 or found is None or found[1]["cost"] > grid_j:
                 keep(*_solve_entry(variant, spec, robot, v, start)[::2])
         if found is None:
             raise _diagnose(variant, spec, robot, v)
@@ -722,8 +865,8 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
         if ev["zeta"] < spec.min_damping + 0.01:
             active.add("damping")
         out[i] = EntryResult(
-            speed=v, a=float(a), b=float(b), c=float(c), poles=poles,
-            zeta=float(ev["zeta"]), cost=float(ev["error_distance"]),
+            speed=v, a=float(a), b=float(b), c=math.nan if c is None else float(c), poles=poles,
+            zeta=float(ev["zeta"]), cost=float(ev["cost"]),
             active=tuple(sorted(active)), metrics=ev, solves=solves,
         )  # fmt: skip
         known[v] = out[i]
@@ -736,9 +879,9 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
             continue
         v = out[i].speed
         for j in (lo, hi):
-            start = _theta_of(_coefficients_of(out[j], robot), tau)
+            start = _theta_of(_coefficients_of(out[j], robot, variant), tau)
             got, _, n = _solve_entry(variant, spec, robot, v, start)
-            if got is not None and got[1]["error_distance"] < out[i].cost:
+            if got is not None and got[1]["cost"] < out[i].cost:
                 out[i] = _entry_result(spec, robot, variant, v, got, out[i].solves + n)
     return [out[i] for i in range(len(speeds))]
 
@@ -774,16 +917,18 @@ def _entry_result(spec, robot, variant, v, found, solves):
     if ev["zeta"] < spec.min_damping + 0.01:
         active.add("damping")
     return EntryResult(
-        speed=v, a=float(a), b=float(b), c=float(c), poles=poles,
-        zeta=float(ev["zeta"]), cost=float(ev["error_distance"]),
+        speed=v, a=float(a), b=float(b), c=math.nan if c is None else float(c), poles=poles,
+        zeta=float(ev["zeta"]), cost=float(ev["cost"]),
         active=tuple(sorted(active)), metrics=ev, solves=solves,
     )  # fmt: skip
 
 
-def _coefficients_of(entry, robot):
-    """(p2, p1, p0) of an optimised entry's gains (the general law's nominal cubic)."""
+def _coefficients_of(entry, robot, variant):
+    """(p2, p1, p0) of an optimised entry's gains (the nominal cubic of the law's row)."""
     L, v = float(robot.wheelbase), entry.speed
-    return np.array([entry.c, entry.b * v / L, entry.a * v * v / L])
+    c = None if law_of(variant) == "simple" else entry.c
+    k = feedback_row(variant, entry.a, entry.b, c, v, L)
+    return np.array([k[2], k[1] * v / L, k[0] * v * v / L])
 
 
 def _diagnose(variant, spec, robot, v):
@@ -791,7 +936,7 @@ def _diagnose(variant, spec, robot, v):
 
     def feasible(s):
         found, _, _ = _solve_entry(
-            variant, s, robot, v, _initial_theta(robot.steer_lag, v, s, robot)
+            variant, s, robot, v, _initial_theta(robot.steer_lag, v, s, robot, variant)
         )
         return found
 
@@ -850,8 +995,6 @@ def optimize_table(mode, law, variant, spec, speeds, robot, *, source=None, know
     results : list of EntryResult
     """
     law, variant = _resolve_variant(mode, law, variant, source)
-    if law != "general":
-        raise input_error(source, "law", law, "the general law with --optimize (simple: not yet)")
     v = np.sort(np.asarray(speeds, dtype=float).reshape(-1))
     if v.size == 0 or np.any(v == 0) or np.any(np.diff(v) == 0):
         raise input_error(source, "speeds", list(v), "distinct speeds ≠ 0 with --optimize")
@@ -866,7 +1009,7 @@ def _table(mode, law, variant, spec, robot, results):
     v = np.array([r.speed for r in results])
     a = np.array([r.a for r in results])
     b = np.array([r.b for r in results])
-    c = np.array([r.c for r in results])
+    c = None if law == "simple" else np.array([r.c for r in results])
     guide = guide_point_of(variant)
     return GainTable(
         mode=mode,

@@ -34,6 +34,7 @@ from tricycle_workbench.design.derivation import feedback_row, guide_point_of
 
 __all__ = [
     "METRICS",
+    "OPTIMIZE_RECORD_NULLABLE",
     "OPTIMIZE_RECORD_NUMBERS",
     "PREDICTED_FIELDS",
     "SETTLING_BAND",
@@ -575,6 +576,8 @@ OPTIMIZE_RECORD_NUMBERS = (
     "steer_lag_s",
     "control_period_s",
 )
+#: The fields of :data:`OPTIMIZE_RECORD_NUMBERS` that may be null (no bound).
+OPTIMIZE_RECORD_NULLABLE = ("max_overshoot", "max_settling_distance_m")
 _OPTIMIZE_TEXT = ("objective", "method")
 
 
@@ -582,8 +585,9 @@ def check_optimize_record(obj, source):
     """Validate ``design.optimize`` of an optimised table; returns it unchanged.
 
     Required: ``objective`` and ``method`` (strings) and every field of
-    :data:`OPTIMIZE_RECORD_NUMBERS` (finite numbers; ``max_settling_distance_m`` may be null:
-    no bound), and ``pose_noise`` (as in ``predicted``).
+    :data:`OPTIMIZE_RECORD_NUMBERS` (finite numbers; those of
+    :data:`OPTIMIZE_RECORD_NULLABLE` may be null: no bound), and ``pose_noise`` (as in
+    ``predicted``).
     """
     where = "design.optimize"
     check_fields(
@@ -597,7 +601,7 @@ def check_optimize_record(obj, source):
             raise input_error(source, f"{where}.{key}", obj[key], "a string")
     for key in OPTIMIZE_RECORD_NUMBERS:
         require_number(
-            obj[key], source, f"{where}.{key}", allow_none=key == "max_settling_distance_m"
+            obj[key], source, f"{where}.{key}", allow_none=key in OPTIMIZE_RECORD_NULLABLE
         )
     check_fields(obj["pose_noise"], source, required=_NOISE_KEYS, where=f"{where}.pose_noise")
     for key in _NOISE_KEYS:

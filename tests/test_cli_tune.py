@@ -163,6 +163,18 @@ BAD = [
         ["--mode", "cruise", "--variant", "11", "--poles=-1,-1+1j,-1-1j", "--speeds", "0.5"],
         "cruise mode",
     ),
+    (["--mode", "cruise", "--optimize", "--noise-weight", "5", "--speeds", "0.5"], "--pose-noise"),
+    (
+        [
+            *("--mode", "cruise", "--optimize", "--noise-weight=-1"),
+            *("--pose-noise", "0.01,0.01", "--speeds", "0.5"),
+        ],
+        "--noise-weight",
+    ),
+    (
+        ["--mode", "cruise", "--poles=-1,-1+1j,-1-1j", "--noise-weight", "5", "--speeds", "0.5"],
+        "--optimize",
+    ),
 ]
 
 
@@ -222,3 +234,45 @@ def test_help_prints_defaults(capsys):
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert "(default: general)" in out and "(default: time)" in out
+
+
+def test_optimize_noise_weight_reported_and_recorded(capsys, tmp_path):
+    """--noise-weight with --pose-noise: the report's cost column is J + W std/|E0| of the
+    printed prediction, and the table records the weight and the noise."""
+    out = tmp_path / "n.json"
+    code, text, err = run(
+        capsys, "tune", "--optimize", "--mode", "cruise", "--speeds", "0.8",
+        "--pose-noise", "0.02,0.01", "--noise-correlation", "0.5", "--noise-weight", "50",
+        "-o", str(out),
+    )  # fmt: skip
+    assert code == 0, text + err
+    assert "cost = J + 50 m x std(eps)/|e0|" in text and "cost[m]" in text
+    t = load_gain_table(out)
+    rec = t.design["optimize"]
+    assert rec["noise_weight"] == 50.0 and rec["pose_noise"]["correlation_time_s"] == 0.5
+    row = next(line for line in text.splitlines() if line.startswith("        0.8 "))
+    cost = float(row.split()[5])
+    fields = text.split("# predicted")[1].splitlines()[3].split()
+    J, std_mm = float(fields[5]), float(fields[7])
+    assert cost == pytest.approx(J + 50.0 * std_mm * 1e-3 / 0.2, rel=5e-3), (row, J, std_mm)
+
+
+def test_optimize_simple_law_cruise_passes_check(capsys, tmp_path):
+    """--optimize --law simple: two gains per entry (c null), the −v/L pole in the report,
+    the table passes check; in manoeuvre mode the simple law is refused (exit 2)."""
+    out = tmp_path / "s.json"
+    code, text, err = run(
+        capsys, "tune", "--optimize", "--mode", "cruise", "--law", "simple",
+        "--speeds", "0.4,1.2", "--max-overshoot", "0.05", "-o", str(out),
+    )  # fmt: skip
+    assert code == 0, text + err
+    assert "zero dynamics" in text and "PASS" in text.splitlines()[-1]
+    t = load_gain_table(out)
+    assert t.law == "simple" and t.c is None
+    for v, poles in zip(t.speeds, t.poles, strict=True):
+        assert np.min(np.abs(poles + v / t.wheelbase)) < 1e-9
+    code, _, err = run(
+        capsys, "tune", "--optimize", "--mode", "manoeuvre", "--law", "simple",
+        "--speeds=-0.4", "-o", str(tmp_path / "m.json"),
+    )  # fmt: skip
+    assert code == 2 and "manoeuvre" in err

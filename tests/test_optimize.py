@@ -7,13 +7,26 @@ import json
 import math
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from tricycle_workbench.design.check import Thresholds, check_table
 from tricycle_workbench.design.gains import load_gain_table
-from tricycle_workbench.design.optimize import OptimizeSpec, _table, optimize_entries
-from tricycle_workbench.design.response import ResponseThresholds, predict
+from tricycle_workbench.design.optimize import (
+    OptimizeSpec,
+    _noise_params,
+    _noise_std_expr,
+    _table,
+    optimize_entries,
+)
+from tricycle_workbench.design.response import (
+    PoseNoise,
+    ResponseThresholds,
+    closed_loop_matrices,
+    noise_std,
+    predict,
+)
 from tricycle_workbench.design.robustness import LoopModel
 from tricycle_workbench.plant.robot import Robot, default_robot
 from tricycle_workbench.validation.cli import main
@@ -30,7 +43,7 @@ SPEC = OptimizeSpec(initial_offset=0.2, rate_headroom=0.8, max_overshoot=0.05)
 def _grid_best(v, spec, robot, n=16):
     """Independent brute force: every (λ, σ, ω) of a grid, gains by coefficient matching of
     the cubic (s + λ)(s² + 2σ s + σ² + ω²), evaluated exactly as check does; best feasible J."""
-    L, tau, T = robot.wheelbase, robot.steer_lag, robot.control_period
+    L = robot.wheelbase
     lam = np.geomspace(0.02, 3.0, n)
     sig = np.geomspace(0.05, 3.0, n)
     om = np.concatenate([[0.0], np.geomspace(0.02, 3.0, n - 1)])
@@ -38,14 +51,22 @@ def _grid_best(v, spec, robot, n=16):
     l, s, w = G.T
     q = s * s + w * w
     p2, p1, p0 = l + 2 * s, 2 * s * l + q, l * q
-    a, b, c = p0 * L / v**2, p1 * L / v, p2
+    return _best_feasible("12", p0 * L / v**2, p1 * L / v, p2, v, spec, robot)
+
+
+def _best_feasible(variant, a, b, c, v, spec, robot):
+    """The best J of the gains (a, b, c) (c None: simple law) that meet every constraint as
+    check evaluates it (exact response, damping under the wheelbase tolerance and sampled,
+    pose-only delay margin)."""
+    L, tau, T = robot.wheelbase, robot.steer_lag, robot.control_period
     best = np.inf
-    model = LoopModel("12", L, tau, T, "time", L)
+    model = LoopModel(variant, L, tau, T, "time", L)
     for k in range(0, a.size, 700):
         sl = slice(k, k + 700)
+        cs = None if c is None else c[sl]
         vv = np.full(a[sl].shape, v)
         pr = predict(
-            "12", a[sl], b[sl], c[sl], vv, L, steer_lag=tau,
+            variant, a[sl], b[sl], cs, vv, L, steer_lag=tau,
             initial_offset=spec.initial_offset, period=T, steps=3000,
         )  # fmt: skip
         ok = pr["peak_rate_cmd"] <= spec.rate_headroom * robot.steer_rate_max
@@ -54,10 +75,10 @@ def _grid_best(v, spec, robot, n=16):
             ok &= pr["overshoot"] <= spec.max_overshoot
         zeta = np.full(vv.shape, np.inf)
         for lp in L * np.array([1 - spec.wheelbase_tolerance, 1.0, 1 + spec.wheelbase_tolerance]):
-            m = model.metrics(a[sl], b[sl], c[sl], vv, lp, which={"poles", "discrete"})
+            m = model.metrics(a[sl], b[sl], cs, vv, lp, which={"poles", "discrete"})
             zeta = np.minimum(zeta, np.minimum(m["zeta"], m["zeta_d"]))
         ok &= zeta >= spec.min_damping
-        dm = model.metrics(a[sl], b[sl], c[sl], vv, which={"margins"})["delay_margin_pose"]
+        dm = model.metrics(a[sl], b[sl], cs, vv, which={"margins"})["delay_margin_pose"]
         ok &= dm >= spec.delay
         if np.any(ok):
             best = min(best, float(np.min(pr["error_distance"][ok])))
@@ -221,3 +242,112 @@ def test_committed_optimised_table_passes_check_and_regenerates(path):
     }  # fmt: skip
     for r in results:
         assert abs(r.cost - stored[r.speed]) <= 0.01 * stored[r.speed], (r.speed, r.cost)
+
+
+# ---------------------------------------------------------------------------------------------
+# the noise weight
+# ---------------------------------------------------------------------------------------------
+NOISE = PoseNoise(0.02, 0.01, 0.5)
+
+
+@pytest.mark.parametrize("variant", ["11", "12"])
+@pytest.mark.parametrize("noise", [PoseNoise(0.02, 0.01, 0.0), NOISE], ids=["white", "markov"])
+@pytest.mark.parametrize("lag", [0.0, 0.05])
+def test_nlp_noise_std_expression_equals_lyapunov_of_response(variant, noise, lag):
+    """The NLP's std (a CasADi expression of the gains) against scipy's discrete Lyapunov
+    solution in response.noise_std, at designs far apart, to 1e-6 relative."""
+    robot = dataclasses.replace(TRUCK, steer_lag=lag)
+    L = robot.wheelbase
+    ell = L if variant == "12" else 0.0
+    nx = 4 if lag > 0 else 3
+    K = ca.SX.sym("K", 3)
+    pn = ca.SX.sym("pn", nx * nx + nx + 4)
+    f = ca.Function("s", [K, pn], [_noise_std_expr(K, ell, pn, nx, noise.correlation_time > 0)])
+    rng = np.random.default_rng(7)
+    for v in (0.2, 0.9):
+        for _ in range(3):
+            lam, sig, om = rng.uniform(0.2, 1.5, 3)
+            q = sig * sig + om * om
+            p2, p1, p0 = lam + 2 * sig, 2 * sig * lam + q, lam * q
+            a, b, c = p0 * L / v**2, p1 * L / v, p2
+            ref = noise_std(
+                variant, a, b, c, v, L, noise, steer_lag=lag, period=robot.control_period
+            )[0][0]
+            got = float(f([a, b, c], _noise_params(robot, v, noise, 1.0)))
+            assert np.isfinite(ref) and ref > 0
+            assert abs(got - ref) <= 1e-6 * ref, (v, a, b, c, got, ref)
+
+
+def _noise_bandwidth(r, robot):
+    """−3 dB bandwidth [rad/s] of the continuous loop from a measured-ε noise to the true ε_G
+    (|G(0)| = 1: a constant measurement error moves the truck by as much), on a frequency grid."""
+    Acl, _, B, K = closed_loop_matrices(
+        "12", r.a, r.b, r.c, r.speed, robot.wheelbase, robot.steer_lag
+    )
+    n = Acl.shape[-1]
+    ce = np.zeros(n)
+    ce[0], ce[1] = 1.0, robot.wheelbase
+    w = np.geomspace(1e-3, 1e2, 4000)
+    M = 1j * w[:, None, None] * np.eye(n) - Acl[0]
+    g = np.abs(np.linalg.solve(M, np.broadcast_to(-B * K[0, 0], (w.size, n, 1)))[..., 0] @ ce)
+    assert abs(g[0] - 1.0) < 1e-3
+    return float(w[np.argmax(g < 1 / math.sqrt(2))])
+
+
+def test_noise_weight_trades_bandwidth_for_std(optimum):
+    """With w > 0 every entry's noise bandwidth and std fall and J rises against the w = 0
+    optimum; the reported std is response.noise_std of the returned gains (to 1e-6), and the
+    cost is J + w std / |e0|."""
+    spec0, speeds, results0 = optimum
+    spec = dataclasses.replace(spec0, noise=NOISE, noise_weight=50.0)
+    results = optimize_entries("12", spec, TRUCK, speeds)
+    T, L = TRUCK.control_period, TRUCK.wheelbase
+    for r0, r in zip(results0, results, strict=True):
+        std0, std = (
+            noise_std("12", x.a, x.b, x.c, x.speed, L, NOISE, steer_lag=TRUCK.steer_lag, period=T)[
+                0
+            ][0]
+            for x in (r0, r)
+        )
+        assert abs(r.metrics["noise_std_nlp"] - std) <= 1e-6 * std
+        assert abs(r.metrics["pred"]["std_eps"] - std) <= 1e-9 * std
+        J0, J = r0.metrics["error_distance"], r.metrics["error_distance"]
+        assert r.cost == pytest.approx(J + 50.0 * std / 0.2, rel=1e-12)
+        assert std < 0.95 * std0 and J > J0, (r.speed, std0, std, J0, J)
+        assert _noise_bandwidth(r, TRUCK) < _noise_bandwidth(r0, TRUCK), r.speed
+        assert r.metrics["rate"] <= 1.0 and r.metrics["overshoot"] <= 0.05
+
+
+def test_noise_weight_needs_a_noise():
+    with pytest.raises(ValueError, match="noise_weight"):
+        OptimizeSpec(noise_weight=1.0)
+    with pytest.raises(ValueError, match="noise_weight"):
+        OptimizeSpec(noise_weight=-1.0, noise=NOISE)
+
+
+# ---------------------------------------------------------------------------------------------
+# the simple law (20): two gains, the pair of s² + b s + a v, the −v/L zero-dynamics pole
+# ---------------------------------------------------------------------------------------------
+def test_simple_law_optimum_no_worse_than_brute_force_over_the_pair():
+    """Simple law, cruise forward: the optimiser's J against the best of a brute-force grid
+    over the pair −σ ± jω and over two reals (−r1, −r2) of s² + b s + a v (b = 2σ or r1 + r2,
+    a v = σ² + ω² or r1 r2), within 1 %; the −v/L pole is reported; constraints hold."""
+    spec = dataclasses.replace(SPEC, schedule_margin=0.0)
+    speeds = [0.3, 1.0]
+    results = optimize_entries("20", spec, TRUCK, speeds)
+    sig = np.geomspace(0.05, 3.0, 40)
+    om = np.concatenate([[0.0], np.geomspace(0.02, 3.0, 39)])
+    s_, w_ = (x.ravel() for x in np.meshgrid(sig, om, indexing="ij"))
+    r = np.geomspace(0.02, 5.0, 40)
+    r1, r2 = (x.ravel() for x in np.meshgrid(r, r, indexing="ij"))
+    keep = r1 <= r2
+    b = np.concatenate([2 * s_, (r1 + r2)[keep]])
+    av = np.concatenate([s_**2 + w_**2, (r1 * r2)[keep]])
+    for v, res in zip(speeds, results, strict=True):
+        grid = _best_feasible("20", av / v, b, None, v, spec, TRUCK)
+        assert np.isfinite(grid)
+        assert res.cost <= 1.01 * grid, (v, res.cost, grid)
+        assert math.isnan(res.c)
+        assert np.min(np.abs(res.poles - (-v / TRUCK.wheelbase))) < 1e-9
+        assert res.metrics["rate"] <= 1.0 and res.metrics["overshoot"] <= 0.05
+        assert res.zeta >= 0.4 and res.metrics["delay"] >= 0.02

@@ -29,7 +29,11 @@ from tricycle_workbench.design.check_report import CriterionResult
 from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
 from tricycle_workbench.design.gains import GAINS_SCHEMA, MODE_VARIANTS, MODES, POLE_UNITS
 from tricycle_workbench.design.placement import DOMAINS, MAX_GAIN, MAX_SPEED
-from tricycle_workbench.design.response import OPTIMIZE_RECORD_NUMBERS, PREDICTED_FIELDS
+from tricycle_workbench.design.response import (
+    OPTIMIZE_RECORD_NULLABLE,
+    OPTIMIZE_RECORD_NUMBERS,
+    PREDICTED_FIELDS,
+)
 from tricycle_workbench.design.thresholds import Thresholds
 from tricycle_workbench.plant import maps, paths
 from tricycle_workbench.plant.error_model import ERRORS_RANGES, ERRORS_SCHEMA, ideal_error_model
@@ -255,7 +259,7 @@ def _gains():
         {
             "objective": _STRING,
             "method": _STRING,
-            **{key: _num(null=key == "max_settling_distance_m") for key in OPTIMIZE_RECORD_NUMBERS},
+            **{key: _num(null=key in OPTIMIZE_RECORD_NULLABLE) for key in OPTIMIZE_RECORD_NUMBERS},
             "pose_noise": _pose_noise(),
         },
         ("objective", "method", *OPTIMIZE_RECORD_NUMBERS, "pose_noise"),

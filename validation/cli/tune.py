@@ -152,7 +152,8 @@ def register(subparsers):
     )
     o = t.add_argument_group(
         "optimised poles (--optimize)",
-        "Per speed, the poles (general law: a real pole and a complex pair, or three reals) "
+        "Per speed, the poles (general law: a real pole and a complex pair, or three reals; "
+        "simple law, cruise forward: a pair or two reals, with the -v/L pole) "
         "minimising the error distance J from --initial-offset (default 0.2 m) by an NLP in "
         "CasADi + Ipopt, under the robot's steering limits, overshoot, settling, damping and "
         "delay constraints, each as 'tricycle check' evaluates it; the table then passes "
@@ -194,6 +195,14 @@ def register(subparsers):
         default=None,
         metavar="S",
         help="pose-only delay margin [s] (default: 0.02)",
+    )
+    o.add_argument(
+        "--noise-weight",
+        type=float,
+        default=None,
+        metavar="W",
+        help="cost J + W x std(eps) / |E0| under --pose-noise (and --noise-correlation) [m] "
+        "(default: 0, J alone)",
     )
     t.set_defaults(func=_handler)
 
@@ -409,7 +418,14 @@ def _with_prediction(table, robot, e0, xi0, noise):
     return dataclasses.replace(table, predicted=record), pred
 
 
-_OPT_ONLY = ("rate_headroom", "max_overshoot", "max_settling_distance", "min_damping", "delay")
+_OPT_ONLY = (
+    "rate_headroom",
+    "max_overshoot",
+    "max_settling_distance",
+    "min_damping",
+    "delay",
+    "noise_weight",
+)
 
 
 def _optimize_handler(args):
@@ -441,6 +457,11 @@ def _optimize_handler(args):
         min_damping=0.4 if args.min_damping is None else args.min_damping,
         delay=0.02 if args.delay is None else args.delay,
     )
+    w = args.noise_weight
+    if w is not None and not (math.isfinite(w) and w >= 0):
+        raise input_error("--noise-weight", None, w, "a finite weight >= 0 [m]")
+    if w and (noise is None or noise.zero):
+        raise input_error("--noise-weight", None, w, "--pose-noise (not zero) with it")
     spec = OptimizeSpec(
         initial_offset=e0,
         initial_heading=xi0,
@@ -450,6 +471,7 @@ def _optimize_handler(args):
         min_damping=th.min_damping,
         delay=th.delay,
         wheelbase_tolerance=th.wheelbase_tolerance,
+        noise_weight=0.0 if args.noise_weight is None else args.noise_weight,
         noise=noise,
     )
     resp = ResponseThresholds(
@@ -522,9 +544,19 @@ def optimize_text(table, results, spec, robot):
         f"{'-' if spec.max_settling_distance is None else format(spec.max_settling_distance, 'g')}"
         f" m, damping >= {spec.min_damping:g}, pose delay margin >= {spec.delay:g} s"
     )
+    if table.law == "simple":
+        head += "; the pole -v/L is the simple law's zero dynamics (not chosen)"
+    cost = "J[m]"
+    if spec.noise_weight > 0:
+        cost = "cost[m]"
+        head += (
+            f"; cost = J + {spec.noise_weight:g} m x std(eps)/|e0| (pose noise "
+            f"{spec.noise.sigma_eps:g} m, {spec.noise.sigma_xi:g} rad, correlation "
+            f"{spec.noise.correlation_time:g} s)"
+        )
     lines = [
         head,
-        f"# {'speed_mps':>9} {'a':>10} {'b':>10} {'c':>10} {'zeta':>6} {'J[m]':>7}  "
+        f"# {'speed_mps':>9} {'a':>10} {'b':>10} {'c':>10} {'zeta':>6} {cost:>7}  "
         "active constraints; closed-loop poles [1/s]",
     ]
     for r in results:
@@ -532,8 +564,9 @@ def optimize_text(table, results, spec, robot):
             f"{p.real:.4g}" if p.imag == 0 else f"{p.real:.4g}{p.imag:+.4g}j" for p in r.poles
         )
         act = ",".join(r.active) or "none"
+        c = "-" if math.isnan(r.c) else format(r.c, ">10.5g")
         lines.append(
-            f"  {r.speed:>9g} {r.a:>10.5g} {r.b:>10.5g} {r.c:>10.5g} {r.zeta:>6.3f} "
+            f"  {r.speed:>9g} {r.a:>10.5g} {r.b:>10.5g} {c:>10} {r.zeta:>6.3f} "
             f"{r.cost:>7.4g}  {act}; {poles}"
         )
     return "\n".join(lines) + "\n"
