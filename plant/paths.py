@@ -68,6 +68,14 @@ __all__ = [
 
 PATH_SCHEMA = "tricycle-path/1"
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
+_EPS = np.finfo(float).eps
+
+
+def _sinc(x):
+    """``np.sinc`` of a float array: the same operations without its dispatch overhead."""
+    y = np.pi * x
+    y = np.where(y, y, _EPS)
+    return np.sin(y) / y
 
 
 @dataclass(frozen=True)
@@ -190,15 +198,16 @@ class Path:
         self._s0 = np.concatenate([[0.0], np.cumsum(self._len)])
         self._k0 = np.array([s.k0 for s in segments])
         self._dk = np.array([(s.k1 - s.k0) / s.length for s in segments])
+        self._flat = bool(np.all(self._dk == 0.0))  # lines and arcs only: closed form
+        self._last = n - 1
         self._x0, self._y0, self._th0 = np.empty(n), np.empty(n), np.empty(n)
         x, y, th = x0, y0, th0
         for i in range(n):
             self._x0[i], self._y0[i], self._th0[i] = x, y, th
-            xe, ye, the = self._local(
-                np.array([i]), np.array([self._len[i]]), np.array([x]), np.array([y]),
-                np.array([th]),
-            )  # fmt: skip
-            x, y, th = float(xe[0]), float(ye[0]), float(the[0])
+            u, k0, dk = self._len[i : i + 1], self._k0[i : i + 1], self._dk[i : i + 1]
+            t0 = np.array([th])
+            xe, ye = self._xy(u, k0, dk, np.array([x]), np.array([y]), t0)
+            x, y, th = float(xe[0]), float(ye[0]), float((t0 + k0 * u + 0.5 * dk * u * u)[0])
         self._end = (x, y, th)
         self.length = float(self._s0[-1])
         step = min(0.02, self.length / 50.0)
@@ -210,15 +219,18 @@ class Path:
         return f"Path(length={self.length:.4g} m, reverse={self.reverse}, [{kinds}])"
 
     # -- evaluation -----------------------------------------------------------------------
-    def _local(self, idx, u, x0, y0, th0):
-        k0, dk = self._k0[idx], self._dk[idx]
-        th = th0 + k0 * u + 0.5 * dk * u * u
+    def _xy(self, u, k0, dk, x0, y0, th0):
+        """Points ``u`` into segments of curvature ``k0 + dk u`` from ``(x0, y0, th0)`` [m]."""
+        if self._flat:  # every segment a line or an arc: closed form, no masks
+            chord = u * _sinc(k0 * u / (2.0 * np.pi))
+            ang = th0 + 0.5 * k0 * u
+            return x0 + chord * np.cos(ang), y0 + chord * np.sin(ang)
         x = np.empty_like(u)
         y = np.empty_like(u)
         flat = dk == 0.0
         if np.any(flat):
             uf, kf, tf = u[flat], k0[flat], th0[flat]
-            chord = uf * np.sinc(kf * uf / (2.0 * np.pi))
+            chord = uf * _sinc(kf * uf / (2.0 * np.pi))
             x[flat] = x0[flat] + chord * np.cos(tf + 0.5 * kf * uf)
             y[flat] = y0[flat] + chord * np.sin(tf + 0.5 * kf * uf)
         cl = ~flat
@@ -234,19 +246,31 @@ class Path:
             thn = tc[:, None, None] + kc[:, None, None] * sn + 0.5 * dc[:, None, None] * sn**2
             x[cl] = x0[cl] + uc * np.sum(w * np.cos(thn), axis=(1, 2))
             y[cl] = y0[cl] + uc * np.sum(w * np.sin(thn), axis=(1, 2))
-        return x, y, th
+        return x, y
 
     def _locate(self, s):
         s = np.asarray(s, dtype=float)
-        idx = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self.segments) - 1)
+        idx = np.searchsorted(self._s0, s, side="right") - 1
+        idx = np.minimum(np.maximum(idx, 0), self._last)  # integers: np.clip without overhead
         return s, idx, s - self._s0[idx]
+
+    def _frame(self, s):
+        """Point, direction of travel (wrapped) and curvature at ``s`` (K,), one segment lookup.
+
+        The same values as :meth:`point`, :meth:`heading` and :meth:`curvature`.
+        """
+        _, idx, u = self._locate(s)
+        k0, dk, th0 = self._k0[idx], self._dk[idx], self._th0[idx]
+        x, y = self._xy(u, k0, dk, self._x0[idx], self._y0[idx], th0)
+        return x, y, wrap_angle(th0 + k0 * u + 0.5 * dk * u * u), k0 + dk * u
 
     def point(self, s):
         """Point at arc length ``s`` [m] -> ``(x, y)`` [m] (vectorised)."""
         s, idx, u = self._locate(s)
         shape = s.shape
         idx, u = idx.reshape(-1), u.reshape(-1)
-        x, y, _ = self._local(idx, u, self._x0[idx], self._y0[idx], self._th0[idx])
+        k0, dk = self._k0[idx], self._dk[idx]
+        x, y = self._xy(u, k0, dk, self._x0[idx], self._y0[idx], self._th0[idx])
         return x.reshape(shape), y.reshape(shape)
 
     def heading(self, s):
@@ -358,9 +382,7 @@ class Path:
     def _newton(self, s, px, py, iterations):
         """``iterations`` Newton steps on (P(s) − X)·T(s) = 0 from ``s``, clamped to the path."""
         for _ in range(iterations):
-            qx, qy = self.point(s)
-            th = self.heading(s)
-            k = self.curvature(s)
+            qx, qy, th, k = self._frame(s)
             c, sn = np.cos(th), np.sin(th)
             dx, dy = qx - px, qy - py
             f = dx * c + dy * sn
@@ -371,9 +393,7 @@ class Path:
 
     def _projection(self, s, px, py, psi):
         """The :class:`Projection` of points ``(px, py)`` at arc lengths ``s``."""
-        qx, qy = self.point(s)
-        th = self.heading(s)
-        k = self.curvature(s)
+        qx, qy, th, k = self._frame(s)
         lat = np.cos(th) * (py - qy) - np.sin(th) * (px - qx)
         if self.reverse:
             theta_p, kappa, lat = wrap_angle(th + math.pi), -k, -lat

@@ -49,6 +49,14 @@ __all__ = [
 
 DEFAULT_PLANT_STEP = 1e-3
 """Longest sub-step used by :func:`step` when ``substeps`` is not given [s] (1 kHz plant)."""
+_EPS = np.finfo(float).eps
+
+
+def _sinc(x):
+    """``np.sinc`` of floats: the same operations without its dispatch overhead."""
+    y = np.pi * x
+    y = np.where(y, y, _EPS)
+    return np.sin(y) / y
 
 
 @dataclass(frozen=True)
@@ -187,7 +195,7 @@ def arc_step(x, y, psi, gamma, v, dt, wheelbase, wrap=True):
     """
     ground, _, omega = kinematics.pose_rates(0.0, gamma, v, wheelbase)
     dpsi = omega * dt
-    chord = ground * dt * np.sinc(dpsi / (2.0 * np.pi))
+    chord = ground * dt * _sinc(dpsi / (2.0 * np.pi))
     mid = psi + 0.5 * dpsi
     psi1 = psi + dpsi
     return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angle(psi1) if wrap else psi1
@@ -349,7 +357,7 @@ def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=F
     psi_b[0] = state.psi
     np.cumsum(dpsi, axis=0, out=psi_b[1:])
     psi_b[1:] += state.psi
-    chord = ground * h * np.sinc(dpsi / (2.0 * np.pi))
+    chord = ground * h * _sinc(dpsi / (2.0 * np.pi))
     mid = psi_b[:-1] + 0.5 * dpsi
     x_b = np.empty_like(psi_b)
     y_b = np.empty_like(psi_b)

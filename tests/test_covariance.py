@@ -1,6 +1,7 @@
 """Linearised accuracy floor (SPEC §7.5) and the static quantisation Monte Carlo."""
 
 import math
+from itertools import combinations
 
 import numpy as np
 from hypothesis import given, settings
@@ -133,3 +134,27 @@ def test_static_quantisation_monte_carlo_lab_grid():
         print(f"MC {grid[k]}: rms {rms * 1e3:.3f} mm floor {floor[k] * 1e3:.3f} mm")
         checked += 1
     assert checked >= 15
+
+
+def test_best_triples_is_the_argmin_of_triple_drms_over_all_triples():
+    """Per-row heading σ, survey weights, visibility, two maps in turn (the map cache)."""
+    rng = np.random.default_rng(5)
+    lab = default_lab_map().xy
+    other = rng.uniform(0, 10, (6, 2))
+    for xy in (lab, other, lab):
+        m, n = len(xy), 40
+        p = rng.uniform(1, 9, (n, 2))
+        vis = rng.random((n, m)) > 0.25
+        sh = rng.uniform(1e-3, 1e-2, n)
+        tri, best = best_triples(xy, p, vis, 3e-5, sh, sigma_survey=2e-3)
+        combos = np.array(list(combinations(range(m), 3)))
+        a, b = bearing_gradients(np.broadcast_to(xy, (n, m, 2)), p)
+        w = 1.0 / (3e-5**2 + 2e-3**2 * (a * a + b * b))
+        d = triple_drms(a[:, combos], b[:, combos], sigma_heading=sh[:, None], weights=w[:, combos])
+        d = np.where(vis[:, combos].all(-1), d, np.inf)
+        k = np.argmin(d, axis=1)
+        ref = d[np.arange(n), k]
+        fin = np.isfinite(ref)
+        np.testing.assert_allclose(best[fin], ref[fin], rtol=1e-12)
+        assert np.array_equal(tri[fin], combos[k[fin]])
+        assert (tri[~fin] == -1).all()

@@ -10,6 +10,8 @@ from scipy.integrate import quad
 
 from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.core.fileio import dumps_json
+from tricycle_workbench.plant import paths as P
+from tricycle_workbench.plant import vehicle as V
 from tricycle_workbench.plant.paths import (
     arc,
     chain,
@@ -217,3 +219,24 @@ def test_project_near_falls_back_to_the_search():
     np.testing.assert_array_equal(got.s[far], ref.s[far])  # bitwise: re-projected by project
     np.testing.assert_allclose(got.s, s_true, atol=1e-9)
     assert got.xi is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False) | st.just(0.0), min_size=1, max_size=20))
+def test_private_sinc_is_numpy_sinc_bit_for_bit(xs):
+    x = np.array(xs)
+    assert np.array_equal(P._sinc(x), np.sinc(x))
+    assert np.array_equal(V._sinc(x), np.sinc(x))
+
+
+def test_frame_is_point_heading_curvature_on_flat_and_clothoid_paths():
+    rng = np.random.default_rng(3)
+    for path in (
+        P.paper_track(),
+        P.chain((0, 0), 0.3, [P.line(1.0), P.clothoid(1.0, 0, 0.5), P.arc(2.0, 1.0)]),
+    ):
+        s = rng.uniform(-0.5, path.length + 0.5, 500)
+        x, y, th, k = path._frame(s)
+        px, py = path.point(s)
+        assert np.array_equal(x, px) and np.array_equal(y, py)
+        assert np.array_equal(th, path.heading(s)) and np.array_equal(k, path.curvature(s))

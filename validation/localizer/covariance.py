@@ -18,6 +18,7 @@ and g = A⁻¹ Σ a_i. :func:`prefer_fallback` compares the two predicted errors
 decision rule of the absolute and hybrid methods ("chosen by predicted error").
 """
 
+import functools
 import math
 from itertools import combinations
 
@@ -131,14 +132,10 @@ def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
         cxp = cxx * am + cxy * bm
         cyp = cxy * am + cyy * bm
         cpp = np.asarray(sigma_bearing, dtype=float) ** 2 / n + am * cxp + bm * cyp
-    out = np.stack(
-        [
-            np.stack([cxx, cxy, cxp], -1),
-            np.stack([cxy, cyy, cyp], -1),
-            np.stack([cxp, cyp, cpp], -1),
-        ],
-        -2,
-    )
+    out = np.empty((*cxx.shape, 3, 3))
+    for i, row in enumerate(((cxx, cxy, cxp), (cxy, cyy, cyp), (cxp, cyp, cpp))):
+        for j, v in enumerate(row):
+            out[..., i, j] = v
     with np.errstate(all="ignore"):
         singular = ~(det > 1e-12 * (sxx + syy) ** 2) | (n < 3)
     out[singular] = np.inf
@@ -439,40 +436,62 @@ def best_triples(
     xy = np.asarray(xy, dtype=float)
     p = np.asarray(p, dtype=float)
     m = xy.shape[0]
-    combos = np.array(list(combinations(range(m), 3)), dtype=np.intp).reshape(-1, 3)
+    combos, cols, usable = _triple_table(xy.tobytes(), m)
     a, b = bearing_gradients(np.broadcast_to(xy, (p.shape[0], m, 2)), p)  # (N, M)
+    a, b = a.T, b.T  # (M, N): the gathers below copy whole rows
     sh = sigma_heading
     if sh is not None and np.ndim(sh):
-        sh = np.asarray(sh, dtype=float)[:, None]  # one value per row
+        sh = np.asarray(sh, dtype=float)[None, :]  # one value per run (column)
+    # triple_drms's products per reflector (6, M, N) instead of per triple (N, T, 3), then
+    # summed per triple in the same order (x0 + x1) + x2: bit-identical
+    q = np.empty((6, *a.shape))
     with np.errstate(all="ignore"):
+        w = q[5]
         if sigma_survey > 0.0:
             d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
-            w = 1.0 / (sigma_bearing**2 + sigma_survey**2 / d2)
+            np.divide(1.0, sigma_bearing**2 + sigma_survey**2 / d2, out=w)
         else:
-            w = np.full(a.shape, 1.0 / sigma_bearing**2)
-        # triple_drms's products per reflector (N, M) instead of per triple (N, T, 3), then
-        # summed per triple in the same order (x0 + x1) + x2: bit-identical to triple_drms
-        wa, wb = w * a, w * b
-        terms = (wa * a, wa * b, wb * b, wa, wb, w)
-    c0, c1, c2 = combos.T
+            w[...] = 1.0 / sigma_bearing**2
+        wa, wb = np.multiply(w, a, out=q[3]), np.multiply(w, b, out=q[4])
+        np.multiply(wa, a, out=q[0])
+        np.multiply(wa, b, out=q[1])
+        np.multiply(wb, b, out=q[2])
     sums = []
-    for q in terms:
-        s3 = q[:, c0] + q[:, c1]
-        s3 += q[:, c2]
+    for qi in q:  # one (T, N) array per sum: a stacked (6, T, N) would leave the cache
+        s3 = qi.take(cols[0], axis=0)
+        s3 += qi.take(cols[1], axis=0)
+        s3 += qi.take(cols[2], axis=0)
         sums.append(s3)
-    d = _drms_from_sums(*sums, sh)  # (N, T)
-    # coincident or exactly collinear reflector triples are never chosen (relative tolerance)
+    d = _drms_from_sums(*sums, sh)  # (T, N)
+    # coincident or exactly collinear reflector triples are never chosen; nor are triples
+    # with a reflector not visible in the run
+    usable = usable[:, None]
+    if visible is not None:
+        vis = np.asarray(visible, dtype=bool).T
+        usable = usable & vis[cols[0]] & vis[cols[1]] & vis[cols[2]]
+    d = np.where(usable, d, np.inf)
+    k = np.argmin(d, axis=0)
+    best = d[k, np.arange(p.shape[0])]
+    tri = np.where(np.isfinite(best)[:, None], combos[k], -1)
+    return tri, best
+
+
+@functools.lru_cache(maxsize=16)
+def _triple_table(xy_bytes, m):
+    """Triples of a map: indices (T, 3), their columns (3, T), and not collinear (T,).
+
+    Cached by the map's bytes (a campaign asks for the same map at every detection).
+    """
+    xy = np.frombuffer(xy_bytes, dtype=float).reshape(m, 2)
+    combos = np.array(list(combinations(range(m), 3)), dtype=np.intp).reshape(-1, 3)
     t = xy[combos]
     cr = (t[:, 0, 0] - t[:, 1, 0]) * (t[:, 2, 1] - t[:, 1, 1]) - (t[:, 2, 0] - t[:, 1, 0]) * (
         t[:, 0, 1] - t[:, 1, 1]
     )
     sc = ((t[:, 0] - t[:, 1]) ** 2).sum(-1) + ((t[:, 2] - t[:, 1]) ** 2).sum(-1)
-    d = np.where(~(np.abs(cr) > 1e-9 * sc), np.inf, d)
-    if visible is not None:
-        vis = np.asarray(visible, dtype=bool)[:, combos].all(axis=-1)
-        d = np.where(vis, d, np.inf)
-    k = np.argmin(d, axis=1)
-    rows = np.arange(p.shape[0])
-    best = d[rows, k]
-    tri = np.where(np.isfinite(best)[:, None], combos[k], -1)
-    return tri, best
+    usable = np.abs(cr) > 1e-9 * sc  # relative tolerance
+    for arr in (combos, usable):
+        arr.flags.writeable = False
+    cols = np.ascontiguousarray(combos.T)
+    cols.flags.writeable = False
+    return combos, cols, usable

@@ -782,7 +782,8 @@ class DynamicLocalizer:
         can = nf >= 3
         if not can.any():
             return
-        ic, fr = ia[can], fresh[can]
+        pos = np.flatnonzero(can)  # positions in ia of the runs still in play
+        ic, fr = ia[pos], fresh[pos]
         px, py = self._head(ic)
         p_hat = np.stack([px, py], -1)
         sig_psi = np.sqrt(np.maximum(self.cov[ic, 2, 2], cfg.band_sigma_heading**2))
@@ -793,6 +794,7 @@ class DynamicLocalizer:
         # reflectors seen at start-up in a poor geometry): keep dead reckoning instead
         ok = (tri[:, 0] >= 0) & (pred <= cfg.max_fix_drms)
         ic, tri, fr, p_hat, sig_psi = ic[ok], tri[ok], fr[ok], p_hat[ok], sig_psi[ok]
+        pos = pos[ok]
         if ic.size == 0:
             return
         rows = ic[:, None]
@@ -829,7 +831,7 @@ class DynamicLocalizer:
             return
         ig = ic[good]
         crit = s[good] == STATUS_CRITICAL
-        self._set_fix(ig, x[good], y[good], psi[good], tri[good], crit, t[np.isin(ia, ig)])
+        self._set_fix(ig, x[good], y[good], psi[good], tri[good], crit, t[pos[good]])
         self.n_used[ig] = n_used[good]
 
     def _set_fix(self, ig, x, y, psi, tri, crit, t):
