@@ -137,10 +137,9 @@ def test_default_batch_size_is_within_its_model_of_the_best_batch_size(
     assert 1 <= got <= cap
     fixed = C._FIXED_COST_RUNS
     best = min(_makespan(runs, b, workers, controllers, fixed) for b in range(1, cap + 1))
-    # the model's equal batches against the best real schedule, whose short last batch can
-    # fill an idle worker: up to 1.10x apart (e.g. 264 runs, 3 workers, 2 controllers: 414
-    # against 376 with batches of 226 + 38); optimal for 1,000 runs on 2 workers (examples)
-    assert _makespan(runs, got, workers, controllers, fixed) <= 1.15 * best
+    # every size is tried up to 2,000 runs: the default is the schedule's optimum (the issue
+    # asks for 1.1x of the best hand-picked size)
+    assert _makespan(runs, got, workers, controllers, fixed) <= best + 1e-9
 
 
 def test_default_batch_size_examples():

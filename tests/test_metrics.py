@@ -20,19 +20,20 @@ from tricycle_workbench.validation.scenarios import scenario_from_dict
 
 
 def _naive_leg(eps, wheel, s, lat, active, zero=1e-3):
-    """Per-run Python loops straight from the issue-6 wording."""
+    """Per-run Python loops straight from the issue-6 wording (bands floored at rms e_lat)."""
     out = []
     for i in range(eps.shape[0]):
         idx = [k for k in range(eps.shape[1]) if active[i, k]]
         e0 = abs(eps[i, idx[0]])
+        floor = math.sqrt(statistics.fmean(lat[i, k] ** 2 for k in idx))
         if e0 < zero:
             end, settled = idx[0], True
         else:
-            hits = [k for k in idx if abs(eps[i, k]) < 0.1 * e0]
+            hits = [k for k in idx if abs(eps[i, k]) < max(0.1 * e0, floor)]
             end, settled = (hits[0], True) if hits else (idx[0], False)
         after = [k for k in idx if k >= end]
         # SPEC §11: last sample outside the 2 % band; never settled if it is the last one
-        outside = [k for k in idx if abs(eps[i, k]) > 0.02 * e0]
+        outside = [k for k in idx if abs(eps[i, k]) > max(0.02 * e0, floor)]
         if e0 < zero or not outside:
             settle = 0.0
         elif outside[-1] == idx[-1]:
@@ -523,3 +524,25 @@ def test_closed_loop_paper_figures_come_from_the_marks_and_change_nothing_else()
     # a function of (seed, batch) only: the same on a second call and on a fresh simulation
     assert gt.metrics() == (r1, l1)
     assert run(noisy).metrics() == (r1, l1)
+
+
+def test_noise_floor_widens_the_bands_to_what_the_localizer_can_hold():
+    # eps decays from 110 mm onto a 5 mm ripple; with a 10 mm-rms localizer the 2 % (2.2 mm)
+    # band is floored at 10 mm, with an exact localizer it is not.
+    t = np.linspace(0.0, 20.0, 2001)
+    rng = np.random.default_rng(3)
+    eps = (0.11 * np.exp(-t) + 0.005 * np.sin(7.0 * t))[None, :]
+    s = 0.5 * t[None, :]
+    active = np.ones_like(eps, bool)
+    lat = 0.01 * rng.standard_normal(eps.shape)
+    floor = np.sqrt(np.mean(lat**2))
+    noisy = M.leg_metrics(eps=eps, wheel_error=0 * eps, s=s, loc_lat=lat, active=active, t=t)
+    exact = M.leg_metrics(eps=eps, wheel_error=0 * eps, s=s, loc_lat=0 * lat, active=active, t=t)
+    # exact localizer: the 5 mm ripple never stays inside 2.2 mm -> never settled
+    assert np.isnan(exact["settling_distance_m"][0])
+    # noisy: the band is `floor` (~10 mm): left for good when 0.11 e^-t + 5 mm < floor
+    t_exit = t[np.nonzero(np.abs(eps[0]) > floor)[0][-1]]
+    assert abs(noisy["settling_distance_m"][0] - 0.5 * t_exit) < 1e-12
+    t_end = t[np.argmax(np.abs(eps[0]) < max(0.011, floor))]
+    assert abs(noisy["transient_end_distance_m"][0] - 0.5 * t_end) < 1e-12
+    assert M.noise_floor(lat, active)[0] == pytest.approx(floor, rel=1e-12)

@@ -24,6 +24,7 @@ files of a finished batch are written together, by a pool of threads (each file 
 atomic), since the time of one file is mostly its ``fsync``.
 """
 
+import heapq
 import multiprocessing as mp
 import os
 import sys
@@ -71,6 +72,8 @@ WATCHDOG_PERIOD_S = 0.5
 #: A batch's fixed cost in units of the cost of one run in it (measured on paper-track,
 #: CPU time: 5.4 s fixed and 44 ms per run for our law, 6.9 s and 41 ms for pure pursuit).
 _FIXED_COST_RUNS = 150
+#: Up to this many runs :func:`default_batch_size` tries every batch size.
+_EXACT_SEARCH_RUNS = 2000
 #: Threads writing the per-run files of a finished batch (the time of a file is its fsync).
 _WRITER_THREADS = 16
 
@@ -198,14 +201,26 @@ def run_steps(inputs):
     return limit / inputs["robot"].control_period
 
 
+def _schedule_cost(runs, size, workers, controllers):
+    """Makespan of the campaign's batches handed in order to the next free worker."""
+    loads = [0.0] * min(workers, controllers * -(-runs // size))
+    for _ in range(controllers):
+        for lo in range(0, runs, size):
+            heapq.heapreplace(loads, loads[0] + _FIXED_COST_RUNS + min(size, runs - lo))
+    return max(loads)
+
+
 def default_batch_size(runs, workers, controllers=1, steps=0.0):
     """The batch size of least makespan for ``runs`` runs of each controller on ``workers``.
 
     Model: a batch of b runs costs ``F + b`` (in units of one run, F = the batch's fixed
-    cost, ``_FIXED_COST_RUNS``); the ``controllers × ceil(runs / b)`` batches are shared by
-    the workers, so the makespan is ``ceil(batches / workers) · (F + b)``. Among the batch
-    counts of least makespan the smallest is taken (the largest batches: fewer random streams,
-    less overhead), within the memory bound ``b · steps <= MAX_BATCH_STEPS``.
+    cost, ``_FIXED_COST_RUNS``); the ``controllers × ceil(runs / b)`` batches (the last one of
+    each controller possibly short) are handed in order to the next free worker, as the
+    campaign does, and the makespan is the busiest worker's load. Every size up to
+    ``_EXACT_SEARCH_RUNS`` runs is tried (the optimum of the model); beyond, the sizes that
+    split the runs into 1 … ``4 · workers`` equal batches. Among equal makespans the largest
+    size is taken (fewer random streams, less overhead), within the memory bound
+    ``b · steps <= MAX_BATCH_STEPS``.
 
     Parameters
     ----------
@@ -225,11 +240,14 @@ def default_batch_size(runs, workers, controllers=1, steps=0.0):
     """
     runs, workers, controllers = int(runs), max(int(workers), 1), max(int(controllers), 1)
     cap = runs if steps <= 0 else max(1, min(runs, int(MAX_BATCH_STEPS // steps)))
+    if cap <= _EXACT_SEARCH_RUNS:
+        sizes = range(cap, 0, -1)
+    else:
+        counts = range(-(-runs // cap), min(runs, 4 * workers + runs // cap) + 1)
+        sizes = sorted({-(-runs // count) for count in counts}, reverse=True)
     best = None
-    for count in range(-(-runs // cap), min(runs, 4 * workers + runs // cap) + 1):
-        size = -(-runs // count)
-        waves = -(-(controllers * -(-runs // size)) // workers)
-        cost = waves * (_FIXED_COST_RUNS + size)
+    for size in sizes:
+        cost = _schedule_cost(runs, size, workers, controllers)
         if best is None or cost < best[0]:
             best = (cost, size)
     return best[1]

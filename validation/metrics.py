@@ -9,8 +9,10 @@ Definitions
 - ε is the TRUE signed lateral error of the guided point (C in cruise, O in manoeuvre), SPEC §3
   and §4.1 sign conventions.
 - The transient ends the first time the true ``|ε|`` falls below 10 % of the initial offset
-  ``|ε(t0)|``; when the initial offset is zero (below ``zero_offset``, default 1 mm, the size of
-  the localizer's noise) it ends at the start. When it never ends the run is flagged
+  ``|ε(t0)|``, or below the localization noise floor when that is larger (the rms of the run's
+  localizer lateral error over the leg, :func:`noise_floor`: the truck cannot be held tighter
+  than the estimate it steers by); when the initial offset is zero (below
+  ``zero_offset``, default 1 mm) it ends at the start. When it never ends the run is flagged
   ``settled = False``, the "after transient" window is the whole leg (so the figures stay
   numbers and stay pessimistic) and ``transient_end_distance_m`` is ``None``. The
   ``*_after_transient_*`` figures are taken over the samples from the end of the transient to
@@ -21,9 +23,9 @@ Definitions
   10 % crossing) [m].
 - ``settling_distance_m`` (SPEC §11, the definition of the design's prediction): arc length
   travelled along the path by the guided point's projection from the start of the leg to the
-  LAST active sample with ``|ε| > 0.02 |ε0|`` [m]; 0 when no sample is outside that band or
-  when ``|ε0| < zero_offset``; ``None`` when the leg's last sample is still outside it (never
-  settled).
+  LAST active sample with ``|ε| > max(0.02 |ε0|, noise floor)`` [m]; 0 when no sample is
+  outside that band or when ``|ε0| < zero_offset``; ``None`` when the leg's last sample is
+  still outside it (never settled).
 - Actuators (when the harness supplies them): ``time_at_steer_rate_limit_s`` and
   ``time_at_steer_angle_limit_s`` count the active samples whose saturation flag is raised
   (the rate command held for the next period at ``|u| >= steer_rate_max``; the servo
@@ -67,17 +69,23 @@ from tricycle_workbench.core.errors import input_error
 __all__ = [
     "ACTUATOR_NAMES",
     "METRIC_NAMES",
+    "NOISE_FLOOR_FACTOR",
     "PAPER_FIGURES",
     "combine_legs",
     "distribution",
     "leg_metrics",
     "localizer_lateral_error",
     "mark_samples",
+    "noise_floor",
     "run_values",
     "settling_index",
     "summarise_runs",
     "transient_end_index",
 ]
+
+#: Multiple of the rms localizer lateral error below which the transient and settling bands
+#: never shrink (:func:`noise_floor`).
+NOISE_FLOOR_FACTOR = 1.0
 
 #: Metric names reported for every run (and every leg), in table order.
 METRIC_NAMES = (
@@ -159,7 +167,7 @@ def localizer_lateral_error(x_est, y_est, x_true, y_true, direction):
     return -dx * np.sin(d) + dy * np.cos(d)
 
 
-def transient_end_index(eps, active, zero_offset=1e-3):
+def transient_end_index(eps, active, zero_offset=1e-3, floor=0.0):
     """Index of the end of the transient of each run.
 
     Parameters
@@ -170,12 +178,16 @@ def transient_end_index(eps, active, zero_offset=1e-3):
         Samples that belong to the leg (a contiguous block per run).
     zero_offset : float
         Initial offsets below this are treated as zero [m].
+    floor : float or ndarray (N,)
+        Smallest half-width of the band [m]: the band is ``max(0.1 |ε0|, floor)`` (the
+        localization noise floor, see :func:`noise_floor`; 0 = the plain 10 % band).
 
     Returns
     -------
     index : ndarray of int (N,)
         Sample index where the transient ends (the first active sample with
-        ``|ε| < 0.1 |ε0|``, or the first active sample when ``|ε0| < zero_offset``).
+        ``|ε| < max(0.1 |ε0|, floor)``, or the first active sample when
+        ``|ε0| < zero_offset``).
     settled : ndarray of bool (N,)
         False when the transient never ended (then ``index`` is the first active sample).
     """
@@ -186,7 +198,8 @@ def transient_end_index(eps, active, zero_offset=1e-3):
     first = np.where(has, np.argmax(active, axis=1), 0)
     rows = np.arange(n)
     eps0 = np.abs(eps[rows, first])
-    below = active & (np.abs(eps) < 0.1 * eps0[:, None])
+    band = np.maximum(0.1 * eps0, floor)
+    below = active & (np.abs(eps) < band[:, None])
     ended = below.any(axis=1)
     idx = np.where(ended, np.argmax(below, axis=1), first)
     zero = eps0 < zero_offset
@@ -195,7 +208,38 @@ def transient_end_index(eps, active, zero_offset=1e-3):
     return idx, settled
 
 
-def settling_index(eps, active, zero_offset=1e-3, band=0.02):
+def noise_floor(loc_lat, active, factor=NOISE_FLOOR_FACTOR):
+    """The localization noise floor of each run: ``factor`` × rms of ``e_lat`` over the leg.
+
+    The guidance steers by the localizer's estimate, so the true ε cannot be held tighter than
+    the error of that estimate: a band narrower than it (2 % of a 110 mm offset is 2.2 mm, the
+    paper's localizer errs by ~10 mm) is never entered for good, and every later figure would
+    count as "transient". With an exact localizer the floor is 0 and the bands are the plain
+    10 % and 2 % ones.
+
+    Parameters
+    ----------
+    loc_lat : ndarray (N, T)
+        Localizer lateral error of the guided point [m].
+    active : ndarray of bool (N, T)
+        Samples of the leg.
+    factor : float
+        Multiple of the rms [-] (1: the band is never narrower than the rms error of the
+        position the controller steers by; the loop low-passes that error, so |ε| does dip
+        below it once the transient is over).
+
+    Returns
+    -------
+    ndarray (N,)
+        The floor [m] (0 for a run without finite samples).
+    """
+    mask = np.asarray(active, bool) & np.isfinite(loc_lat)
+    count = mask.sum(axis=1)
+    ms = np.where(mask, np.asarray(loc_lat, float) ** 2, 0.0).sum(axis=1) / np.maximum(count, 1)
+    return factor * np.sqrt(ms)
+
+
+def settling_index(eps, active, zero_offset=1e-3, band=0.02, floor=0.0):
     """Index of the last exit from the settling band of each run (SPEC §11).
 
     Parameters
@@ -208,6 +252,9 @@ def settling_index(eps, active, zero_offset=1e-3, band=0.02):
         Initial offsets below this are treated as zero (settled at the start) [m].
     band : float
         Half-width of the band as a fraction of ``|ε0|`` (0.02: the 2 % band).
+    floor : float or ndarray (N,)
+        Smallest half-width of the band [m]: ``max(band · |ε0|, floor)`` (the localization
+        noise floor, see :func:`noise_floor`; 0 = the plain SPEC §11 band).
 
     Returns
     -------
@@ -225,7 +272,8 @@ def settling_index(eps, active, zero_offset=1e-3, band=0.02):
     first = np.where(has, np.argmax(active, axis=1), 0)
     last = np.where(has, t_len - 1 - np.argmax(active[:, ::-1], axis=1), 0)
     eps0 = np.abs(eps[np.arange(n), first])
-    outside = active & (np.abs(eps) > band * eps0[:, None])
+    half = np.maximum(band * eps0, floor)
+    outside = active & (np.abs(eps) > half[:, None])
     any_out = outside.any(axis=1)
     exit_idx = np.where(any_out, t_len - 1 - np.argmax(outside[:, ::-1], axis=1), first)
     zero = eps0 < zero_offset
@@ -423,7 +471,8 @@ def leg_metrics(
     all_finite = ~(np.asarray(active, bool) & ~finite).any(axis=1)
     active = np.asarray(active, bool) & finite
     rows = np.arange(n)
-    idx, settled = transient_end_index(eps, active, zero_offset)
+    floor = noise_floor(loc_lat, active)
+    idx, settled = transient_end_index(eps, active, zero_offset, floor)
     after = active & (np.arange(t_len)[None, :] >= idx[:, None])
     count = after.sum(axis=1)
     max_eps = _masked_max(eps, after)
@@ -433,7 +482,7 @@ def leg_metrics(
     first = np.where(has, np.argmax(active, axis=1), 0)
     last = np.where(has, t_len - 1 - np.argmax(active[:, ::-1], axis=1), 0)
     transient_end = np.where(settled, np.abs(s[rows, idx] - s[rows, first]), np.nan)
-    s_idx, in_band = settling_index(eps, active, zero_offset)
+    s_idx, in_band = settling_index(eps, active, zero_offset, floor=floor)
     settling = np.where(in_band, np.abs(s[rows, s_idx] - s[rows, first]), np.nan)
     final_eps = np.abs(eps[rows, last])
     if heading_error is None:
