@@ -127,17 +127,16 @@ def test_white_noise_readings_are_white_and_gaussian(white):
 
 def test_under_white_gaussian_noise_the_ekf_is_consistent_and_best(white):
     tri, lsq, ekf = (white["all"][k] for k in ("triangulation", "lsq", "ekf"))
-    for stats in (tri, ekf):
+    for stats in (tri, lsq, ekf):
         assert stats["verdict"] == "consistent"
         assert stats["verdict_position"] == "consistent"
         assert 0.90 <= stats["coverage95"] <= 0.98
     # the filter averages independent bearings: several times better than one triple
     assert ekf["position_mean"] < 0.4 * tri["position_mean"]
     assert ekf["lateral_p95"] < 0.4 * tri["lateral_p95"]
-    # least squares on every fresh bearing beats the best triple, but reports the triple's
-    # covariance: conservative (see docs/localizer.md)
+    # least squares on every fresh bearing beats the best triple, and reports its own
+    # (H^T W H)^-1: consistent too (see docs/localizer.md)
     assert lsq["position_mean"] < 0.9 * tri["position_mean"]
-    assert lsq["coverage95"] > 0.98
 
 
 def test_under_correlated_errors_the_ekf_covariance_is_optimistic(correlated, white):

@@ -811,10 +811,12 @@ class DynamicLocalizer:
         )
         good = is_fix(s)
         n_used = np.full(ic.size, 3)
+        cov_lsq = None
         if cfg.solver == "lsq":
             more = good & (fr.sum(axis=1) >= 4) & (s != STATUS_CRITICAL)
             if more.any():
-                x[more], y[more], psi[more] = self._lsq(
+                cov_lsq = np.full((ic.size, 3, 3), np.nan)
+                x[more], y[more], psi[more], cov_lsq[more] = self._lsq(
                     ic[more], fr[more], x[more], y[more], psi[more]
                 )
                 n_used[more] = fr[more].sum(axis=1)
@@ -831,14 +833,22 @@ class DynamicLocalizer:
             return
         ig = ic[good]
         crit = s[good] == STATUS_CRITICAL
-        self._set_fix(ig, x[good], y[good], psi[good], tri[good], crit, t[pos[good]])
+        self._set_fix(
+            ig, x[good], y[good], psi[good], tri[good], crit, t[pos[good]],
+            None if cov_lsq is None else cov_lsq[good],
+        )  # fmt: skip
         self.n_used[ig] = n_used[good]
 
-    def _set_fix(self, ig, x, y, psi, tri, crit, t):
+    def _set_fix(self, ig, x, y, psi, tri, crit, t, cov_lsq=None):
+        """Reset dead reckoning to a fix of P; ``cov_lsq`` (n, 3, 3): the least-squares
+        fix's own covariance of P where finite, else the triple's."""
         p = self.robot.laser_offset
         refl = self.xy[tri]
         pp = np.stack([x, y], -1)
         cov_p = fix_covariance(refl, pp, self.sigma_bearing)
+        if cov_lsq is not None:
+            own = np.isfinite(cov_lsq[:, 0, 0])
+            cov_p[own] = cov_lsq[own]
         if crit.any():
             fb = fallback_covariance(
                 refl[crit], pp[crit], self.sigma_bearing, np.sqrt(self.cov[ig[crit], 2, 2])
@@ -867,7 +877,11 @@ class DynamicLocalizer:
         self.range[ig] = np.where(known, np.hypot(rx, ry), np.nan)
 
     def _lsq(self, ic, fresh, x, y, psi, iterations=3):
-        """Weighted Gauss–Newton on all fresh bearings for (x_P, y_P, ψ), from the triple fix."""
+        """Weighted Gauss–Newton on all fresh bearings for (x_P, y_P, ψ), from the triple fix.
+
+        Returns the pose and its covariance (HᵀWH)⁻¹ (n, 3, 3) at the last linearisation
+        point (NaN where the normal matrix is singular).
+        """
         refl = np.broadcast_to(self.xy, (ic.size, *self.xy.shape))
         meas = self.theta[ic]
         for _ in range(iterations):
@@ -887,7 +901,10 @@ class DynamicLocalizer:
             if okr.any():
                 step[okr] = np.linalg.solve(nmat[okr], rhs[okr][..., None])[..., 0]
             x, y, psi = x + step[:, 0], y + step[:, 1], psi + step[:, 2]
-        return x, y, psi
+        cov = np.full(nmat.shape, np.nan)
+        if okr.any():
+            cov[okr] = np.linalg.inv(nmat[okr])
+        return x, y, psi, cov
 
     # -- batches -----------------------------------------------------------------------------
     def process(self, run, t, bearing, reflector=None):
