@@ -1,7 +1,8 @@
 """Progress of long validation work on stderr: a bar on a terminal, plain lines in a log.
 
 Owns the one progress reporter that ``tricycle validate --runs``, ``--budget`` and the
-campaigns share. On a terminal it is a :mod:`tqdm` bar (count, rate, elapsed time and ETA);
+campaigns share. On a terminal it is a :mod:`tqdm` bar (count, rate, elapsed time and ETA),
+in a notebook kernel tqdm's widget bar (``tqdm.auto``: long notebook cells show their progress);
 when stderr is not a terminal (a log file, a CI job) it writes a plain line now and then (at
 most every :data:`LINE_INTERVAL` seconds and at the end), so that a log holds a few lines, not
 thousands of carriage returns. Counts may be fractional (a campaign counts runs of every
@@ -12,6 +13,7 @@ import sys
 import time
 
 from tqdm import tqdm
+from tqdm.auto import tqdm as auto_tqdm
 
 __all__ = ["LINE_INTERVAL", "Progress"]
 
@@ -43,7 +45,9 @@ class Progress:
         self.done = 0.0
         self.t0 = self.t_line = time.perf_counter()
         self.bar = None
-        if self.enabled and _is_terminal(self.stream):
+        if self.enabled and self.stream is sys.stderr and _in_notebook():
+            self.bar = auto_tqdm(total=total, desc=label, unit=unit.rstrip("s") or unit)
+        elif self.enabled and _is_terminal(self.stream):
             self.bar = tqdm(
                 total=total,
                 desc=label,
@@ -77,6 +81,11 @@ class Progress:
                 f"ETA {left:.0f} s\n"
             )
             self.stream.flush()
+
+
+def _in_notebook():
+    """True inside a Jupyter kernel (where ``tqdm.auto`` is the widget bar)."""
+    return "ipykernel" in sys.modules and auto_tqdm is not tqdm
 
 
 def _is_terminal(stream):
