@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/tricycle validate --scenario paper-track --out $(OUT)/paper-track
+	$(BIN)/tricycle validate --scenario paper-track --errors paper --out $(OUT)/paper-track
 
 test: $(STAMP)
 	$(BIN)/ruff check .
