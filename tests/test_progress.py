@@ -2,12 +2,13 @@
 
 import io
 import sys
+from typing import ClassVar
 
 from tricycle_workbench.validation import progress
 
 
 class _FakeBar:
-    made = []
+    made: ClassVar[list] = []
 
     def __init__(self, total, desc, unit):
         self.total, self.desc, self.n, self.closed = total, desc, 0.0, False
