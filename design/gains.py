@@ -45,6 +45,7 @@ from tricycle_workbench.plant.robot import ROBOT_RANGES
 
 __all__ = [
     "DEFAULT_VARIANT",
+    "GAINS_REQUIRED",
     "GAINS_SCHEMA",
     "MODES",
     "MODE_VARIANTS",
@@ -58,6 +59,19 @@ __all__ = [
 ]
 
 GAINS_SCHEMA = "tricycle-gains/1"
+#: Top-level fields every ``tricycle-gains/1`` file must have.
+GAINS_REQUIRED = (
+    "schema",
+    "mode",
+    "law",
+    "variant",
+    "guide_point",
+    "guide_offset_m",
+    "wheelbase_m",
+    "pole_domain",
+    "design",
+    "entries",
+)
 MODES = ("cruise", "manoeuvre")
 MODE_VARIANTS = {"cruise": ("12", "13", "20", "21", "22"), "manoeuvre": ("11",)}
 DEFAULT_VARIANT = {("cruise", "general"): "12", ("cruise", "simple"): "20"}
@@ -459,19 +473,7 @@ def gain_table_from_dict(obj, source):
     TricycleInputError
         Naming the file, the field and the value.
     """
-    required = (
-        "schema",
-        "mode",
-        "law",
-        "variant",
-        "guide_point",
-        "guide_offset_m",
-        "wheelbase_m",
-        "pole_domain",
-        "design",
-        "entries",
-    )
-    check_fields(obj, source, required=required, optional=("_comment", "predicted"))
+    check_fields(obj, source, required=GAINS_REQUIRED, optional=("_comment", "predicted"))
     if obj["schema"] != GAINS_SCHEMA:
         raise input_error(source, "schema", obj["schema"], repr(GAINS_SCHEMA))
     mode = _choice(obj, source, "mode", MODES)

@@ -27,7 +27,13 @@ from tricycle_workbench.core.errors import TricycleInputError
 from tricycle_workbench.core.fileio import atomic_write_text
 from tricycle_workbench.design.check_report import CriterionResult
 from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
-from tricycle_workbench.design.gains import GAINS_SCHEMA, MODE_VARIANTS, MODES, POLE_UNITS
+from tricycle_workbench.design.gains import (
+    GAINS_REQUIRED,
+    GAINS_SCHEMA,
+    MODE_VARIANTS,
+    MODES,
+    POLE_UNITS,
+)
 from tricycle_workbench.design.placement import DOMAINS, MAX_GAIN, MAX_SPEED
 from tricycle_workbench.design.response import (
     OPTIMIZE_RECORD_NULLABLE,
@@ -310,17 +316,7 @@ def _gains():
         ),
     )
     lo_wb, hi_wb = ROBOT_RANGES["wheelbase_m"][:2]
-    required = (
-        "mode",
-        "law",
-        "variant",
-        "guide_point",
-        "guide_offset_m",
-        "wheelbase_m",
-        "pole_domain",
-        "design",
-        "entries",
-    )
+    required = tuple(f for f in GAINS_REQUIRED if f != "schema")
     body = _object(
         {
             "mode": {"enum": list(MODES)},
