@@ -871,7 +871,9 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
         )  # fmt: skip
         known[v] = out[i]
     # a second pass over the entries whose J is a bump between its neighbours (a local
-    # optimum on the other branch): re-solve from each neighbour's optimum, keep the better
+    # optimum on the other branch): re-solve from each neighbour's optimum, on the horizon of
+    # the start's own response at this speed and on that of the neighbour's settling distance
+    # (which of the two reaches the better branch varies from entry to entry), keep the best
     srt = sorted(range(len(speeds)), key=lambda k: float(speeds[k]))
     for pos in range(1, len(srt) - 1):
         i, lo, hi = srt[pos], srt[pos - 1], srt[pos + 1]
@@ -880,9 +882,10 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
         v = out[i].speed
         for j in (lo, hi):
             start = _theta_of(_coefficients_of(out[j], robot, variant), tau)
-            got, _, n = _solve_entry(variant, spec, robot, v, start)
-            if got is not None and got[1]["cost"] < out[i].cost:
-                out[i] = _entry_result(spec, robot, variant, v, got, out[i].solves + n)
+            for reach in (None, out[j].metrics["settling"]):
+                got, _, n = _solve_entry(variant, spec, robot, v, start, None, reach)
+                if got is not None and got[1]["cost"] < out[i].cost:
+                    out[i] = _entry_result(spec, robot, variant, v, got, out[i].solves + n)
     return [out[i] for i in range(len(speeds))]
 
 

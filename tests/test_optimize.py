@@ -351,3 +351,16 @@ def test_simple_law_optimum_no_worse_than_brute_force_over_the_pair():
         assert np.min(np.abs(res.poles - (-v / TRUCK.wheelbase))) < 1e-9
         assert res.metrics["rate"] <= 1.0 and res.metrics["overshoot"] <= 0.05
         assert res.zeta >= 0.4 and res.metrics["delay"] >= 0.02
+
+
+def test_readme_table_entry_at_0_4_not_left_on_the_overdamped_branch():
+    """The README's cruise table (speeds 0.1 … 1.2 m/s, the spec of its command): the entry at
+    0.4 m/s, which the warm starts along the speeds left on the overdamped branch (J 4 % above
+    a 20³ grid's best), is within 1 % of the brute-force grid, and J grows with the speed."""
+    speeds = [round(0.1 * k, 10) for k in range(1, 13)]
+    results = optimize_entries("12", SPEC, TRUCK, speeds)
+    cost = {r.speed: r.cost for r in results}
+    grid = _grid_best(0.4, SPEC, TRUCK, n=20)
+    assert np.isfinite(grid)
+    assert cost[0.4] <= 1.01 * grid, (cost[0.4], grid)
+    assert cost[0.3] < cost[0.4] < cost[0.5], cost
