@@ -27,6 +27,7 @@ atomic), since the time of one file is mostly its ``fsync``.
 import heapq
 import multiprocessing as mp
 import os
+import signal
 import sys
 import threading
 import time
@@ -76,6 +77,8 @@ _FIXED_COST_RUNS = 150
 _EXACT_SEARCH_RUNS = 2000
 #: Threads writing the per-run files of a finished batch (the time of a file is its fsync).
 _WRITER_THREADS = 16
+#: Whether signals can be held while a batch's files are written (POSIX).
+_CAN_MASK = hasattr(signal, "pthread_sigmask")
 
 
 @dataclass(frozen=True)
@@ -428,8 +431,7 @@ def run_campaign(
             result.results[controller][i] = r
         if writer is not None:  # every file of the batch on disk before the batch counts
             files = [(_run_file(out_dir, controller, i), dumps_json(r)) for i, r in kept]
-            for f in [writer.submit(atomic_write_text, *a) for a in files]:
-                f.result()
+            _write_files(writer, files)
         result.simulated += len(kept)
         bar.add(len(keep) * per_run)
         written += 1
@@ -449,6 +451,23 @@ def run_campaign(
             writer.shutdown()
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+def _write_files(writer, files):
+    """Write ``(path, text)`` pairs on the thread pool ``writer``, signals held meanwhile.
+
+    SIGINT and SIGTERM are blocked in this thread until the last file is on disk: an interrupt
+    raised inside the pool's locks could leave it unable to shut down, and held back it arrives
+    right after, with the batch complete (a few ms per file).
+    """
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held) if _CAN_MASK else None
+    try:
+        for f in [writer.submit(atomic_write_text, *a) for a in files]:
+            f.result()
+    finally:
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _read_run(path, controller, i):
