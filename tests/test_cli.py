@@ -92,6 +92,14 @@ def test_help_does_not_import_the_heavy_modules():
     assert out.strip() == ""
 
 
+def _default_signals():
+    """In the child: SIGINT and SIGTERM as a terminal gives them (the test runner's process may
+    have inherited SIGINT ignored or blocked, and a child inherits both)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 @pytest.mark.parametrize(("sig", "code", "word"), [(signal.SIGINT, 130, "interrupted"),
                                                    (signal.SIGTERM, 143, "terminated")])
 def test_signal_ends_cleanly_in_one_line(tmp_path, sig, code, word):
@@ -100,6 +108,7 @@ def test_signal_ends_cleanly_in_one_line(tmp_path, sig, code, word):
          "lab-tour", "--runs", "40", "--batch-size", "4", "--no-figures", "--no-progress",
          "--out", str(tmp_path / "campaign")],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_default_signals,
     )
     deadline = time.monotonic() + 60
     while not (tmp_path / "campaign").exists() and time.monotonic() < deadline:
