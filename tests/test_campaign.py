@@ -123,6 +123,28 @@ def test_workers_give_the_same_results_as_one_process(spec_of):
     assert len({r["transient_end_distance_m"] for r in runs}) == 4
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_batches_write_the_time_series_of_the_first_k_runs(tmp_path, spec_of, workers):
+    from tricycle_workbench.validation import timeseries as TS
+    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+
+    spec = spec_of(runs=6, batch=2)
+    out = tmp_path / "out"
+    C.run_campaign(spec, out, workers=workers, progress=False, timeseries_runs=3)
+    files = sorted(p.name for p in (out / "timeseries" / "law").glob("*.csv"))
+    assert files == [f"run_{i:06d}.csv" for i in range(3)]
+    # independent: simulate batch 1 (runs 2, 3) on its own random stream, write run 2
+    inp = C.load_inputs(spec)
+    res = simulate(
+        inp["scenario"], inp["robot"], inp["gains"], "law", n=2, rng=run_rng(spec.seed, 1),
+        reflector_map=inp["map"], errors=inp["errors"],
+        options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
+    )  # fmt: skip
+    TS.write_timeseries(res, tmp_path / "ref", [0], first_index=2)
+    got = (out / "timeseries" / "law" / "run_000002.csv").read_bytes()
+    assert got == (tmp_path / "ref" / "timeseries" / "law" / "run_000002.csv").read_bytes()
+
+
 def test_dask_local_cluster_on_loopback(spec_of):
     distributed = pytest.importorskip("dask.distributed")
     spec = spec_of(runs=4, batch=2)

@@ -163,7 +163,7 @@ def test_validate_writes_the_first_k_runs_of_a_campaign(tmp_path):
     files = sorted((out / "timeseries" / "law").glob("*.csv"))
     assert [p.name for p in files] == ["run_000000.csv", "run_000001.csv"]
     assert rep["timeseries"]["bytes"] == sum(p.stat().st_size for p in files)
-    for i, path in enumerate(files):  # re-simulated: the campaign's own runs
+    for i, path in enumerate(files):  # the campaign's own runs
         header, data = _read(path)
         col = {name: data[:, j] for j, name in enumerate(header)}
         last = np.nonzero(col["leg"] == 0)[0][-1]
@@ -171,3 +171,8 @@ def test_validate_writes_the_first_k_runs_of_a_campaign(tmp_path):
         assert abs(col["eps_m"][last]) == pytest.approx(
             run["metrics"]["final_lateral_error_m"], rel=1e-8, abs=1e-12
         )
+    # a resumed campaign whose batches are done simulates again only the missing file's batch
+    before = files[1].read_bytes()
+    files[1].unlink()
+    assert main([*argv, "--resume"]) in (0, 1)
+    assert files[1].read_bytes() == before

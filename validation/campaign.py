@@ -45,6 +45,7 @@ from tricycle_workbench.plant.robot import load_robot
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.progress import Progress
 from tricycle_workbench.validation.scenarios import build_paths, resolve_scenario
+from tricycle_workbench.validation.timeseries import write_timeseries
 
 __all__ = [
     "MAX_BATCH_STEPS",
@@ -273,10 +274,13 @@ def recorded_batch_size(out_dir):
     return size
 
 
-def run_batch(spec, controller, batch, runs, inputs=None):
+def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
     """Simulate one batch for one controller; returns ``[(run index, result dict), ...]``.
 
     The result dict of a run holds ``metrics`` (whole scenario) and ``legs`` (per leg).
+    ``timeseries`` = ``(out_dir, k)``: the time series of the batch's runs with index < k are
+    written (:func:`~tricycle_workbench.validation.timeseries.write_timeseries`) before it
+    returns, from this very simulation.
     """
     inp = load_inputs(spec) if inputs is None else inputs
     rng = run_rng(spec.seed, batch)
@@ -291,6 +295,10 @@ def run_batch(spec, controller, batch, runs, inputs=None):
         errors=inp["errors"],
         options=SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback),
     )
+    if timeseries is not None:
+        keep = [j for j, i in enumerate(runs) if i < timeseries[1]]
+        if keep:
+            write_timeseries(res, timeseries[0], keep, first_index=runs[0])
     per_run, per_leg = res.metrics()
     out = []
     for j, i in enumerate(runs):
@@ -300,8 +308,8 @@ def run_batch(spec, controller, batch, runs, inputs=None):
 
 
 def _task(args):
-    spec, controller, batch, runs = args
-    return controller, run_batch(spec, controller, batch, runs)
+    spec, controller, batch, runs, timeseries = args
+    return controller, run_batch(spec, controller, batch, runs, timeseries=timeseries)
 
 
 def _run_file(out_dir, controller, i):
@@ -370,6 +378,7 @@ def run_campaign(
     scheduler=None,
     resume=False,
     progress=True,
+    timeseries_runs=0,
     _stop_after=None,
 ):
     """Run (or resume) a campaign.
@@ -386,6 +395,9 @@ def run_campaign(
         extra (``pip install tricycle-workbench[cluster]``).
     resume : bool
         Continue the campaign in ``out_dir``, skipping runs already written.
+    timeseries_runs : int
+        With ``out_dir``: the time series of runs 0 … k − 1 of every controller are written
+        by the batches that simulate them (local workers; with a ``scheduler`` they are not).
     progress : bool
         Progress on stderr (:class:`~tricycle_workbench.validation.progress.Progress`),
         counting runs (a run of every controller counts one; a batch of one controller
@@ -416,10 +428,13 @@ def run_campaign(
                     missing.append(i)
             if missing:
                 # the whole batch is re-simulated (its random stream), only missing runs kept
-                tasks.append((spec, controller, b, runs, set(missing)))
+                ts = None
+                if out_dir is not None and scheduler is None and runs[0] < timeseries_runs:
+                    ts = (str(out_dir), int(timeseries_runs))
+                tasks.append((spec, controller, b, runs, ts, set(missing)))
     per_run = 1.0 / len(spec.controllers)
     bar = Progress(
-        sum(len(t[4]) for t in tasks) * per_run, "tricycle validate: campaign", enabled=progress
+        sum(len(t[5]) for t in tasks) * per_run, "tricycle validate: campaign", enabled=progress
     )
     written = 0
     writer = ThreadPoolExecutor(_WRITER_THREADS) if out_dir is not None else None
@@ -444,8 +459,8 @@ def run_campaign(
         elif workers > 1 and len(tasks) > 1:
             _run_processes(workers, tasks, collect)
         else:
-            for spec_, controller, b, runs, keep in tasks:
-                collect(controller, run_batch(spec_, controller, b, runs, inputs), keep)
+            for spec_, controller, b, runs, ts, keep in tasks:
+                collect(controller, run_batch(spec_, controller, b, runs, inputs, ts), keep)
     finally:
         if writer is not None:
             writer.shutdown()
@@ -520,8 +535,8 @@ def _run_processes(workers, tasks, collect):
         initargs=(os.getpid(),),
     ) as pool:
         futs = {}
-        for spec, controller, b, runs, k in tasks:
-            f = pool.submit(_task, (spec, controller, b, runs))
+        for spec, controller, b, runs, ts, k in tasks:
+            f = pool.submit(_task, (spec, controller, b, runs, ts))
             futs[f] = None
             keep[f] = k
         try:
@@ -554,8 +569,8 @@ def _run_dask(address, tasks, collect):
     with client:
         futs = []
         keep = {}
-        for spec, controller, b, runs, k in tasks:
-            f = client.submit(_task, (spec, controller, b, runs), pure=False)
+        for spec, controller, b, runs, ts, k in tasks:
+            f = client.submit(_task, (spec, controller, b, runs, ts), pure=False)
             futs.append(f)
             keep[f.key] = k
         for f in as_completed(futs):

@@ -179,11 +179,13 @@ def _at_least_one(option, value):
 def _write_timeseries(spec, inputs, single, out_dir, k):
     """Time series of the first ``k`` runs of each controller into ``out_dir``.
 
-    A single run's come from its simulation; a campaign's are simulated again, batch by batch
-    (only the batches holding runs ``< k``), with the campaign's random streams: the same runs.
+    A single run's come from its simulation; a campaign's were written by the batches that
+    simulated them (:func:`~tricycle_workbench.validation.campaign.run_campaign`); a batch
+    whose files are missing (a resumed campaign, a cluster run) is simulated again with the
+    campaign's random stream: the same runs.
     """
     from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
-    from tricycle_workbench.validation.timeseries import write_timeseries
+    from tricycle_workbench.validation.timeseries import run_file, write_timeseries
 
     files = []
     if single is not None:
@@ -194,7 +196,12 @@ def _write_timeseries(spec, inputs, single, out_dir, k):
         for b, runs in spec.batches():
             if runs[0] >= k:
                 break
+            keep = [j for j, i in enumerate(runs) if i < k]
             for kind in spec.controllers:
+                paths = [run_file(out_dir, kind, runs[j]) for j in keep]
+                if all(p.exists() for p in paths):
+                    files += paths
+                    continue
                 res = simulate(
                     inputs["scenario"],
                     inputs["robot"],
@@ -206,7 +213,6 @@ def _write_timeseries(spec, inputs, single, out_dir, k):
                     errors=inputs["errors"],
                     options=opts,
                 )
-                keep = [j for j, i in enumerate(runs) if i < k]
                 files += write_timeseries(res, out_dir, keep, first_index=runs[0])
     return {
         "folder": f"{out_dir}/timeseries",
@@ -282,6 +288,7 @@ def _handler(args):
             scheduler=args.scheduler,
             resume=args.resume,
             progress=not args.no_progress,
+            timeseries_runs=args.timeseries_runs if args.out is not None else 0,
         )
         summary = R.summarise_campaign(res, kinds)
         wall_time = round(res.wall_time, 3)
