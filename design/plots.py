@@ -4,32 +4,39 @@ Owns the plots of the linearised guidance loop (SPEC §4): the s-plane pole map 
 (the simple law's zero-dynamics pole −v/L marked as such), the closed loop's initial-offset and
 lane-change (step) responses computed by python-control, the stable speed interval of FIXED
 gains (Routh–Hurwitz (18)/(19)), the root locus of fixed and scheduled gains versus speed, the
-time-domain versus distance-domain designs side by side, and the gains of a
-:class:`~design.gains.GainTable` with the SPEC §10 schedule rule between the entries.
+time-domain versus distance-domain designs side by side, the gains of a
+:class:`~design.gains.GainTable` with the SPEC §10 schedule rule between the entries, and the
+predicted response of an optimised entry against the limits it was optimised under.
 
 Every ``fig_*`` function returns a :class:`matplotlib.figure.Figure` built with the
 object-oriented API (no pyplot state, no ``show``). The numbers come from
 :mod:`design.placement` (gains, their poles), :mod:`design.linear` (the python-control closed
 loop, :func:`~tricycle_workbench.design.linear.lane_change_ss`), :mod:`design.robustness` (the
-fixed gains' stable speed interval, the check's loop model) and python-control; nothing is
-re-derived here. :func:`responses` is the computation behind the response figures, public so
+fixed gains' stable speed interval, the check's loop model), :mod:`design.response` (the
+loop with the servo lag that ``check`` and the optimiser evaluate) and python-control; nothing
+is re-derived here. :func:`responses` is the computation behind the response figures, public so
 that notebooks and tests can use the same numbers.
 """
 
+import math
+
 import control
 import numpy as np
+import scipy.linalg
 from matplotlib import colors
 from matplotlib.figure import Figure
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.design import derivation, placement
 from tricycle_workbench.design.linear import lane_change_ss
+from tricycle_workbench.design.response import SETTLING_BAND, closed_loop_matrices
 from tricycle_workbench.design.robustness import LoopModel, fixed_gain_interval
 from tricycle_workbench.design.thresholds import Thresholds
 from tricycle_workbench.plant.robot import default_robot
 
 __all__ = [
     "fig_gain_table",
+    "fig_optimised_entry",
     "fig_placement",
     "fig_pole_map",
     "fig_responses",
@@ -659,6 +666,167 @@ def fig_schedule_check(table, *, robot=None, thresholds=None, report=None, query
         ax.legend(fontsize=7)
     fig.suptitle(
         f"{table.mode} table ({table.variant}) along its schedule, servo lag {robot.steer_lag:g} s",
+        fontsize=10,
+    )
+    return fig
+
+
+def _optimised_response(result, robot, spec, variant, n):
+    """Distance [m] and ε_G [m], u [rad/s], γ̇ [rad/s], γ [rad] of an entry, (n,) each."""
+    v, L, tau = float(result.speed), float(robot.wheelbase), float(robot.steer_lag)
+    c = None if derivation.law_of(variant) == "simple" else result.c
+    Acl, _, _, K = closed_loop_matrices(variant, result.a, result.b, c, v, L, tau)
+    Acl, K = Acl[0], K[0]
+    settle = float(result.metrics["settling"])
+    longest = float(result.metrics["pred"]["horizon"])
+    horizon = 2.0 * settle / abs(v) if 0.0 < settle < math.inf else longest
+    horizon = min(max(horizon, 10.0 * tau, 1.0), longest)
+    ell = L if derivation.guide_point_of(variant) == "C" else 0.0
+    x = np.zeros(Acl.shape[0])
+    x[0] = spec.initial_offset - ell * spec.initial_heading
+    x[1] = spec.initial_heading
+    step = scipy.linalg.expm(Acl * (horizon / (n - 1)))
+    X = np.empty((n, x.size))
+    for k in range(n):
+        X[k] = x
+        x = step @ x
+    u = -X @ K
+    return {
+        "distance": abs(v) * np.linspace(0.0, horizon, n),
+        "eps": X[:, 0] + ell * X[:, 1],
+        "rate_cmd": u,
+        "rate_wheel": X[:, 3] if X.shape[1] == 4 else u,
+        "steer": X[:, 2],
+    }
+
+
+def _limit_lines(ax, values, key, active, label, peak=None):
+    """Horizontal limit lines (red when ``key`` is an active constraint); when ``peak`` is
+    given and the limit is beyond 3 × peak, the axis is zoomed on the curve instead."""
+    on = key in active
+    state = "active" if on else "inactive"
+    values = np.atleast_1d(values)
+    off_scale = peak is not None and np.min(np.abs(values)) > 3.0 * peak > 0.0
+    if off_scale:
+        ax.set_ylim(-1.3 * peak, 1.3 * peak)
+        state += ", off scale"
+    for k, y in enumerate(values):
+        ax.axhline(
+            y,
+            color="C3" if on else "0.55",
+            ls="--",
+            lw=1.4 if on else 1.0,
+            gid="limit",
+            label=f"{label} ({state})" if k == 0 else None,
+        )
+
+
+def fig_optimised_entry(result, robot, spec, *, variant="12", n=600):
+    """The predicted response of an optimised entry against the limits it was optimised under.
+
+    The entry's loop is the one ``tricycle tune --optimize`` and ``tricycle check`` evaluate
+    (:func:`~tricycle_workbench.design.response.closed_loop_matrices`: the law's row and the
+    steering-servo lag of ``robot``), started from the design initial condition
+    (ε_G, ξ, γ) = (e0, ξ0, 0) of ``spec`` and propagated exactly (matrix exponential of the
+    sample step) over about twice the settling distance. Limit lines of the constraints the
+    optimiser reports active are drawn red, the others grey; a steering-angle limit beyond
+    three times the peak |γ| is left off scale (named in the legend) so that γ stays legible.
+
+    Parameters
+    ----------
+    result : tricycle_workbench.design.optimize.EntryResult
+        One optimised entry (its speed, gains, metrics and active constraints).
+    robot : tricycle_workbench.plant.robot.Robot
+        Wheelbase, steering limits and servo lag the entry was optimised for.
+    spec : tricycle_workbench.design.optimize.OptimizeSpec
+        Initial offset and heading, rate headroom and overshoot bound of the optimisation.
+    variant : str
+        Law variant of the entry (``"12"``: the general law at C, as ``tune --optimize``).
+    n : int
+        Samples of the response.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three rows against the distance travelled |v| t [m]: ε_G [mm] with the 2 % band, the
+        overshoot bound and the settling distance; the commanded steering rate u [deg/s]
+        (and the wheel's rate γ̇ behind the servo lag) with ± headroom × steer_rate_max (and
+        the robot's ± steer_rate_max dotted); γ [deg] with ± steer_max. Artists carry a
+        ``gid``: ``"eps"``, ``"rate_cmd"``, ``"rate_wheel"``, ``"steer"``, ``"limit"``,
+        ``"robot_limit"``, ``"band"``, ``"settling"``.
+    """
+    res = _optimised_response(result, robot, spec, variant, int(n))
+    e0, deg = float(spec.initial_offset), 180.0 / np.pi
+    active = set(result.active)
+    fig = _figure(8.0, 6.5)
+    ax_e, ax_u, ax_g = fig.subplots(3, 1, sharex=True)
+    d = res["distance"]
+
+    ax_e.plot(d, 1e3 * res["eps"], color="C0", lw=1.4, gid="eps", label=r"$\varepsilon_G$")
+    band = 1e3 * SETTLING_BAND * abs(e0)
+    ax_e.axhspan(-band, band, color="C2", alpha=0.15, gid="band", label="2 % band")
+    if spec.max_overshoot is not None:
+        _limit_lines(
+            ax_e,
+            -math.copysign(1e3 * spec.max_overshoot * abs(e0), e0),
+            "overshoot",
+            active,
+            f"overshoot {spec.max_overshoot:g} |e0|",
+        )
+    settle = float(result.metrics["settling"])
+    if 0.0 < settle <= d[-1]:
+        ax_e.axvline(
+            settle, color="C2", ls=":", lw=1.0, gid="settling", label=f"settles {settle:.2f} m"
+        )
+    ax_e.set_ylabel(r"$\varepsilon_G$ [mm]")
+    u_max = spec.rate_headroom * robot.steer_rate_max
+    ax_u.plot(d, deg * res["rate_cmd"], color="C0", lw=1.4, gid="rate_cmd", label="commanded u")
+    if robot.steer_lag > 0:
+        ax_u.plot(
+            d,
+            deg * res["rate_wheel"],
+            color="C1",
+            lw=1.0,
+            ls="-.",
+            gid="rate_wheel",
+            label=r"wheel $\dot\gamma$ (servo lag)",
+        )
+    _limit_lines(
+        ax_u,
+        [deg * u_max, -deg * u_max],
+        "rate",
+        active,
+        f"{spec.rate_headroom:g} × {deg * robot.steer_rate_max:.4g} deg/s",
+    )
+    for k, sgn in enumerate((1.0, -1.0)):
+        ax_u.axhline(
+            sgn * deg * robot.steer_rate_max,
+            color="0.55",
+            ls=":",
+            lw=0.8,
+            gid="robot_limit",
+            label="robot's limit" if k == 0 else None,
+        )
+    ax_u.set_ylabel("steering rate [deg/s]")
+    ax_g.plot(d, deg * res["steer"], color="C0", lw=1.4, gid="steer", label=r"$\gamma$")
+    _limit_lines(
+        ax_g,
+        [deg * robot.steer_max, -deg * robot.steer_max],
+        "steer",
+        active,
+        f"steer_max {deg * robot.steer_max:.4g} deg",
+        peak=float(np.max(np.abs(deg * res["steer"]))),
+    )
+    ax_g.set_ylabel(r"$\gamma$ [deg]")
+    ax_g.set_xlabel("distance travelled |v| t [m]")
+    for ax in (ax_e, ax_u, ax_g):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    ax_g.set_xlim(0.0, d[-1])
+    fig.suptitle(
+        f"({variant}) at v = {result.speed:g} m/s from e0 = {e0 * 1e3:.0f} mm: "
+        f"J = {result.cost:.3g} m, ζ = {result.zeta:.3f}, "
+        f"active: {', '.join(result.active) or 'none'}",
         fontsize=10,
     )
     return fig

@@ -1,5 +1,6 @@
 """Tests of design.plots and of design.linear.lane_change_ss (the loop behind the response
-figures): the numbers behind the figures, against independent computations."""
+figures): the numbers behind the figures, against independent computations (the optimised
+entry's figure against the limits of its spec and the metrics of design.response.predict)."""
 
 import matplotlib
 
@@ -10,10 +11,14 @@ import pytest
 import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from matplotlib import colors
 from matplotlib.figure import Figure
 
 from tricycle_workbench.design import gains, placement, plots
 from tricycle_workbench.design.linear import lane_change_ss
+from tricycle_workbench.design.optimize import OptimizeSpec, optimize_entries
+from tricycle_workbench.design.response import predict
+from tricycle_workbench.plant.robot import Robot
 
 POLES = [-1.0, -0.8 + 0.6j, -0.8 - 0.6j]
 PAIR = [-0.8 + 0.6j, -0.8 - 0.6j]
@@ -113,3 +118,54 @@ def test_placement_dashboard_refuses_zero_speed():
 
     with pytest.raises(TricycleInputError):
         plots.fig_placement("12", POLES, 0.0, 1.0)
+
+
+TRUCK = Robot(
+    wheelbase=1.6,
+    laser_offset=1.2,
+    steer_max=np.radians(70.0),
+    steer_rate_max=np.radians(45.0),
+)
+
+
+def _lines(ax, gid):
+    return [line for line in ax.get_lines() if line.get_gid() == gid]
+
+
+@pytest.mark.parametrize("e0", [0.2, -0.3])
+def test_optimised_entry_figure_draws_the_spec_limits_and_predicts_response(e0):
+    spec = OptimizeSpec(initial_offset=e0, rate_headroom=0.8, max_overshoot=0.05, nodes=60)
+    (res,) = optimize_entries("12", spec, TRUCK, [1.0])
+    fig = plots.fig_optimised_entry(res, TRUCK, spec)
+    ax_e, ax_u, ax_g = fig.axes[:3]
+    deg = 180.0 / np.pi
+    # the limit lines are the spec's and the robot's limits (overshoot on the far side of e0)
+    limits = {
+        ax: sorted(float(line.get_ydata()[0]) for line in _lines(ax, "limit"))
+        for ax in (ax_e, ax_u, ax_g)
+    }
+    u_max = deg * 0.8 * np.radians(45.0)
+    assert limits[ax_u] == pytest.approx([-u_max, u_max], rel=1e-12)
+    assert limits[ax_g] == pytest.approx([-70.0, 70.0], rel=1e-12)
+    assert limits[ax_e] == pytest.approx([-np.sign(e0) * 1e3 * 0.05 * abs(e0)], rel=1e-12)
+    # an active constraint's lines are red, an inactive one's grey
+    for ax, key in ((ax_e, "overshoot"), (ax_u, "rate"), (ax_g, "steer")):
+        red = colors.to_hex(_lines(ax, "limit")[0].get_color()) == colors.to_hex("C3")
+        assert red == (key in res.active)
+    # the curves are the response predict() evaluates: its peaks, overshoot and J
+    pred = predict(
+        "12", res.a, res.b, res.c, 1.0, TRUCK.wheelbase, steer_lag=TRUCK.steer_lag,
+        initial_offset=e0, period=TRUCK.control_period,
+    )  # fmt: skip
+    (eps,) = _lines(ax_e, "eps")
+    (rate,) = _lines(ax_u, "rate_cmd")
+    (steer,) = _lines(ax_g, "steer")
+    d, eps_mm = eps.get_xdata(), eps.get_ydata()
+    assert eps_mm[0] == pytest.approx(1e3 * e0, rel=1e-12)
+    assert np.max(np.abs(rate.get_ydata())) / deg == pytest.approx(pred["peak_rate_cmd"][0], 1e-3)
+    assert np.max(np.abs(steer.get_ydata())) / deg == pytest.approx(pred["peak_steer"][0], 1e-3)
+    overshoot = max(0.0, -np.min(eps_mm * np.sign(e0))) / (1e3 * abs(e0))
+    assert overshoot == pytest.approx(pred["overshoot"][0], rel=1e-3, abs=1e-6)
+    J = np.trapezoid(np.abs(eps_mm), d) / (1e3 * abs(e0))
+    assert J == pytest.approx(pred["error_distance"][0], rel=1e-2)
+    assert d[-1] > pred["settling_distance"][0]

@@ -29,6 +29,7 @@ NOTEBOOKS = (
     "04_laser_localizer",
     "05_closed_loop_validation",
     "06_manoeuvre_mode",
+    "07_optimised_tuning",
 )
 
 #: Injected first cell: our packages' warnings become errors.
