@@ -111,15 +111,45 @@ def test_saving_from_jupyterlab_keeps_the_py_byte_identical(name, tmp_path):
 
 
 def _errors(nb):
-    """Error outputs and stderr tracebacks of an executed notebook."""
+    """Error outputs and stderr tracebacks of an executed notebook, in its cells and in its
+    widgets' output areas (an exception inside an ``interact`` function lands there, not in
+    the cell's outputs)."""
     bad = []
-    for i, cell in enumerate(nb.cells):
-        for out in cell.get("outputs", []):
+
+    def scan(where, outputs):
+        for out in outputs:
             if out.get("output_type") == "error":
-                bad.append(f"cell {i}: {out.get('ename')}: {out.get('evalue')}")
+                bad.append(f"{where}: {out.get('ename')}: {out.get('evalue')}")
             elif out.get("output_type") == "stream" and "Traceback" in out.get("text", ""):
-                bad.append(f"cell {i}: traceback on {out.get('name')}")
+                bad.append(f"{where}: traceback on {out.get('name')}")
+
+    for i, cell in enumerate(nb.cells):
+        scan(f"cell {i}", cell.get("outputs", []))
+    state = nb.metadata.get("widgets", {}).get(_WIDGET_STATE, {}).get("state", {})
+    for model_id, model in state.items():
+        scan(f"widget {model_id}", model.get("state", {}).get("outputs", []))
     return bad
+
+
+_WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
+
+
+def test_an_exception_inside_a_dashboard_fails_the_notebook_check():
+    # the check itself: a notebook whose interact function raises is reported
+    nb = nbformat.v4.new_notebook()
+    nb.cells.append(
+        nbformat.v4.new_code_cell(
+            "import ipywidgets as widgets\n"
+            "def f(x):\n"
+            "    raise RuntimeError('dashboard failed')\n"
+            "widgets.interact(f, x=widgets.FloatSlider(value=1.0));"
+        )
+    )
+    NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3").execute()
+    assert nb.cells[0].get("outputs", []) == [] or not any(
+        o.get("output_type") == "error" for o in nb.cells[0].outputs
+    )  # the cell itself shows no error: only the widget state holds it
+    assert any("dashboard failed" in e for e in _errors(nb))
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
