@@ -2,6 +2,8 @@
 Dask (when installed)."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -221,3 +223,35 @@ def test_progress_is_a_tqdm_bar_on_a_terminal_and_occasional_lines_in_a_log(monk
     off = _Stream(True)
     P.Progress(5, "job", stream=off, enabled=False).add(5)
     assert off.text == ""
+
+
+_FAULTS = """
+import resource, sys
+import numpy as np
+from tricycle_workbench.validation import campaign as C
+if sys.argv[1] == "keep":
+    assert C._keep_freed_memory()
+rng = np.random.default_rng(0)
+f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(300):  # a period's temporaries of varying sizes, written, then freed
+    keep = [np.empty(int(n)) for n in rng.integers(2_000, 600_000, 12)]
+    for k in keep:
+        k.fill(1.0)
+    del keep
+print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt")
+def test_batches_keep_their_freed_temporaries_instead_of_page_faulting_them_back():
+    def faults(mode):
+        out = subprocess.run(
+            [sys.executable, "-c", _FAULTS, mode], capture_output=True, text=True, check=True
+        )
+        return int(out.stdout.split()[-1])
+
+    default, kept = faults("default"), faults("keep")
+    # 3,600 arrays of 16 kB to 4.8 MB (about 300 pages each on average): with
+    # glibc's defaults most are mapped afresh or trimmed and faulted back
+    assert default > 50_000
+    assert kept < default / 10

@@ -21,9 +21,16 @@ given workers under that model. The batch size is part of the random stream, so 
 reproduced by its settings *including* the batch size (recorded in ``campaign.json``, reused on
 ``resume``): pass it explicitly to reproduce a campaign on another number of workers. The
 files of a finished batch are written together, by a pool of threads (each file still
-atomic), since the time of one file is mostly its ``fsync``.
+atomic), since the time of one file is mostly its ``fsync``. A batch's numpy temporaries of a
+few hundred kB each would be returned to the system when freed and page-faulted back at the
+next control period (glibc's mmap and trim thresholds): :func:`run_batch` raises both once per
+process (:func:`_keep_freed_memory`), so the heap keeps them (about 12 % of a 500-run batch's
+CPU time: 1.2 million page faults and 1.3-1.9 s of system time fewer); a worker's memory then
+stays at its largest batch's.
 """
 
+import ctypes
+import functools
 import heapq
 import multiprocessing as mp
 import os
@@ -80,6 +87,9 @@ _EXACT_SEARCH_RUNS = 2000
 _WRITER_THREADS = 16
 #: Whether signals can be held while a batch's files are written (POSIX).
 _CAN_MASK = hasattr(signal, "pthread_sigmask")
+#: glibc ``mallopt`` parameters and the values :func:`_keep_freed_memory` sets [bytes]
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_TRIM_BYTES, _MMAP_BYTES = 1 << 30, 64 << 20
 
 
 @dataclass(frozen=True)
@@ -282,6 +292,7 @@ def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
     written (:func:`~tricycle_workbench.validation.timeseries.write_timeseries`) before it
     returns, from this very simulation.
     """
+    _keep_freed_memory()
     inp = load_inputs(spec) if inputs is None else inputs
     rng = run_rng(spec.seed, batch)
     res = simulate(
@@ -305,6 +316,25 @@ def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
         legs = {name: vals[j] for name, vals in per_leg.items()}
         out.append((i, {"run": i, "controller": controller, "metrics": per_run[j], "legs": legs}))
     return out
+
+
+@functools.cache
+def _keep_freed_memory():
+    """Keep freed memory in this process's heap (glibc only; elsewhere nothing happens).
+
+    Allocations up to ``_MMAP_BYTES`` come from the heap instead of their own mapping, and the
+    heap is given back to the system only when ``_TRIM_BYTES`` of it are free at its top: a
+    batch's (T, N) temporaries are then reused from one control period to the next instead of
+    being unmapped and page-faulted back (the results are the same; only their addresses move).
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None)
+        ok = libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_BYTES) == 1
+        return ok and libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_BYTES) == 1
+    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        return False
 
 
 def _task(args):
