@@ -255,3 +255,26 @@ def test_batches_keep_their_freed_temporaries_instead_of_page_faulting_them_back
     # glibc's defaults most are mapped afresh or trimmed and faulted back
     assert default > 50_000
     assert kept < default / 10
+
+
+def test_peers_are_tuned_once_in_the_parent_not_in_every_worker(tmp_path, spec_of, monkeypatch):
+    import os
+
+    from tricycle_workbench.validation import peers
+
+    log = tmp_path / "fits.txt"
+    fit = peers._fit
+
+    def logged(*args):
+        with open(log, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+        return fit(*args)
+
+    peers._fair_params_cached.cache_clear()
+    monkeypatch.setattr(peers, "_fit", logged)
+    spec = spec_of(runs=4, batch=2, controllers=("law", "pure-pursuit", "stanley"))
+    res = C.run_campaign(spec, None, workers=2, progress=False)
+    peers._fair_params_cached.cache_clear()
+    assert sorted(res.results["stanley"]) == [0, 1, 2, 3]
+    pids = set(log.read_text().split())
+    assert pids == {str(os.getpid())}  # every fit ran here, before the workers forked

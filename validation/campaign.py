@@ -50,6 +50,7 @@ from tricycle_workbench.plant.error_model import load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.plant.robot import load_robot
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+from tricycle_workbench.validation.controller_factory import make_controller
 from tricycle_workbench.validation.progress import Progress
 from tricycle_workbench.validation.scenarios import build_paths, resolve_scenario
 from tricycle_workbench.validation.timeseries import write_timeseries
@@ -318,6 +319,22 @@ def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
     return out
 
 
+def _tune_controllers(spec, inputs):
+    """Build every controller of the campaign once, in this process, before the workers fork.
+
+    A peer's fair tuning (:func:`~tricycle_workbench.validation.peers.fair_params`, a few
+    seconds of fitting per peer) is cached per process: forked workers inherit the cache instead
+    of each fitting every peer again.
+    """
+    scenario, robot = inputs["scenario"], inputs["robot"]
+    paths = build_paths(scenario, robot)
+    for kind in spec.controllers:
+        for leg, path in zip(scenario.legs, paths, strict=True):
+            make_controller(
+                kind, path, robot, gains=inputs["gains"][leg.mode], guide_point=leg.guide_point
+            )
+
+
 @functools.cache
 def _keep_freed_memory():
     """Keep freed memory in this process's heap (glibc only; elsewhere nothing happens).
@@ -445,6 +462,8 @@ def run_campaign(
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         _check_manifest(out_dir, spec, resume)
+    if scheduler is None:
+        _tune_controllers(spec, inputs)
     tasks = []
     for controller in spec.controllers:
         for b, runs in spec.batches():

@@ -194,6 +194,8 @@ def peer_linear_coefficients(law, p1, p2, p3, v, wheelbase, softening=0.1):
         c = (ks, ks * kt * av, ks * ke * v**2)
     else:
         raise input_error(_SOURCE, "law", law, "pp-O, pp-C, stanley-C or rear-O")
+    if all(np.ndim(x) == 0 for x in c) and v.ndim == 0:  # one design (the fit's cost)
+        return np.array([1.0, *c], dtype=float)
     arrs = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (*c, v)))
     return np.stack([np.ones(arrs[0].shape), arrs[0], arrs[1], arrs[2]], axis=-1)
 
@@ -207,12 +209,14 @@ def peer_poles(law, p1, p2, p3, v, wheelbase, softening=0.1):
     return np.linalg.eigvals(comp)
 
 
+#: The six orderings of three poles, one per row.
+_PERMS = np.array(list(itertools.permutations(range(3))), dtype=np.intp)
+
+
 def _mismatch(p, q):
+    """Relative squared distance of poles ``p`` from ``q`` under their best pairing."""
     scale = np.maximum(np.abs(q), 1e-9)
-    return min(
-        float(np.sum(np.abs(p[list(perm)] - q) ** 2 / scale**2))
-        for perm in itertools.permutations(range(3))
-    )
+    return float(np.min(np.sum(np.abs(p[_PERMS] - q) ** 2 / scale**2, axis=1)))
 
 
 def _fit(law, target, v, wheelbase, softening):
