@@ -360,8 +360,8 @@ def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, weig
 def _drms_from_sums(saa, sab, sbb, sa, sb, sw, sigma_heading):
     """:func:`triple_drms` from the sums Σwa², Σwab, Σwb², Σwa, Σwb, Σw over a triple.
 
-    The same operations in the same order as the plain expressions, mostly in place (the
-    same values, fewer temporaries).
+    The same operations in the same order as the plain expressions, in place wherever an
+    operand is not needed again (the same values, fewer temporaries).
     """
     scalar = np.ndim(saa) == 0 and np.ndim(sigma_heading) == 0
     saa, sab, sbb, sa, sb, sw = (np.atleast_1d(v) for v in (saa, sab, sbb, sa, sb, sw))
@@ -376,31 +376,38 @@ def _drms_from_sums(saa, sab, sbb, sa, sb, sw, sigma_heading):
         cyy /= sw
         np.subtract(sbb, cyy, out=cyy)
         det_s = cxx * cyy
-        det_s -= cxy * cxy
-        tr = cxx + cyy
+        cxy *= cxy
+        det_s -= cxy
+        tr = np.add(cxx, cyy, out=cxx)
         e2 = tr / det_s
         tr *= tr
         tr *= 1e-12
-        ok = det_s > tr
+        ok = np.greater(det_s, tr, out=np.empty(det_s.shape, dtype=bool))
         ok &= e2 >= 0
-        e2[~ok] = np.inf
+        np.copyto(e2, np.inf, where=np.logical_not(ok, out=ok))
         if sigma_heading is not None:
             det = saa * sbb
-            det -= sab * sab
+            det -= np.multiply(sab, sab, out=cyy)
             gx = sbb * sa
-            gx -= sab * sb
+            gx -= np.multiply(sab, sb, out=cyy)
             gx /= det
             gy = saa * sb
-            gy -= sab * sa
+            gy -= np.multiply(sab, sa, out=cyy)
             gy /= det
             gx *= gx
             gy *= gy
             gx += gy
             f2 = saa + sbb
             f2 /= det
-            f2 = f2 + np.asarray(sigma_heading) ** 2 * gx  # may broadcast to a larger shape
-            e2 = np.minimum(e2, np.where(det > 0, f2, np.inf))
-        e2 = np.sqrt(e2)
+            sh2 = np.asarray(sigma_heading) ** 2
+            if np.broadcast_shapes(sh2.shape, gx.shape) == gx.shape:
+                gx *= sh2
+                f2 += gx
+            else:  # σ_ψ broadcasts the sums to a larger shape
+                f2 = f2 + sh2 * gx
+            np.copyto(f2, np.inf, where=np.logical_not(det > 0))
+            e2 = np.minimum(e2, f2, out=e2 if e2.shape == f2.shape else None)
+        e2 = np.sqrt(e2, out=e2)
         return e2[0] if scalar else e2
 
 
@@ -469,7 +476,7 @@ def best_triples(
     if visible is not None:
         vis = np.asarray(visible, dtype=bool).T
         usable = usable & vis[cols[0]] & vis[cols[1]] & vis[cols[2]]
-    d = np.where(usable, d, np.inf)
+    np.copyto(d, np.inf, where=~usable)
     k = np.argmin(d, axis=0)
     best = d[k, np.arange(p.shape[0])]
     tri = np.where(np.isfinite(best)[:, None], combos[k], -1)
