@@ -7,9 +7,12 @@ shape, warm-started along the speeds, exact re-check) for the 1.6 m truck of the
 same process: a vectorised numpy grid search of 20³ designs per speed over the real pole λ and
 the pair σ ± jω (gains by coefficient matching), every design evaluated in the same linear loop
 (:func:`design.response.predict`, :class:`design.robustness.LoopModel`) under the same
-constraints; its best feasible J per speed. ``ratio`` = grid time / optimiser time (CPU time);
-``j_vs_grid`` = optimiser J / grid best J per speed (≤ 1.01 is the target). The sympy derivation
-of the law (once per process) is done before either is timed.
+constraints; its best feasible J per speed. ``ratio`` = grid time / optimiser time (CPU time,
+``time.process_time``: the process's threads together; the wall times are reported too);
+``j_vs_grid`` = optimiser J / grid best J per speed (≤ 1.01 is the target). The optimiser's
+times include building its NLP (once per process); the sympy derivation of the law (once per
+process) is done before either is timed. With ``quick`` the grid runs at 3 of the 12 speeds and
+its times are scaled to 12 (``grid_speeds`` says which it ran).
 """
 
 import math
@@ -70,19 +73,22 @@ def run(quick=False):
     speeds = np.round(np.arange(1, 13) * 0.1, 10)
     grid_speeds = speeds[[0, 5, 11]] if quick else speeds
     predict("12", 1.0, 1.0, 1.0, 1.0, TRUCK.wheelbase)  # the law's derivation, once
-    t0 = time.process_time()
+    t0, w0 = time.process_time(), time.perf_counter()
     results = optimize_entries("12", SPEC, TRUCK, speeds)
-    t_opt = time.process_time() - t0
-    t0 = time.process_time()
+    t_opt, w_opt = time.process_time() - t0, time.perf_counter() - w0
+    t0, w0 = time.process_time(), time.perf_counter()
     grid = np.array([_grid_best(float(v), SPEC, TRUCK, 20) for v in grid_speeds])
-    t_grid = (time.process_time() - t0) * speeds.size / grid_speeds.size
+    scale = speeds.size / grid_speeds.size
+    t_grid, w_grid = (time.process_time() - t0) * scale, (time.perf_counter() - w0) * scale
     cost = {float(r.speed): r.cost for r in results}
     ratios = np.array([cost[float(v)] / g for v, g in zip(grid_speeds, grid, strict=True)])
     return {
         "baseline": "numpy grid search, 20^3 (lambda, sigma, omega) per speed, same constraints",
         "ratio": t_grid / t_opt,
         "optimiser_cpu_s": t_opt,
+        "optimiser_wall_s": w_opt,
         "grid_cpu_s": t_grid,
+        "grid_wall_s": w_grid,
         "grid_speeds": [float(v) for v in grid_speeds],
         "j_vs_grid": [float(x) for x in ratios],
         "j_within_1pct": bool(np.all(ratios <= 1.01)),

@@ -9,10 +9,12 @@ chain with the steering-servo lag τ, see :mod:`tricycle_workbench.design.respon
 
 - peak commanded steering rate |u| ≤ headroom × steer_rate_max and peak |γ| ≤ steer_max along
   the response, discretised INSIDE the NLP: multiple shooting with a CasADi ``rk`` integrator
-  (states of every node are NLP variables, continuity constraints between them), |ε_G| through
-  slack variables s_k ≥ ±ε_G,k so that the problem stays smooth;
-- overshoot of ε_G ≤ max_overshoot |e0| at every node; optionally |ε_G| ≤ 2 % |e0| at every
-  node after max_settling_distance / |v| (the settling distance as a band constraint);
+  (states of every node are NLP variables, continuity constraints between them), |ε_G| as
+  p_k + n_k of its parts ε_G,k = p_k − n_k, p, n ≥ 0, so that the problem stays smooth; the
+  angle is a bound on the node states;
+- overshoot of ε_G ≤ max_overshoot |e0| at every node (a bound on n_k, or p_k when e0 < 0);
+  optionally |ε_G| ≤ 2 % |e0| at every node after max_settling_distance / |v| (the settling
+  distance as a band constraint);
 - damping ≥ min_damping of every closed-loop pole: the characteristic quartic with the lag,
   τ s⁴ + s³ + p2 s² + p1 s + p0, is parametrised as τ (s² + α1 s + β1)(s² + α2 s + β2) with
   α1 + α2 = 1/τ (its s³ coefficient), α, β > 0 — so Routh–Hurwitz holds by construction — and
@@ -31,7 +33,8 @@ chain with the steering-servo lag τ, see :mod:`tricycle_workbench.design.respon
 
 The objective is J, not the settling distance (a minimum-settling design puts an undershoot on
 the 2 % band, where the settling distance is discontinuous in the gains). Every entry is
-warm-started from its neighbour. An infeasible specification raises :class:`Infeasible` naming
+warm-started from its neighbour (and solved from a coarse grid's best designs too, see
+:func:`optimize_entries`). An infeasible specification raises :class:`Infeasible` naming
 the constraint and the best value reachable for it.
 """
 
@@ -41,7 +44,6 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import expm
 
 from tricycle_workbench.core.errors import TricycleInputError, input_error
 from tricycle_workbench.design.derivation import feedback_row, guide_point_of, law_of
@@ -210,9 +212,7 @@ class EntryResult:
 # ---------------------------------------------------------------------------------------------
 # the NLP, built once per (nodes, lag) and re-solved with parameters
 # ---------------------------------------------------------------------------------------------
-_P_NAMES = (
-    "v", "L", "ell", "e0", "xi0", "dt", "u_max", "g_max", "os_max", "band", "zeta2", "logp0cap",
-)  # fmt: skip
+_P_NAMES = ("v", "L", "ell", "e0", "xi0", "dt", "u_max", "band", "zeta2", "logp0cap")
 
 
 def _coefficients(theta, tau):
@@ -269,11 +269,13 @@ class _Problem:
 
     Every quantity that changes between entries and re-solves (speed, wheelbase, guide offset,
     initial condition, interval length, limits, damping target, delay cap, the settling mask) is
-    a parameter, so one Ipopt instance serves the whole table. The interval map is a CasADi
-    ``rk`` integrator step of length dt / 2^m composed m times (squared), so its accuracy does not
-    depend on the interval length; because the loop is linear the map is a matrix W = Φ(θ) that
-    is an NLP variable of its own (W − Φ(θ) = 0): the shooting constraints X_k+1 = W X_k are then
-    bilinear and the derivatives of Φ appear once, not once per node.
+    a parameter (the steering-angle and overshoot limits: bounds on the variables, set per
+    solve), so one Ipopt instance serves the whole table (two: a cold and a warm-start one). The
+    interval map is a CasADi ``rk`` integrator step of length dt / 2^m composed m times
+    (squared), so its accuracy does not depend on the interval length; because the loop is
+    linear the map is a matrix W = Φ(θ) that is an NLP variable of its own (W − Φ(θ) = 0): the
+    shooting constraints X_k+1 = W X_k are then bilinear and the derivatives of Φ appear once,
+    not once per node.
     """
 
     def __init__(self, tau, nodes, settling, noise=None, simple=False):
@@ -306,11 +308,10 @@ class _Problem:
         self.phi = ca.Function("Phi", [theta, P], [Phi])
         W = ca.SX.sym("W", nx, nx)
         X = ca.SX.sym("X", nx, N + 1)
-        S = ca.SX.sym("S", N + 1)
+        Pos, Neg = ca.SX.sym("Pos", N + 1), ca.SX.sym("Neg", N + 1)  # ε_G = Pos − Neg
         Xn = ca.mtimes(W, X[:, :N])
         eps = X[0, :].T + prm["ell"] * X[1, :].T
         uu = -(K[0] * X[0, :] + K[1] * X[1, :] + K[2] * X[2, :]).T
-        sgn = ca.sign(prm["e0"])
         x0 = ca.vertcat(prm["e0"] - prm["ell"] * prm["xi0"], prm["xi0"], ca.DM.zeros(nx - 2))
         g, lbg, ubg, names = [], [], [], []
 
@@ -324,11 +325,8 @@ class _Problem:
         add(ca.vec(W - Phi), 0.0, 0.0, "map")
         add(X[:, 0] - x0, 0.0, 0.0, "init")
         add(ca.vec(X[:, 1:] - Xn), 0.0, 0.0, "shooting")
-        add(S - eps, 0.0, ca.inf, "slack")
-        add(S + eps, 0.0, ca.inf, "slack")
+        add(eps - Pos + Neg, 0.0, 0.0, "split")
         add(uu / prm["u_max"], -1.0, 1.0, "rate")
-        add(X[2, :].T / prm["g_max"], -1.0, 1.0, "steer")
-        add(-sgn * eps / ca.fabs(prm["e0"]) - prm["os_max"], -ca.inf, 0.0, "overshoot")
         pz = [P, mask] if settling else [P]
         if settling:
             slackb = prm["band"] + _BIG * (1 - mask)
@@ -340,6 +338,7 @@ class _Problem:
         add(ca.log(p0) - prm["logp0cap"], -ca.inf, 0.0, "delay")
         if simple:  # K = (a, b + a L, b + v/L) of the simple law's two gains
             add(K[1] - (K[2] - v / L) - K[0] * L, 0.0, 0.0, "law")
+        S = Pos + Neg  # = |ε_G| at the optimum
         J = ca.fabs(v) / ca.fabs(prm["e0"]) * prm["dt"] * (ca.sum1(S) - 0.5 * (S[0] + S[N]))
         if noise is not None:
             pn = ca.SX.sym("pn", nx * nx + nx + 4)
@@ -347,7 +346,7 @@ class _Problem:
             self.std = ca.Function("std", [theta, P, pn], [std])
             J = J + pn[-1] * std / ca.fabs(prm["e0"])
             pz.append(pn)
-        z = ca.vertcat(theta, ca.vec(W), ca.vec(X), S)
+        z = ca.vertcat(theta, ca.vec(W), ca.vec(X), Pos, Neg)
         nlp = {"x": z, "p": ca.vertcat(*pz), "f": J, "g": ca.vertcat(*g)}
         opts = {
             "ipopt.print_level": 0,
@@ -355,15 +354,25 @@ class _Problem:
             "ipopt.sb": "yes",
             "ipopt.tol": 1e-9,
             "ipopt.max_iter": 500,
+            # J is O(1) against hundreds of inequality rows: from Ipopt's default μ0 = 0.1 the
+            # barrier outweighs J and the iterates leave the response (100–500 iterations);
+            # from 1e-3 a cold solve takes 20–30
+            "ipopt.mu_init": 1e-3,
+            # the bounds exactly (not relaxed by 1e-8): the rate bound at node 0 is the exact
+            # peak a |e0| that the exact re-check tests, a relaxed one would fail it
+            "ipopt.bound_relax_factor": 0.0,
             "show_eval_warnings": False,
         }
         self.solver = ca.nlpsol("nlp", "ipopt", nlp, opts)
-        # re-solves after a small tightening start from the previous primal-dual point with a
-        # small barrier parameter, so that they stay on the same branch of the problem
+        # the neighbour's optimum and re-solves after a small tightening start from the
+        # previous primal-dual point with a small barrier parameter, so that they stay on the
+        # same branch of the problem; the adaptive barrier update then takes a few iterations
+        # where the monotone one needs tens to hundreds from a point off the central path
         warm = dict(opts)
         warm.update({
             "ipopt.warm_start_init_point": "yes",
             "ipopt.mu_init": 1e-6,
+            "ipopt.mu_strategy": "adaptive",
             "ipopt.warm_start_bound_push": 1e-9,
             "ipopt.warm_start_mult_bound_push": 1e-9,
             "ipopt.warm_start_slack_bound_push": 1e-9,
@@ -372,13 +381,19 @@ class _Problem:
         nz = z.shape[0]
         self.lbx, self.ubx = np.full(nz, -np.inf), np.full(nz, np.inf)
         self.lbx[:3], self.ubx[:3] = -25.0, 25.0
+        # the bounds that are parameters (set per solve in _bounds): the steering angle
+        # X[2, k], and the overshoot on Neg (e0 > 0) or Pos (e0 < 0)
+        x_at = 3 + nx * nx
+        self.i_steer = x_at + 2 + nx * np.arange(N + 1)
+        self.i_pos = x_at + nx * (N + 1) + np.arange(N + 1)
+        self.i_neg = self.i_pos + N + 1
+        self.lbx[self.i_pos], self.lbx[self.i_neg] = 0.0, 0.0
         self.lbg, self.ubg, self.names = np.array(lbg), np.array(ubg), np.array(names)
         self.nx, self.settling, self.noise, self.simple = nx, settling, noise, simple
-        self.gfun = ca.Function("g", [z, ca.vertcat(*pz)], [ca.vertcat(*g)])
 
     def solve(self, params, theta0, mask=None, z0=None):
         pall = self._pall(params, mask)
-        # initial states: the previous solution, or the exact response of the warm start
+        # initial states: the previous solution, or the response of the warm start
         duals = {}
         solver = self.solver
         if isinstance(z0, tuple):  # (z, lam_x, lam_g) of the previous solve
@@ -388,20 +403,25 @@ class _Problem:
             z0 = self._initial(params, theta0)
         z0 = np.array(z0, dtype=float)
         z0[:3] = np.clip(z0[:3], -24.0, 24.0)
-        r = solver(x0=z0, p=pall, lbg=self.lbg, ubg=self.ubg, lbx=self.lbx, ubx=self.ubx, **duals)
+        lbx, ubx, i_os = self._bounds(params)
+        r = solver(x0=z0, p=pall, lbg=self.lbg, ubg=self.ubg, lbx=lbx, ubx=ubx, **duals)
         stats = solver.stats()
         z = np.asarray(r["x"]).ravel()
         gval = np.asarray(r["g"]).ravel()
         lam = np.asarray(r["lam_g"]).ravel()
+        lam_x = np.asarray(r["lam_x"]).ravel()
         ok = stats["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         active = set()
-        for name in ("rate", "steer", "overshoot", "settling", "damping", "delay"):
+        tol_a = 1e-6 * max(1.0, float(np.max(np.abs(lam)))) if lam.size else 0.0
+        for name in ("rate", "settling", "damping", "delay"):
             sel = self.names == name
-            if not sel.any():
-                continue
-            tol_a = 1e-6 * max(1.0, float(np.max(np.abs(lam)))) if lam.size else 0.0
-            if np.any(np.abs(lam[sel]) > tol_a):
+            if sel.any() and np.any(np.abs(lam[sel]) > tol_a):
                 active.add(name)
+        # the bound multipliers, in the units of the rows' (X[2] / g_max, ε_G / |e0|)
+        if np.any(np.abs(lam_x[self.i_steer]) * params["g_max"] > tol_a):
+            active.add("steer")
+        if np.any(np.abs(lam_x[i_os]) * abs(params["e0"]) > tol_a):
+            active.add("overshoot")
         return {
             "ok": ok,
             "status": stats["return_status"],
@@ -413,26 +433,26 @@ class _Problem:
             "warm": (z, np.asarray(r["lam_x"]).ravel(), lam),
         }
 
+    def _bounds(self, params):
+        """lbx, ubx of a solve, and the indices of the overshoot bound."""
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        lbx[self.i_steer], ubx[self.i_steer] = -params["g_max"], params["g_max"]
+        i_os = self.i_neg if params["e0"] > 0 else self.i_pos
+        ubx[i_os] = params["os_max"] * abs(params["e0"])  # −sgn(e0) ε_G ≤ os_max |e0|
+        return lbx, ubx, i_os
+
     def _initial(self, params, theta0):
-        N, nx, tau = self.N, self.nx, self.tau
-        (p2, p1, p0), _ = _coefficients(np.asarray(theta0, dtype=float), tau)
-        v, L, ell = params["v"], params["L"], params["ell"]
-        K = np.array([p0 * L / v**2, p1 * L / v, p2])
-        A = np.zeros((nx, nx))
-        A[0, 1], A[1, 2] = v, v / L
-        if nx == 4:
-            A[2, 3], A[3, 3] = 1.0, -1.0 / tau
-            A[3, :3] = -K / tau
-        else:
-            A[2, :3] = -K
-        Phi = expm(A * params["dt"])
+        """The NLP variables of θ0's response: W = Φ(θ0) and X_k+1 = W X_k (feasible start)."""
+        N, nx = self.N, self.nx
+        Phi = np.asarray(self.phi(theta0, self._pvec(params)))
         X = np.zeros((nx, N + 1))
-        X[:, 0] = [params["e0"] - ell * params["xi0"], params["xi0"], *([0.0] * (nx - 2))]
+        X[:, 0] = [params["e0"] - params["ell"] * params["xi0"], params["xi0"], *([0.0] * (nx - 2))]
         for k in range(N):
             X[:, k + 1] = Phi @ X[:, k]
-        eps = X[0] + ell * X[1]
-        W = np.asarray(self.phi(theta0, self._pvec(params))).ravel(order="F")
-        return np.concatenate([np.asarray(theta0, float), W, X.T.ravel(), np.abs(eps)])
+        eps = X[0] + params["ell"] * X[1]
+        W = Phi.ravel(order="F")
+        pos, neg = np.maximum(eps, 0.0), np.maximum(-eps, 0.0)
+        return np.concatenate([np.asarray(theta0, float), W, X.T.ravel(), pos, neg])
 
     @staticmethod
     def _pvec(params):
@@ -587,7 +607,7 @@ def _problem(tau, nodes, settling, noise=None, simple=False):
 def _cold_start(prob, params, theta, mask, z_warm):
     """The start of a solve: ``z_warm``; for a cold solve of a noise-weighted problem, the
     primal optimum of J alone from θ (far from it the sampled loop's Lyapunov solution is
-    steep, and Ipopt wanders there), else None (the exact response of θ)."""
+    steep, and Ipopt wanders there), else None (the response of θ)."""
     if z_warm is not None or prob.noise is None:
         return z_warm
     pre = _problem(prob.tau, prob.N, prob.settling, None, prob.simple)
@@ -612,8 +632,8 @@ def _grid_candidates(v, spec, robot, simple=False):
     """
     L = float(robot.wheelbase)
     u_max = spec.rate_headroom * robot.steer_rate_max
-    out, zs = [], []
     if simple:
+        out, zs = [], []
         for r in np.geomspace(0.05, 0.97, 12):
             w = math.sqrt(r * u_max * v / abs(spec.initial_offset))
             for z in (0.5, 0.6, 0.7, 0.8, 0.9, 0.999, 1.2, 1.6, 2.4):
@@ -621,14 +641,16 @@ def _grid_candidates(v, spec, robot, simple=False):
                 zs.append(z)
         return np.array(out), np.array(zs)
     p0_max = u_max * v * v / (L * abs(spec.initial_offset))
-    for r in (0.3, 0.6, 0.85, 0.97):
-        for k in np.geomspace(0.05, 5.0, 9):
-            w = (r * p0_max / k) ** (1.0 / 3.0)
-            for z in (0.5, 0.6, 0.7, 0.8, 0.9, 0.999):
-                pair = w * complex(-z, math.sqrt(1 - z * z))
-                out.append(np.real(np.poly([-k * w, pair, pair.conjugate()]))[1:])
-                zs.append(z)
-    return np.array(out), np.array(zs)
+    r, k, z = (
+        x.ravel()
+        for x in np.meshgrid(
+            [0.3, 0.6, 0.85, 0.97], np.geomspace(0.05, 5.0, 9), [0.5, 0.6, 0.7, 0.8, 0.9, 0.999],
+            indexing="ij",
+        )
+    )  # fmt: skip
+    w = (r * p0_max / k) ** (1.0 / 3.0)
+    # (s + k ω)(s² + 2 ζ ω s + ω²)
+    return np.stack([k * w + 2 * z * w, w * w + 2 * z * k * w * w, k * w**3], axis=-1), z
 
 
 def _grid_start(variant, spec, robot, v):
@@ -643,8 +665,9 @@ def _grid_start(variant, spec, robot, v):
         The best cost (J, plus the noise term when weighted) of a screened grid design [m]
         (inf: none).
     starts : list of ndarray
-        θ of the best design of the oscillatory (ζ ≤ 0.7) and of the well-damped (ζ ≥ 0.8)
-        branch, the better one first (the first candidate when none passes the screen).
+        θ of the best design of the oscillatory (pair ζ ≤ 0.7, or ≤ ζ_min + 0.05 when that is
+        higher) and of the well-damped (ζ ≥ 0.05 above that) branch, the better one first (the
+        first candidate when none passes the screen).
     """
     L, tau = float(robot.wheelbase), float(robot.steer_lag)
     simple = law_of(variant) == "simple"
@@ -653,7 +676,7 @@ def _grid_start(variant, spec, robot, v):
     pred = predict(
         variant, a, b, c, np.full(a.shape, v), L, steer_lag=tau,
         initial_offset=spec.initial_offset, initial_heading=spec.initial_heading,
-        period=float(robot.control_period), steps=4000,
+        period=float(robot.control_period), steps=1000,
         noise=spec.noise if spec.noise_weight > 0 else None,
     )  # fmt: skip
     model = LoopModel(variant, L, tau, None, "time", L)
@@ -668,9 +691,9 @@ def _grid_start(variant, spec, robot, v):
     if spec.max_settling_distance is not None:
         ok &= pred["settling_distance"] <= spec.max_settling_distance
     J = np.where(ok, _cost(spec, pred["error_distance"], pred["std_eps"]), np.inf)
-    best = [
-        int(np.argmin(np.where(sel, J, np.inf))) for sel in (zeta_pair <= 0.7, zeta_pair >= 0.8)
-    ]
+    split = max(0.7, spec.min_damping + 0.05)  # the screen passes pairs of ζ ≥ ζ_min + 0.05
+    branches = (zeta_pair <= split + 1e-9, zeta_pair >= split + 0.05)
+    best = [int(np.argmin(np.where(sel, J, np.inf))) for sel in branches]
     best = sorted((i for i in best if np.isfinite(J[i])), key=lambda i: J[i]) or [0]
     # the simple law's start is its gains exactly (then the NLP's law constraint holds)
     quartics = [p[i] if simple else _with_servo(p[i], tau) for i in best]
@@ -693,10 +716,10 @@ def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
     """Optimise one entry, tightening until the exact evaluation meets every constraint.
 
     ``duals`` (the neighbour's multipliers ``(lam_x, lam_g)``) warm-starts the first solve
-    from θ0's exact response with those multipliers and a small barrier parameter (a cold
+    from θ0's response with those multipliers and a small barrier parameter (a cold
     solve if that fails); a re-solve on a new horizon is warm-started the same way. ``reach``
-    (the neighbour's settling distance [m]) sets the first horizon to 4 reach / |v| (else: 4
-    settling times of θ0's response).
+    (a settling distance [m]: the neighbour's, or that of the best optimum at this speed so far)
+    sets the first horizon to 4 reach / |v| (else: 4 settling times of θ0's response).
     """
     L, tau = float(robot.wheelbase), float(robot.steer_lag)
     ell = L if guide_point_of(variant) == "C" else 0.0
@@ -762,15 +785,15 @@ def _solve_entry(variant, spec, robot, v, theta0, duals=None, reach=None):
         # short enough for the nodes to resolve the response); re-solve when it moves much
         want = _horizon(ev["settling"], v, tau)
         if not 0.7 * want <= horizon <= 1.5 * want and retimed < 4:
-            # the new interval length: this optimum's exact response, its multipliers
+            # the new interval length: this optimum's response on it, its multipliers
             horizon, retimed, z_warm, duals = want, retimed + 1, None, res["warm"][1:]
             continue
         if not bad:
             return last, res, solves
         if "damping" in bad:
             zeta_t += spec.min_damping - bad["damping"] + 2e-4
-        if "delay" in bad:
-            logcap = math.log(p[2]) + 2.0 * math.log(max(bad["delay"] / spec.delay, 0.5))
+        if "delay" in bad:  # the margin goes about as p0^(-1/2); 1e-3 beyond, not asymptotic
+            logcap = math.log(p[2]) + 2.0 * math.log(max(bad["delay"] / spec.delay, 0.5)) - 1e-3
         for key in ("rate", "steer"):
             if key in bad:
                 tight[key] *= (1 - 1e-5) / bad[key]
@@ -786,11 +809,13 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
     """Optimise every speed (warm start from the neighbour); see the module docstring.
 
     The problem is not convex (the overshoot bound splits it into an oscillatory and an
-    overdamped branch). An entry is solved from every distinct optimum of its neighbour (with
-    its multipliers: a primal-dual warm start of a few Ipopt iterations, so that each branch
-    is followed along the speeds) and from the best design of a coarse grid
-    (:func:`_grid_start`; a branch can appear between two speeds); from the grid's other branch
-    too when no optimum beats the grid's best feasible design.
+    overdamped branch). An entry is solved from the (at most two) distinct optima of its
+    neighbour within 10 % of its best (with their multipliers: a primal-dual warm start of a
+    few Ipopt iterations, so that each branch is followed along the speeds; see
+    :func:`_distinct`) and from the best design of a coarse grid (:func:`_grid_start`; a branch
+    can appear between two speeds), on the horizon of the best optimum found so far; from the
+    grid's other branch too when the entry has no neighbour's optimum to follow or no optimum
+    beats the grid's best feasible design.
 
     Parameters
     ----------
@@ -842,15 +867,18 @@ def optimize_entries(variant, spec, robot, speeds, known=None):
         for theta, duals, reach in chains:
             keep(*_solve_entry(variant, spec, robot, v, theta, duals, reach)[::2])
         # the chains follow their branches; a branch can appear as the speed changes, so the
-        # grid's best design is always a start too, and every grid branch when still behind
+        # grid's best design is always a start too, and every grid branch when there is no
+        # branch to follow or still behind (on the horizon of the best optimum so far: where it
+        # leads there, no re-timing)
         grid_j, grid_starts = _grid_start(variant, spec, robot, v)
         for k, start in enumerate(grid_starts):
-            if k == 0 or found is None or found[1]["cost"] > grid_j:
-                keep(*_solve_entry(variant, spec, robot, v, start)[::2])
+            if k == 0 or not chains or found is None or found[1]["cost"] > grid_j:
+                reach = None if found is None else found[1]["settling"]
+                keep(*_solve_entry(variant, spec, robot, v, start, None, reach)[::2])
         if found is None:
             raise _diagnose(variant, spec, robot, v)
         res, ev, a, b, c, _ = found
-        chains, prev = _distinct(links), v
+        chains, prev = _distinct(links, tau), v
         poles = poles_of_gains(variant, a, b, c, v, float(robot.wheelbase))
         active = set(res["active"])
         if spec.max_settling_distance is not None and (
@@ -895,11 +923,27 @@ def _horizon(settling, v, tau):
     return min(max(4.0 * t_settle, 8.0 * tau, 1.0), 400.0 / max(abs(v), 1e-3))
 
 
-def _distinct(links):
-    """The chains of the next speed: the two best distinct optima (θ within 1e-3), (θ, λ, reach)."""
-    out = []
+def _distinct(links, tau):
+    """The chains of the next speed: the two best distinct optima, (θ, λ, reach).
+
+    Two optima are one when their θ, taken with the factor of the smaller α first (θ and
+    (−θ0, θ2, θ1) are the same quartic when τ > 0), differ by less than 0.2 (20 % in the
+    factors' coefficients): the same optimum solved on two horizons differs by a few 0.01. A
+    branch more than 10 % behind the best is not followed (the grid's starts search every speed
+    afresh).
+    """
+
+    def canonical(theta):
+        return np.array([-theta[0], theta[2], theta[1]]) if tau > 0 and theta[0] > 0 else theta
+
+    out, best = [], min((x[0] for x in links), default=None)
     for link in sorted(links, key=lambda x: x[0]):
-        if len(out) < 2 and all(np.max(np.abs(link[1] - t)) > 1e-3 for t, *_ in out):
+        t = canonical(link[1])
+        if (
+            len(out) < 2
+            and link[0] <= 1.1 * best
+            and all(np.max(np.abs(t - canonical(o[0]))) > 0.2 for o in out)
+        ):
             out.append(link[1:])
     return out
 

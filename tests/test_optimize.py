@@ -116,6 +116,18 @@ def test_optimum_meets_every_constraint_as_check_does(optimum):
         assert r.metrics["rate"] <= 1.0 and r.metrics["overshoot"] <= 0.05
 
 
+def test_optimum_is_mirror_symmetric_in_the_sign_of_e0():
+    """The loop is linear: from −e0 the response is the mirror image of that from e0, so the
+    optimum (gains, J, active set) is the same; the overshoot is then a bound on the other side
+    of ε_G (the positive part instead of the negative one)."""
+    (pos,) = optimize_entries("12", SPEC, TRUCK, [0.3])
+    (neg,) = optimize_entries("12", dataclasses.replace(SPEC, initial_offset=-0.2), TRUCK, [0.3])
+    assert "overshoot" in pos.active and pos.active == neg.active
+    for key in ("a", "b", "c", "cost"):
+        assert getattr(neg, key) == pytest.approx(getattr(pos, key), rel=1e-6), key
+    assert neg.metrics["overshoot"] <= 0.05
+
+
 @pytest.mark.parametrize(
     ("name", "change", "v"),
     [
