@@ -15,8 +15,9 @@
 # (`design.optimize`, docs/tuning.md) turns the question around: given the truck's
 # steering limits and a design offset, which poles of the general law (12) correct that
 # offset fastest without asking the servo for more than it can give? Here the optimiser
-# solves one entry, at one speed, for the 1.6 m truck of the README; every slider move
-# re-solves it and redraws the predicted response.
+# solves one entry, at one speed, for the 1.6 m truck of the README, with the settings of
+# `tune --optimize`; every slider move re-solves it (0.1–0.4 s) and redraws the predicted
+# response.
 #
 # ## What the optimiser minimises
 #
@@ -68,11 +69,6 @@ truck = Robot(
     steer_max=math.radians(70.0),
     steer_rate_max=math.radians(45.0),
 )
-#: Shooting intervals of the discretised response: 60 instead of tune's 100, so that a slider
-#: move re-solves in well under a second (with 100, one cold Ipopt solve can take 250
-#: iterations and several seconds). The exact re-check after each solve is the same; the
-#: problem is not convex, so at a few settings 60 and 100 nodes end on different local optima.
-NODES = 60
 print(
     f"truck: L = {truck.wheelbase} m, steer_max = {math.degrees(truck.steer_max):g} deg, "
     f"steer_rate_max = {math.degrees(truck.steer_rate_max):g} deg/s, "
@@ -102,7 +98,6 @@ def optimised(rate_limit, steer_limit, headroom, e0, max_overshoot, min_damping,
             rate_headroom=headroom,
             max_overshoot=max_overshoot,
             min_damping=min_damping,
-            nodes=NODES,
         )
         (result,) = optimize.optimize_entries("12", spec, robot, [speed])
     except optimize.Infeasible as err:
