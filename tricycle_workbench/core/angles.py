@@ -30,7 +30,39 @@ def wrap_angle(angle):
     -3.141592653589793
     """
     a = np.asarray(angle, dtype=float)
+    if a.size >= _LARGE:
+        return _wrap_large(a)
     r = np.mod(a + np.pi, _TWO_PI) - np.pi
     # np.mod may round up to 2π for tiny negative arguments: keep the interval half-open.
     r = np.where(r >= np.pi, r - _TWO_PI, r)
     return float(r) if r.ndim == 0 else r
+
+
+#: Array size from which :func:`_wrap_large` costs less than ``np.mod`` (about 16 ns per
+#: element here, against a few passes of comparisons and additions, plus their calls).
+_LARGE = 1024
+
+
+def _wrap_large(x):
+    """:func:`wrap_angle` of a large array, bit for bit, without ``np.mod`` where it is exact.
+
+    With a = x + π, ``np.mod(a, 2π)`` is: a itself for a in [0, 2π); a + 2π for a in [−2π, 0)
+    (``fmod`` returns a, and np.mod adds 2π: the same single rounding); a − 2π for a in
+    [2π, 4π) (``fmod``'s result, exact by Sterbenz's lemma, no adjustment). A zero stays
+    +0.0 both ways (−0.0 + 0.0 = +0.0, and np.mod returns +0.0 for a zero remainder). Rows
+    outside [−2π, 4π), and NaN, take ``np.mod`` itself.
+    """
+    with np.errstate(invalid="ignore"):
+        a = x + np.pi
+        k = (a < 0.0).astype(float)
+        k -= a >= _TWO_PI
+        k *= _TWO_PI
+        far = ~(a >= -_TWO_PI)
+        far |= ~(a < 2.0 * _TWO_PI)
+        a += k
+        if far.any():
+            i = np.flatnonzero(far)
+            a.reshape(-1)[i] = np.mod(x.reshape(-1)[i] + np.pi, _TWO_PI)  # a: a new array
+        a -= np.pi
+        np.subtract(a, _TWO_PI, out=a, where=a >= np.pi)
+    return a

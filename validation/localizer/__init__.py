@@ -66,7 +66,7 @@ METHODS = {
 }
 _NEEDS_HEADING = ("absolute", "hybrid")
 #: Rows processed per block: keeps the temporaries in cache (≈2× faster at N = 10⁶).
-CHUNK = 65536
+CHUNK = 32768
 
 Fix = namedtuple("Fix", "x y psi status")
 Fix.__doc__ = "One fix: pose of P (x [m], y [m], psi [rad]) and its status code."
@@ -120,7 +120,7 @@ def triangulate(method, reflectors, bearings, heading=None, **options):
         options = {}  # relative-angle methods take no options
     if n <= CHUNK:
         return func(r, b, h, **options) if h is not None else func(r, b)
-    check_inputs(r, b, h)  # shape errors before any work
+    check_inputs(r, b, h, finite=False)  # shape errors before any work (rows: per block)
     out = [np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.int8)]
     if method == "hybrid":
         return _hybrid_blocks(r, b, h, n, out, **options)
@@ -139,17 +139,18 @@ def _hybrid_blocks(r, b, h, n, out, sigma_bearing=QUANTISATION_SIGMA, sigma_head
     (:func:`validation.localizer.hybrid.decide` and ``resolve`` are row-wise: the same
     result as block by block, without their fixed cost per block)."""
     sh = np.asarray(sigma_heading, dtype=float)
-    ics, sings = [], []
+    ics, screened = [], []
     for lo in range(0, n, CHUNK):
         sl = slice(lo, lo + CHUNK)
-        rs, bs, _, bad = check_inputs(r[sl], b[sl], h[sl], need_heading=True, finite=False)
-        *res, ic, sing = hybrid.select(rs, bs, bad, sigma_bearing, sh[sl] if sh.ndim else sh)
+        bad = ~np.isfinite(h[sl])  # shapes checked by the caller; select finds the rest
+        *res, ic, sc = hybrid.select(r[sl], b[sl], bad, sigma_bearing, sh[sl] if sh.ndim else sh)
         for o, v in zip(out, res, strict=True):
             o[sl] = v
         ics.append(ic + lo)
-        sings.append(sing)
-    ic, sing = np.concatenate(ics), np.concatenate(sings)
-    ia = hybrid.decide(r, h, out[0], out[1], out[2], ic, sing, sigma_bearing, sh)
+        screened.append(sc)
+    ic = np.concatenate(ics)
+    screened = [np.concatenate(v) for v in zip(*screened, strict=True)]
+    ia = hybrid.decide(r, h, ic, screened, sigma_bearing, sh)
     if ia.size:
         hybrid.resolve(
             np.take(r.reshape(-1, 6), ia, axis=0).reshape(-1, 3, 2),

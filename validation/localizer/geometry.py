@@ -33,6 +33,7 @@ A row whose status is not a fix (``status > STATUS_CRITICAL``) has ``x = y = psi
 
 import numpy as np
 
+from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.validation.localizer.covariance import QUANTISATION_SIGMA, fix_covariance
 
@@ -302,14 +303,7 @@ def finalize(x, y, psi, status):
     status = np.asarray(status, dtype=np.int8)
     with np.errstate(invalid="ignore", over="ignore"):
         finite = np.isfinite(x + y + psi)
-        # wrap to [−π, π), bit for bit as core.angles.wrap_angle, with fewer temporaries
-        two_pi = 2.0 * np.pi
-        psi = psi + np.pi
-        np.mod(psi, two_pi, out=psi)
-        psi -= np.pi
-        hi = psi >= np.pi
-        if hi.any():
-            psi[hi] -= two_pi
+        psi = np.asarray(wrap_angle(psi))
     ok = status <= STATUS_CRITICAL
     if (ok & finite).all():
         return x, y, psi, status

@@ -62,8 +62,8 @@ def hybrid(
         As :func:`tricycle_workbench.validation.localizer.absolute.absolute`.
     """
     r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True, finite=False)
-    x, y, psi, status, ic, singular = select(r, b, bad, sigma_bearing, sigma_heading)
-    ia = decide(r, h, x, y, psi, ic, singular, sigma_bearing, sigma_heading)
+    x, y, psi, status, ic, screened = select(r, b, bad, sigma_bearing, sigma_heading)
+    ia = decide(r, h, ic, screened, sigma_bearing, sigma_heading)
     sh = np.asarray(sigma_heading, dtype=float)
     resolve(r[ia], b[ia], h[ia], sh[ia] if sh.ndim else sh, ia, x, y, psi, status, sigma_bearing)
     return x, y, psi, status
@@ -77,8 +77,9 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
     Returns
     -------
     tuple
-        ``(x, y, psi, status, ic, singular)``: ToTal's finished pose and status, the
-        indices of the screened rows and their singular flags (for :func:`decide`).
+        ``(x, y, psi, status, ic, screened)``: ToTal's finished pose and status, the
+        indices of the screened rows and, for :func:`decide`, their singular flags and
+        ToTal's pose ``(singular, x, y, psi)`` (gathered here, while the block is in cache).
     """
     k = _kernel(r, b)
     bad |= ~finite_rows(k, b)
@@ -123,12 +124,15 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
     np.minimum(lb, s12_23, out=lb)
     maybe = lb > rhs
     np.logical_not(maybe, out=maybe)
-    maybe |= mid1 > 1.0 / 0.05**2
+    low_sin2 = mid1 > 1.0 / 0.05**2  # |sin α|₂ < 0.05: always screened
+    maybe |= low_sin2
     # ToTal's denominator singular: its fix, finite or not, is meaningless (on the circle
     # the bearings fit every pose of it) -- always re-solved by the absolute-angle method
-    singular = ~(np.abs(d) > SINGULAR_TOL * k["scale2"]) & ~bad
+    good = ~bad
+    singular = ~(np.abs(d) > SINGULAR_TOL * k["scale2"])
+    singular &= good
     maybe |= singular
-    maybe &= ~bad
+    maybe &= good
     ip = np.flatnonzero(maybe)
     # the exact screen on those rows
     a12i, a23i, amaxi = a12[ip], a23[ip], amax[ip]
@@ -143,22 +147,24 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
     uy *= uy
     ux += uy
     side2 = np.where(w1223, ux, s12_23[ip])
-    cand = ~(side2 > rhs[ip])
-    cand |= mid1[ip] > 1.0 / 0.05**2
+    cand = side2 > rhs[ip]
+    np.logical_not(cand, out=cand)
+    cand |= low_sin2[ip]
     cand |= singular[ip]
     x, y, psi, status = fast_status(
         r, b[:, 0], b[:, 1], b[:, 2], bad, k["x"], k["y"], k["psi"],
         a12, a23, a31, singular, k["cross"], k["scale2"], amax=amax,
     )  # fmt: skip
-    ic = ip[cand]
-    return x, y, psi, status, ic, singular[ic]
+    ic = np.compress(cand, ip)  # (a boolean index is slower at this density)
+    return x, y, psi, status, ic, (singular[ic], x[ic], y[ic], psi[ic])
 
 
 @np.errstate(all="ignore")
-def decide(r, h, x, y, psi, ic, singular, sigma_bearing, sigma_heading):
+def decide(r, h, ic, screened, sigma_bearing, sigma_heading):
     """The rows of the band to re-solve, among the screened rows ``ic`` of :func:`select`
-    (``singular`` their singular flags; ``sigma_heading`` scalar or per row of ``r``).
-    Row-wise: the screened rows of several blocks can go in one call.
+    (``screened`` their singular flags and ToTal's pose, as returned by :func:`select`;
+    ``sigma_heading`` scalar or per row of ``r``). Row-wise: the screened rows of several
+    blocks can go in one call.
 
     The band needs the fallback preferred at the exact fix too, or the exact fix's heading
     inconsistent with the odometric one (absolute's rule): that is tested first at ToTal's
@@ -171,16 +177,17 @@ def decide(r, h, x, y, psi, ic, singular, sigma_bearing, sigma_heading):
     """
     if not ic.size:
         return ic
+    singular, xc, yc, psic = screened
     sh = np.asarray(sigma_heading, dtype=float)
     shc = sh[ic] if sh.ndim else sh
-    xc, yc = x[ic], y[ic]
     rc = np.take(r.reshape(-1, 6), ic, axis=0)  # rows of 6 (a faster gather than r[ic])
     keep = prefer_fallback3(
         rc[:, 0] - xc, rc[:, 1] - yc, rc[:, 2] - xc, rc[:, 3] - yc, rc[:, 4] - xc, rc[:, 5] - yc,
         sigma_bearing, shc,
     )  # fmt: skip
-    keep |= ~(np.abs(wrap_angle(h[ic] - psi[ic])) <= HEADING_GATE * shc) | singular
-    return ic[keep]
+    keep |= ~(np.abs(wrap_angle(h[ic] - psic)) <= HEADING_GATE * shc)
+    keep |= singular
+    return np.compress(keep, ic)
 
 
 def resolve(r, b, h, sh, ia, x, y, psi, status, sigma_bearing):
