@@ -420,7 +420,9 @@ class _Problem:
         # the bound multipliers, in the units of the rows' (X[2] / g_max, ε_G / |e0|)
         if np.any(np.abs(lam_x[self.i_steer]) * params["g_max"] > tol_a):
             active.add("steer")
-        if np.any(np.abs(lam_x[i_os]) * abs(params["e0"]) > tol_a):
+        # the overshoot is the UPPER bound of its part (> 0 multiplier); the lower bound 0 of
+        # that part holds wherever ε_G has the other sign and says nothing about the overshoot
+        if np.any(lam_x[i_os] * abs(params["e0"]) > tol_a):
             active.add("overshoot")
         return {
             "ok": ok,

@@ -155,6 +155,17 @@ def test_each_constraint_becomes_active(name, change, v):
         assert ev["delay"] >= 0.65
 
 
+@pytest.mark.parametrize("e0", [0.2, -0.2])
+def test_a_loose_bound_is_not_reported_active(e0):
+    # overshoot allowed up to 50 %: the optimum's overshoot stays far below, so its bound (the
+    # upper bound of one part of ε_G, whose lower bound 0 binds wherever ε_G has the other
+    # sign) must not be named; the rate limit binds (the initial command is a |e0|)
+    spec = dataclasses.replace(SPEC, initial_offset=e0, max_overshoot=0.5)
+    (r,) = optimize_entries("12", spec, TRUCK, [1.2])
+    assert r.metrics["overshoot"] < 0.5 * 0.5
+    assert "overshoot" not in r.active and "rate" in r.active, r.active
+
+
 def test_infeasible_exit_names_constraint_and_best(tmp_path, capsys):
     robot = tmp_path / "slow.json"
     robot.write_text(
