@@ -266,6 +266,7 @@ class Goniometer:
             xy += self.errors.survey_sigma * self.rng.standard_normal(xy.shape)
         self.true_xy = xy
         self._omega_h = _TWO_PI * robot.laser_rate
+        self._nodes = {}  # (sub-steps, node spacing) -> coarse node indices
         self._init_head_errors()
 
     def _init_head_errors(self):
@@ -306,16 +307,24 @@ class Goniometer:
         phase = self.head_phase if run is None else self.head_phase[run]
         return phase + _TWO_PI * np.mod(self.robot.laser_rate * np.asarray(t, dtype=float), 1.0)
 
-    def _target(self, x, y, psi, run, refl):
-        """Bearing the beam must reach to start the reflection, and the range [rad, m]."""
+    def _target(self, x, y, psi, run, refl, ref_xy=None, need_range=True):
+        """Bearing the beam must reach to start the reflection, and the range [rad, m].
+
+        ``ref_xy`` = the true reflector coordinates ``(x, y)`` of ``(run, refl)`` when the
+        caller has them already; with ``need_range`` False the range is not computed unless
+        the bearing needs it (returned as None then).
+        """
         p = self.robot.laser_offset
         px, py = x + p * np.cos(psi), y + p * np.sin(psi)
-        rx = self.true_xy[run, refl, 0] - px
-        ry = self.true_xy[run, refl, 1] - py
-        d = np.hypot(rx, ry)
-        theta = np.arctan2(ry, rx) - psi
+        if ref_xy is None:
+            ref_xy = self.true_xy[run, refl, 0], self.true_xy[run, refl, 1]
+        rx = ref_xy[0] - px
+        ry = ref_xy[1] - py
         w, div = self.errors.reflector_width, self.errors.beam_divergence
-        if w > 0.0 and self.errors.detection == "leading":
+        leading_width = w > 0.0 and self.errors.detection == "leading"
+        d = np.hypot(rx, ry) if need_range or leading_width else None
+        theta = np.arctan2(ry, rx) - psi
+        if leading_width:
             theta = theta - np.arcsin(np.minimum(0.5 * w / np.maximum(d, 1e-12), 1.0))
         if div > 0.0 and self.errors.detection == "leading":
             theta = theta - 0.5 * div
@@ -337,30 +346,33 @@ class Goniometer:
         Detections
             Sorted by (run, time).
         """
-        n, m = self.n, len(self.map)
+        n = self.n
         if traj.x.shape[1] != n:
             raise input_error("Goniometer.detect", "traj", traj.x.shape, f"{n} vehicles")
         s_count = traj.gamma.shape[0]
         h = (traj.t[-1] - traj.t[0]) / s_count
         # coarse nodes at most a quarter revolution apart
         q = max(1, int((0.25 / self.robot.laser_rate) / h))
-        nodes = np.unique(np.r_[np.arange(0, s_count, q), s_count])
+        nodes = self._nodes.get((s_count, q))
+        if nodes is None:
+            nodes = np.unique(np.r_[np.arange(0, s_count, q), s_count])
+            nodes.flags.writeable = False
+            self._nodes[(s_count, q)] = nodes
         tn = traj.t[nodes]
-        run_b = np.arange(n)[None, :, None]
-        refl_b = np.arange(m)[None, None, :]
+        ref = self.true_xy[None]  # (1, N, M, 2): every run's reflectors, broadcast over nodes
         th, _ = self._target(
             traj.x[nodes][:, :, None], traj.y[nodes][:, :, None], traj.psi[nodes][:, :, None],
-            run_b, refl_b,
+            None, None, ref_xy=(ref[..., 0], ref[..., 1]), need_range=False,
         )  # fmt: skip
         # unwrapped phase g = β − θ at the nodes (C, N, M)
         beta0 = self.beam_angle(tn[0])[None, :, None]
-        dtheta = np.cumsum(wrap_angle(np.diff(th, axis=0)), axis=0)
+        dtheta = wrap_angle(th[1:] - th[:-1]).cumsum(axis=0)  # np.diff, np.cumsum
         g0 = np.mod(beta0[0] - th[0], _TWO_PI)
         g = np.concatenate(
             [g0[None], g0[None] + self._omega_h * (tn[1:] - tn[0])[:, None, None] - dtheta]
         )
         k_hi = np.floor(g / _TWO_PI)
-        c_idx, run, refl = np.nonzero(k_hi[1:] > k_hi[:-1])
+        c_idx, run, refl = (k_hi[1:] > k_hi[:-1]).nonzero()
         tilt = self._advance_tilt(traj) if self._tilt is not None else None
         if c_idx.size:
             dets = self._polish(traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h, tilt)
@@ -370,12 +382,15 @@ class Goniometer:
             dets = Detections.concat([dets, self._spurious(traj.t[0], traj.t[-1])])
         return dets
 
-    def _phase(self, traj, t, tc, gc, thc, run, refl, h):
-        """Unwrapped phase at times ``t`` inside the coarse interval starting at ``tc``."""
-        s_count = traj.gamma.shape[0]
-        k = np.clip(np.floor((t - traj.t[0]) / h).astype(np.int64), 0, s_count - 1)
+    def _phase(self, traj, t, tc, gc, thc, run, refl, h, ref_xy, need_range):
+        """Unwrapped phase at times ``t`` inside the coarse interval starting at ``tc``.
+
+        ``ref_xy`` are the true coordinates of the reflectors ``(run, refl)``; the range (third
+        value) is computed only with ``need_range``.
+        """
+        k = _substep(traj, t, h)
         x, y, psi = traj.pose_at(k, run, t - traj.t[k])
-        th, d = self._target(x, y, psi, run, refl)
+        th, d = self._target(x, y, psi, run, refl, ref_xy, need_range)
         return gc + self._omega_h * (t - tc) - wrap_angle(th - thc), th, d
 
     def _advance_tilt(self, traj):
@@ -436,28 +451,34 @@ class Goniometer:
         return wrap_angle(moved - np.arctan2(ry, rx))
 
     def _polish(self, traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h, tilt):
-        target = k_hi[c_idx + 1, run, refl] * _TWO_PI
+        # flat indices of (c_idx, run, refl) and (c_idx + 1, run, refl) into the (C, N, M) arrays
+        n, m = g.shape[1], g.shape[2]
+        at = (c_idx * n + run) * m + refl
+        at1 = at + n * m
+        target = k_hi.take(at1) * _TWO_PI
         ta, tb = tn[c_idx], tn[c_idx + 1]
-        gc, thc = g[c_idx, run, refl], th[c_idx, run, refl]
+        gc, thc = g.take(at), th.take(at)
         fa = gc - target  # < 0
-        fb = g[c_idx + 1, run, refl] - target  # >= 0
-        side = np.zeros(ta.shape, dtype=np.int8)
+        fb = g.take(at1) - target  # >= 0
+        ref_xy = self.true_xy[run, refl, 0], self.true_xy[run, refl, 1]
+        # the side kept by the last iteration: right (halve fa if kept again) or left (fb)
+        was_right = was_left = np.zeros(ta.shape, dtype=bool)
         tcoarse = ta.copy()
         for _ in range(60):
             tm = tb - fb * (tb - ta) / (fb - fa)
-            tm = np.clip(tm, ta, tb)
-            fm = self._phase(traj, tm, tcoarse, gc, thc, run, refl, h)[0] - target
+            tm = np.minimum(tb, np.maximum(ta, tm))  # np.clip(tm, ta, tb) without its overhead
+            fm = self._phase(traj, tm, tcoarse, gc, thc, run, refl, h, ref_xy, False)[0] - target
             right = fm >= 0.0
             # Illinois: halve the retained end's value when the same side is kept twice
-            fa = np.where(right, np.where(side == 1, 0.5 * fa, fa), fm)
+            fa = np.where(right, np.where(was_right, 0.5 * fa, fa), fm)
             ta = np.where(right, ta, tm)
-            fb = np.where(right, fm, np.where(side == -1, 0.5 * fb, fb))
+            fb = np.where(right, fm, np.where(was_left, 0.5 * fb, fb))
             tb = np.where(right, tm, tb)
-            side = np.where(right, 1, -1).astype(np.int8)
-            if np.all(((tb - ta) < 1e-12) | (fb < 1e-11)):
+            was_right, was_left = right, ~right
+            if (((tb - ta) < 1e-12) | (fb < 1e-11)).all():
                 break
         t_star = tb
-        d = self._phase(traj, t_star, tcoarse, gc, thc, run, refl, h)[2]
+        d = self._phase(traj, t_star, tcoarse, gc, thc, run, refl, h, ref_xy, True)[2]
         rob, err = self.robot, self.errors
         keep = (d >= rob.laser_min_range) & (d <= rob.laser_range)
         if err.miss_probability > 0.0:
@@ -542,7 +563,12 @@ def tilt_bearing_error(theta, roll, pitch):
     return wrap_angle(np.arctan2(y, x) - theta)
 
 
+def _substep(traj, t, h):
+    """Index of the sub-step of ``traj`` (of length ``h``) holding each time ``t``."""
+    k = np.floor((t - traj.t[0]) / h).astype(np.int64)
+    return np.minimum(np.maximum(k, 0), traj.gamma.shape[0] - 1)  # ints: np.clip, no overhead
+
+
 def _advance(traj, t, run, h):
-    s_count = traj.gamma.shape[0]
-    k = np.clip(np.floor((t - traj.t[0]) / h).astype(np.int64), 0, s_count - 1)
+    k = _substep(traj, t, h)
     return traj.pose_at(k, run, t - traj.t[k])

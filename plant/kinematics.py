@@ -8,7 +8,13 @@ drive-wheel centre C along its rolling direction and steering rate u = γ̇.
 
 import numpy as np
 
-__all__ = ["heading_rate", "point_on_axis", "point_velocity_chassis", "pose_rates"]
+__all__ = [
+    "heading_rate",
+    "point_on_axis",
+    "point_velocity_chassis",
+    "pose_rates",
+    "speed_and_yaw_rate",
+]
 
 
 def heading_rate(gamma, v, wheelbase, xp=np):
@@ -28,6 +34,17 @@ def heading_rate(gamma, v, wheelbase, xp=np):
     return v / wheelbase * xp.sin(gamma)
 
 
+def speed_and_yaw_rate(gamma, v, wheelbase, xp=np):
+    """Speed of O along the chassis axis and yaw rate: ``(v cos γ [m/s], ψ̇ [rad/s])``.
+
+    Parameters
+    ----------
+    gamma, v, wheelbase, xp
+        As in :func:`heading_rate`.
+    """
+    return v * xp.cos(gamma), heading_rate(gamma, v, wheelbase, xp)
+
+
 def pose_rates(psi, gamma, v, wheelbase, xp=np):
     """Time derivative of the pose of O: ``(ẋ_O, ẏ_O, ψ̇)``.
 
@@ -43,8 +60,8 @@ def pose_rates(psi, gamma, v, wheelbase, xp=np):
     tuple
         ``(ẋ_O [m/s], ẏ_O [m/s], ψ̇ [rad/s])``.
     """
-    ground = v * xp.cos(gamma)
-    return ground * xp.cos(psi), ground * xp.sin(psi), heading_rate(gamma, v, wheelbase, xp)
+    ground, omega = speed_and_yaw_rate(gamma, v, wheelbase, xp)
+    return ground * xp.cos(psi), ground * xp.sin(psi), omega
 
 
 def point_on_axis(x_o, y_o, psi, offset, xp=np):

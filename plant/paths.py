@@ -69,6 +69,9 @@ __all__ = [
 PATH_SCHEMA = "tricycle-path/1"
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _EPS = np.finfo(float).eps
+#: Candidates evaluated at once by the windowed search of :meth:`Path.project`: blocks of rows
+#: whose temporaries stay in the CPU cache (the result does not depend on it).
+_SEARCH_BLOCK = 8192
 
 
 def _sinc(x):
@@ -76,6 +79,40 @@ def _sinc(x):
     y = np.pi * x
     y = np.where(y, y, _EPS)
     return np.sin(y) / y
+
+
+def _arc_points(u, k0, x0, y0, th0):
+    """Points ``u`` into arcs of curvature ``k0`` (0: lines) from ``(x0, y0, th0)`` [m].
+
+    Arrays of one shape, at least 1-d (the temporaries are written in place).
+
+    ``x0 + chord cos(ang), y0 + chord sin(ang)`` with ``chord = u sinc(k0 u / 2π)`` and ``ang =
+    th0 + 0.5 k0 u``: the operations of :func:`_sinc` in the same order, computed in place
+    in four temporaries (the candidate search evaluates large arrays, whose allocations cost
+    as much as the arithmetic).
+    """
+    t = k0 * u
+    np.divide(t, 2.0 * np.pi, out=t)
+    np.multiply(np.pi, t, out=t)
+    np.copyto(t, _EPS, where=t == 0.0)  # _sinc's np.where(y, y, eps)
+    chord = np.sin(t)
+    np.divide(chord, t, out=chord)
+    np.multiply(u, chord, out=chord)
+    ang = np.multiply(0.5, k0)
+    np.multiply(ang, u, out=ang)
+    np.add(th0, ang, out=ang)
+    x = np.cos(ang)
+    np.multiply(chord, x, out=x)
+    np.add(x0, x, out=x)
+    y = np.sin(ang, out=t)
+    np.multiply(chord, y, out=y)
+    np.add(y0, y, out=y)
+    return x, y
+
+
+def _clip(x, lo, hi):
+    """``np.clip(x, lo, hi)`` for float scalar bounds: the same values (NaN, signed zeros)."""
+    return np.minimum(hi, np.maximum(lo, x))
 
 
 @dataclass(frozen=True)
@@ -200,6 +237,8 @@ class Path:
         self._dk = np.array([(s.k1 - s.k0) / s.length for s in segments])
         self._flat = bool(np.all(self._dk == 0.0))  # lines and arcs only: closed form
         self._last = n - 1
+        # interior segment starts, for _locate's comparisons (a few segments: no binary search)
+        self._inner = [float(v) for v in self._s0[1:-1]] if n <= 8 else None
         self._x0, self._y0, self._th0 = np.empty(n), np.empty(n), np.empty(n)
         x, y, th = x0, y0, th0
         for i in range(n):
@@ -213,6 +252,7 @@ class Path:
         step = min(0.02, self.length / 50.0)
         self._grid_s = np.linspace(0.0, self.length, max(51, math.ceil(self.length / step) + 1))
         self._grid_x, self._grid_y = self.point(self._grid_s)
+        self._offsets = {}  # search window half-width -> candidate offsets (project)
 
     def __repr__(self):
         kinds = ", ".join(f"{s.kind} {s.length:.3g} m" for s in self.segments)
@@ -222,9 +262,7 @@ class Path:
     def _xy(self, u, k0, dk, x0, y0, th0):
         """Points ``u`` into segments of curvature ``k0 + dk u`` from ``(x0, y0, th0)`` [m]."""
         if self._flat:  # every segment a line or an arc: closed form, no masks
-            chord = u * _sinc(k0 * u / (2.0 * np.pi))
-            ang = th0 + 0.5 * k0 * u
-            return x0 + chord * np.cos(ang), y0 + chord * np.sin(ang)
+            return _arc_points(u, k0, x0, y0, th0)
         x = np.empty_like(u)
         y = np.empty_like(u)
         flat = dk == 0.0
@@ -249,19 +287,38 @@ class Path:
         return x, y
 
     def _locate(self, s):
+        """Segment index of each ``s`` (the first/last segment beyond the ends) and ``s`` in it.
+
+        The index is ``clip(searchsorted(s0, s, "right") − 1, 0, last)`` (NaN: the last
+        segment); with a few segments it is counted by comparisons with the interior segment
+        starts instead of a binary search (the same integers, several times faster).
+        """
         s = np.asarray(s, dtype=float)
-        idx = np.searchsorted(self._s0, s, side="right") - 1
-        idx = np.minimum(np.maximum(idx, 0), self._last)  # integers: np.clip without overhead
-        return s, idx, s - self._s0[idx]
+        if self._inner is None or not s.ndim:
+            idx = np.searchsorted(self._s0, s, side="right") - 1
+            idx = np.minimum(np.maximum(idx, 0), self._last)  # integers: np.clip without overhead
+            return s, idx, s - self._s0[idx]
+        if not self._inner:
+            idx = np.zeros(s.shape, dtype=np.intp)
+        else:
+            idx = (s < self._inner[0]).astype(np.intp)  # segments past s (False for NaN)
+            for start in self._inner[1:]:
+                idx += s < start
+            np.subtract(self._last, idx, out=idx)
+        u = self._s0.take(idx)
+        return s, idx, np.subtract(s, u, out=u)
 
     def _frame(self, s):
         """Point, direction of travel (wrapped) and curvature at ``s`` (K,), one segment lookup.
 
-        The same values as :meth:`point`, :meth:`heading` and :meth:`curvature`.
+        The same values as :meth:`point`, :meth:`heading` and :meth:`curvature` for finite
+        ``s`` (on lines and arcs the heading's ``0.5 dk u²`` term, a zero, is not added).
         """
         _, idx, u = self._locate(s)
-        k0, dk, th0 = self._k0[idx], self._dk[idx], self._th0[idx]
-        x, y = self._xy(u, k0, dk, self._x0[idx], self._y0[idx], th0)
+        k0, dk, th0 = self._k0.take(idx), self._dk.take(idx), self._th0.take(idx)
+        x, y = self._xy(u, k0, dk, self._x0.take(idx), self._y0.take(idx), th0)
+        if self._flat:
+            return x, y, wrap_angle(th0 + k0 * u), k0 + dk * u
         return x, y, wrap_angle(th0 + k0 * u + 0.5 * dk * u * u), k0 + dk * u
 
     def point(self, s):
@@ -269,8 +326,9 @@ class Path:
         s, idx, u = self._locate(s)
         shape = s.shape
         idx, u = idx.reshape(-1), u.reshape(-1)
-        k0, dk = self._k0[idx], self._dk[idx]
-        x, y = self._xy(u, k0, dk, self._x0[idx], self._y0[idx], self._th0[idx])
+        k0 = self._k0.take(idx)
+        dk = None if self._flat else self._dk.take(idx)  # unused by lines and arcs
+        x, y = self._xy(u, k0, dk, self._x0.take(idx), self._y0.take(idx), self._th0.take(idx))
         return x.reshape(shape), y.reshape(shape)
 
     def heading(self, s):
@@ -319,7 +377,8 @@ class Path:
         """
         px = np.atleast_1d(np.asarray(x, dtype=float))
         py = np.atleast_1d(np.asarray(y, dtype=float))
-        px, py = np.broadcast_arrays(px, py)
+        if px.shape != py.shape:
+            px, py = np.broadcast_arrays(px, py)
         if s_hint is None:
             d2 = (self._grid_x[None, :] - px[:, None]) ** 2 + (
                 self._grid_y[None, :] - py[:, None]
@@ -327,14 +386,33 @@ class Path:
             s = self._grid_s[np.argmin(d2, axis=1)]
         else:
             hint = np.broadcast_to(np.asarray(s_hint, dtype=float), px.shape)
-            offs = np.linspace(-window, window, 51)
-            cand = np.clip(hint[:, None] + offs[None, :], 0.0, self.length)
-            cx, cy = self.point(cand)
-            s = cand[
-                np.arange(px.shape[0]),
-                np.argmin((cx - px[:, None]) ** 2 + (cy - py[:, None]) ** 2, axis=1),
-            ]
+            offs = self._offsets.get(window)
+            if offs is None:
+                offs = self._offsets[window] = np.linspace(-window, window, 51)
+                offs.flags.writeable = False
+            rows = max(1, _SEARCH_BLOCK // offs.size)
+            if px.shape[0] <= rows:
+                s = self._nearest_candidate(hint, px, py, offs)
+            else:
+                s = np.empty(px.shape)
+                for i in range(0, px.shape[0], rows):
+                    b = slice(i, i + rows)
+                    s[b] = self._nearest_candidate(hint[b], px[b], py[b], offs)
         return self._projection(self._newton(s, px, py, 6), px, py, psi)
+
+    def _nearest_candidate(self, hint, px, py, offs):
+        """The candidate ``clip(hint + offs, 0, length)`` nearest to each point (K,) [m].
+
+        Ties go to the first candidate (``argmin``); the squared distances are computed in
+        place, ``(cx − px)² + (cy − py)²``.
+        """
+        cand = hint[:, None] + offs[None, :]
+        np.minimum(self.length, np.maximum(0.0, cand, out=cand), out=cand)  # np.clip
+        cx, cy = self.point(cand)
+        np.square(np.subtract(cx, px[:, None], out=cx), out=cx)
+        np.square(np.subtract(cy, py[:, None], out=cy), out=cy)
+        best = np.add(cx, cy, out=cx).argmin(axis=1)
+        return cand.reshape(-1).take(best + offs.size * np.arange(px.shape[0]))
 
     def project_near(self, x, y, s0, psi=None, iterations=4, tol=1e-9):
         """Project points known to lie near arc length ``s0`` (vectorised, no search).
@@ -365,9 +443,10 @@ class Path:
         """
         px = np.atleast_1d(np.asarray(x, dtype=float))
         py = np.atleast_1d(np.asarray(y, dtype=float))
-        px, py = np.broadcast_arrays(px, py)
+        if px.shape != py.shape:
+            px, py = np.broadcast_arrays(px, py)
         hint = np.broadcast_to(np.asarray(s0, dtype=float), px.shape)
-        s = self._newton(np.clip(hint, 0.0, self.length), px, py, iterations)
+        s = self._newton(_clip(hint, 0.0, self.length), px, py, iterations)
         out = self._projection(s, px, py, psi)
         resid = (px - out.x) * np.cos(out.heading) + (py - out.y) * np.sin(out.heading)
         bad = (s > 0.0) & (s < self.length) & ~(np.abs(resid) < tol)
@@ -388,7 +467,7 @@ class Path:
             f = dx * c + dy * sn
             fp = 1.0 + k * (-dx * sn + dy * c)
             fp = np.where(fp > 0.2, fp, 0.2)
-            s = np.clip(s - f / fp, 0.0, self.length)
+            s = _clip(s - f / fp, 0.0, self.length)
         return s
 
     def _projection(self, s, px, py, psi):
@@ -568,19 +647,34 @@ def _segment_from(obj, source, where):
 
     def length():
         return require_range(
-            obj["length_m"], source, f"{where}.length_m", 0.0, MAX_PATH_LENGTH_M, unit="m",
-            lo_open=True, why="a 10 km site",
+            obj["length_m"],
+            source,
+            f"{where}.length_m",
+            0.0,
+            MAX_PATH_LENGTH_M,
+            unit="m",
+            lo_open=True,
+            why="a 10 km site",
         )
 
     def turn(name):
         return require_range(
-            obj[name], source, f"{where}.{name}", -MAX_TURN_RAD, MAX_TURN_RAD, unit="rad",
+            obj[name],
+            source,
+            f"{where}.{name}",
+            -MAX_TURN_RAD,
+            MAX_TURN_RAD,
+            unit="rad",
             why="at most two full turns",
         )
 
     def curvature(name):
         return require_range(
-            obj[name], source, f"{where}.{name}", -MAX_CURVATURE_PER_M, MAX_CURVATURE_PER_M,
+            obj[name],
+            source,
+            f"{where}.{name}",
+            -MAX_CURVATURE_PER_M,
+            MAX_CURVATURE_PER_M,
             unit="1/m",
         )
 
@@ -590,7 +684,11 @@ def _segment_from(obj, source, where):
     if kind == "arc":
         check_fields(obj, source, required=("type", "radius_m", "angle_rad"), where=where)
         r = require_range(
-            obj["radius_m"], source, f"{where}.radius_m", MIN_RADIUS_M, MAX_PATH_LENGTH_M,
+            obj["radius_m"],
+            source,
+            f"{where}.radius_m",
+            MIN_RADIUS_M,
+            MAX_PATH_LENGTH_M,
             unit="m",
         )
         a = turn("angle_rad")
@@ -605,7 +703,9 @@ def _segment_from(obj, source, where):
         total = (abs(k0) + 0.5 * abs(k1 - k0)) * ln
         if total > MAX_TURN_RAD:
             raise input_error(
-                source, f"{where}.length_m", ln,
+                source,
+                f"{where}.length_m",
+                ln,
                 f"a clothoid turning at most {MAX_TURN_RAD:.6g} rad (|k0| L + |k1 - k0| L / 2 "
                 f"= {total:.4g} rad)",
             )
@@ -634,7 +734,9 @@ def path_from_file_dict(obj, source="path"):
     total = sum(seg.length for seg in segments)
     if total > MAX_PATH_LENGTH_M:
         raise input_error(
-            source, "segments", f"<{total:.6g} m of path>",
+            source,
+            "segments",
+            f"<{total:.6g} m of path>",
             f"a path of at most {MAX_PATH_LENGTH_M:g} m",
         )
     reverse = obj.get("reverse", False)
@@ -650,7 +752,11 @@ def path_from_file_dict(obj, source="path"):
             require_range(st["y_m"], source, "start.y_m", **site),
         ),
         require_range(
-            st["heading_rad"], source, "start.heading_rad", -MAX_TURN_RAD, MAX_TURN_RAD,
+            st["heading_rad"],
+            source,
+            "start.heading_rad",
+            -MAX_TURN_RAD,
+            MAX_TURN_RAD,
             unit="rad",
         ),
         segments,

@@ -30,7 +30,7 @@ is the one over sub-steps of the lagged servo (a handful of array operations eac
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -57,6 +57,11 @@ def _sinc(x):
     y = np.pi * x
     y = np.where(y, y, _EPS)
     return np.sin(y) / y
+
+
+def _clip(x, limit):
+    """``np.clip(x, -limit, limit)``: the same values (NaN, signed zeros) without its overhead."""
+    return np.minimum(limit, np.maximum(-limit, x))
 
 
 @dataclass(frozen=True)
@@ -151,12 +156,13 @@ class Trajectory:
         tuple of ndarray
             ``(x [m], y [m], psi [rad])`` (ψ not wrapped).
         """
+        i = np.asarray(k) * self.x.shape[1] + run  # flat index: one gather per array
         return arc_step(
-            self.x[k, run],
-            self.y[k, run],
-            self.psi[k, run],
-            self.gamma[k, run],
-            self.v[k, run],
+            self.x.take(i),
+            self.y.take(i),
+            self.psi.take(i),
+            self.gamma.take(i),
+            self.v.take(i),
             tau,
             self.wheelbase,
             wrap=False,
@@ -193,7 +199,7 @@ def arc_step(x, y, psi, gamma, v, dt, wheelbase, wrap=True):
     tuple of ndarray
         ``(x [m], y [m], psi [rad])`` at the end.
     """
-    ground, _, omega = kinematics.pose_rates(0.0, gamma, v, wheelbase)
+    ground, omega = kinematics.speed_and_yaw_rate(gamma, v, wheelbase)
     dpsi = omega * dt
     chord = ground * dt * _sinc(dpsi / (2.0 * np.pi))
     mid = psi + 0.5 * dpsi
@@ -246,6 +252,15 @@ def _speed_profile(v0, v_cmd, accel_max, tk):
 
 
 @functools.lru_cache(maxsize=32)
+def _time_grid(s_count, h):
+    """Sub-step boundaries ``tk`` (S+1, 1) and midpoints (S, 1) into a step [s] (read-only)."""
+    tk = (np.arange(s_count + 1) * h)[:, None]
+    tmid = tk[:-1] + 0.5 * h
+    tk.flags.writeable = tmid.flags.writeable = False
+    return tk, tmid
+
+
+@functools.lru_cache(maxsize=32)
 def _lag_matrices(s_count, h, tau):
     """Powers of e^{-h/τ} for the closed-form solution of the lag recursion over S sub-steps."""
     e1 = math.exp(-h / tau)
@@ -267,7 +282,7 @@ def _lagged_steering(robot, gamma0, ref_b, h):
     tau = robot.steer_lag
     s_count = ref_b.shape[0] - 1
     e1, eh, conv, powers = _lag_matrices(s_count, h, tau)
-    rk = np.diff(ref_b, axis=0) / h
+    rk = (ref_b[1:] - ref_b[:-1]) / h  # np.diff(ref_b, axis=0) / h
     base = ref_b[:-1] - rk * tau
     c = (1.0 - e1) * base + rk * h
     gamma_b = np.empty_like(ref_b)
@@ -275,9 +290,9 @@ def _lagged_steering(robot, gamma0, ref_b, h):
     gamma_b[1:] = powers[:, None] * gamma0 + conv @ c
     gamma_mid = base + 0.5 * h * rk + (gamma_b[:-1] - base) * eh
     lim1 = robot.steer_rate_max * h * (1.0 + 1e-12)
-    if np.all(np.abs(np.diff(gamma_b, axis=0)) <= lim1) and np.all(
+    if (np.abs(gamma_b[1:] - gamma_b[:-1]) <= lim1).all() and (
         np.abs(gamma_mid - gamma_b[:-1]) <= 0.5 * lim1
-    ):
+    ).all():
         return gamma_b, gamma_mid
     lim1, limh = robot.steer_rate_max * h, robot.steer_rate_max * 0.5 * h
     g = gamma0
@@ -327,48 +342,46 @@ def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=F
         raise input_error("step", "substeps", substeps, "an integer >= 1")
     n = state.n
     h = dt / s_count
-    v_cmd = np.broadcast_to(np.asarray(v_cmd, dtype=float), (n,))
-    u = np.clip(
-        np.broadcast_to(np.asarray(u_cmd, dtype=float), (n,)),
-        -robot.steer_rate_max,
-        robot.steer_rate_max,
-    )
+    v_cmd, u_cmd = (np.asarray(a, dtype=float) for a in (v_cmd, u_cmd))
+    if v_cmd.shape != (n,):
+        v_cmd = np.broadcast_to(v_cmd, (n,))
+    if u_cmd.shape != (n,):
+        u_cmd = np.broadcast_to(u_cmd, (n,))
+    u = _clip(u_cmd, robot.steer_rate_max)
     gmax = robot.steer_max
-    tk = (np.arange(s_count + 1) * h)[:, None]  # (S+1, 1) time into the step
-    tmid = tk[:-1] + 0.5 * h
+    tk, tmid = _time_grid(s_count, h)  # (S+1, 1) time into the step, (S, 1) midpoints
 
     # Steering: reference ramp clipped to the angle limit (closed form on the grid).
     ref0 = state.gamma_cmd
-    ref_b = np.clip(ref0 + u * tk, -gmax, gmax)  # (S+1, N)
+    ref_b = _clip(ref0 + u * tk, gmax)  # (S+1, N)
     if robot.steer_lag <= 0.0:
         gamma_b = ref_b
-        gamma_mid = np.clip(ref0 + u * tmid, -gmax, gmax)
+        gamma_mid = _clip(ref0 + u * tmid, gmax)
     else:
         gamma_b, gamma_mid = _lagged_steering(robot, state.gamma, ref_b, h)
 
     # Traction: exact mean speed of each sub-step.
     v_b, dist_b = _speed_profile(state.v, v_cmd, robot.accel_max, tk)
-    v_mean = np.diff(dist_b, axis=0) / h  # (S, N)
+    v_mean = (dist_b[1:] - dist_b[:-1]) / h  # (S, N): np.diff(dist_b, axis=0) / h
 
     # Pose: exact arcs chained with cumulative sums.
-    ground, _, omega = kinematics.pose_rates(0.0, gamma_mid, v_mean, robot.wheelbase)
+    ground, omega = kinematics.speed_and_yaw_rate(gamma_mid, v_mean, robot.wheelbase)
     dpsi = omega * h
     psi_b = np.empty((s_count + 1, n))
     psi_b[0] = state.psi
-    np.cumsum(dpsi, axis=0, out=psi_b[1:])
+    dpsi.cumsum(axis=0, out=psi_b[1:])
     psi_b[1:] += state.psi
     chord = ground * h * _sinc(dpsi / (2.0 * np.pi))
     mid = psi_b[:-1] + 0.5 * dpsi
     x_b = np.empty_like(psi_b)
     y_b = np.empty_like(psi_b)
     x_b[0], y_b[0] = state.x, state.y
-    np.cumsum(chord * np.cos(mid), axis=0, out=x_b[1:])
-    np.cumsum(chord * np.sin(mid), axis=0, out=y_b[1:])
+    (chord * np.cos(mid)).cumsum(axis=0, out=x_b[1:])
+    (chord * np.sin(mid)).cumsum(axis=0, out=y_b[1:])
     x_b[1:] += state.x
     y_b[1:] += state.y
 
-    new = replace(
-        state,
+    new = VehicleState(
         x=x_b[-1].copy(),
         y=y_b[-1].copy(),
         psi=wrap_angle(psi_b[-1]),

@@ -532,10 +532,12 @@ def simulate(
             remaining = np.maximum(path.length - np.asarray(out.s, float), 0.0)
             v_mag = np.minimum(leg.speed.at(out.s), np.sqrt(2.0 * brake * remaining) + _CREEP)
             halt = done | stopped_flag
-            at_rest = done & (np.abs(v_meas) < _STOPPED)
+            slow = np.abs(v_meas) < _STOPPED
+            at_rest = done & slow
+            idle = stopped_flag | at_rest
             v_cmd = np.where(halt, 0.0, sign * v_mag)
-            u_cmd = np.where(stopped_flag | at_rest, 0.0, np.asarray(out.u_cmd, float))
-            leg_idx = np.where(stopped_flag | at_rest, -1, k)
+            u_cmd = np.where(idle, 0.0, np.asarray(out.u_cmd, float))
+            leg_idx = np.where(idle, -1, k)
             if state.t < t_motion - 1e-9:  # localizing at standstill before the start
                 v_cmd = np.zeros(n)
                 u_cmd = np.zeros(n)
@@ -543,7 +545,7 @@ def simulate(
             record(leg_idx, out, est)
             arrived = at_rest & ~stopped_flag
             leg_done[:, k] |= arrived
-            if np.all(leg_done[:, k] | (stopped_flag & (np.abs(v_meas) < _STOPPED))):
+            if (leg_done[:, k] | (stopped_flag & slow)).all():
                 break  # every run arrived, or was flagged and has come to a stop
             if state.t >= t_leg_end:
                 timed_out |= ~(leg_done[:, k] | stopped_flag)
@@ -567,7 +569,8 @@ def simulate(
             lost = np.asarray(est[3], float) > opts.failsafe_distance
             gx = state.x + off * np.cos(state.psi)
             gy = state.y + off * np.sin(state.psi)
-            px, py = path.point(np.clip(np.nan_to_num(np.asarray(out.s, float)), 0, path.length))
+            # np.clip(np.nan_to_num(s), 0, length) without their overhead (NaN -> 0)
+            px, py = path.point(np.minimum(path.length, np.fmax(0.0, np.asarray(out.s, float))))
             far = ~(np.hypot(gx - px, gy - py) <= opts.divergence_limit)
             bad = ~np.isfinite(np.asarray(out.u_cmd, float)) | ~np.isfinite(est[0])
             new_fs = lost & ~stopped_flag
@@ -633,7 +636,7 @@ def _wheel_rate(robot, state, prev_gamma, dt):
     """The wheel's steering rate at ``state.t`` [rad/s] (see :class:`ClosedLoopResult`)."""
     if robot.steer_lag > 0.0:
         rate = (state.gamma_cmd - state.gamma) / robot.steer_lag
-        return np.clip(rate, -robot.steer_rate_max, robot.steer_rate_max)
+        return np.minimum(robot.steer_rate_max, np.maximum(-robot.steer_rate_max, rate))  # clip
     return (state.gamma - prev_gamma) / dt
 
 
@@ -642,7 +645,7 @@ def _sanitize(out):
     fields = {}
     for name in ("u_cmd", "lateral", "xi", "xi_r", "s"):
         v = np.asarray(getattr(out, name), float)
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             fields[name] = np.nan_to_num(v, nan=0.0, posinf=0.0, neginf=0.0)
     return replace(out, **fields) if fields else out
 

@@ -153,10 +153,6 @@ class RearAxleParams:
     fit_error: tuple = ()
 
 
-def _interp(params, name, v):
-    return np.interp(np.abs(v), np.asarray(params.speeds), np.asarray(getattr(params, name)))
-
-
 def peer_linear_coefficients(law, p1, p2, p3, v, wheelbase, softening=0.1):
     """Straight-line linearised closed loop of a peer with its servo: ``[1, c₂, c₁, c₀]``.
 
@@ -352,6 +348,18 @@ class _Peer:
         self.direction = -1.0 if path.reverse else 1.0
         self.name = name
         self._hint = None
+        self._tables = {}  # parameter name -> (speeds, values) arrays for np.interp
+        self._end_heading = {}  # shape -> heading at the path's end, as path.heading gives it
+
+    def _gain(self, name, v):
+        """Parameter ``name`` of ``params`` interpolated linearly at the speeds |v|."""
+        table = self._tables.get(name)
+        if table is None:
+            table = self._tables[name] = (
+                np.asarray(self.params.speeds),
+                np.asarray(getattr(self.params, name)),
+            )
+        return np.interp(np.abs(v), *table)
 
     def reset(self, n):
         """Forget projection hints (a new batch of ``n`` runs)."""
@@ -376,7 +384,10 @@ class _Peer:
         inside = np.minimum(sg, length)
         gx, gy = self.path.point(inside)
         beyond = np.maximum(sg - length, 0.0)
-        th_end = self.path.heading(np.full(np.shape(s), length))
+        shape = np.shape(s)
+        th_end = self._end_heading.get(shape)
+        if th_end is None:
+            th_end = self._end_heading[shape] = self.path.heading(np.full(shape, length))
         return gx + beyond * np.cos(th_end), gy + beyond * np.sin(th_end)
 
 
@@ -388,8 +399,8 @@ class PurePursuit(_Peer):
         g = np.asarray(gamma_meas, dtype=float)
         psi = np.asarray(psi_hat, dtype=float)
         e = self._errors(x_hat, y_hat, psi)
-        ld = _interp(self.params, "lookahead", v_meas)
-        ks = _interp(self.params, "steer_gain", v_meas)
+        ld = self._gain("lookahead", v_meas)
+        ks = self._gain("steer_gain", v_meas)
         gx, gy = self._goal(e.s, ld)
         dx, dy = gx - e.x, gy - e.y
         # frame of the pursuing point's velocity: chassis axis (O) or wheel direction (C)
@@ -413,14 +424,14 @@ class Stanley(_Peer):
         g = np.asarray(gamma_meas, dtype=float)
         v = np.asarray(v_meas, dtype=float)
         e = self._errors(x_hat, y_hat, psi_hat)
-        ks = _interp(self.params, "steer_gain", v)
+        ks = self._gain("steer_gain", v)
         eps, xi = e.lateral, e.xi
         if self.law == "stanley-C":
-            k = _interp(self.params, "gain", v)
+            k = self._gain("gain", v)
             gamma_des = -xi - np.arctan(k * eps / (self.params.softening + np.abs(v)))
         else:
-            kt = _interp(self.params, "k_theta", v)
-            ke = _interp(self.params, "k_e", v)
+            kt = self._gain("k_theta", v)
+            ke = self._gain("k_e", v)
             sinc = np.sinc(xi / np.pi)  # sin ξ / ξ
             ff = e.kappa * np.cos(xi) / (1.0 - e.kappa * eps)
             gamma_des = np.arctan(
