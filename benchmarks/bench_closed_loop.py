@@ -19,9 +19,14 @@ Three measurements, side by side in this process:
 4. the user's path: ``tricycle validate --scenario paper-track --runs N --workers 2
    --no-figures --no-progress --format json`` in a subprocess with the CLI's other defaults
    (its default batch size; interpreter start-up and imports included), our law alone
-   (``--peers none``, 1,000 runs; 20 in quick mode) and with the two peers (200 runs; 20):
-   wall time, runs per second, and CPU seconds per controller-run (the subprocess and its
-   workers, from ``getrusage``) — the peers' per-run cost next to our law's.
+   (``--peers none``, 1,000 runs; 20 in quick mode), and with the two peers (200 runs; 20)
+   next to our law alone on the same 200 runs: wall time, runs per second, and CPU seconds
+   per controller-run (the subprocess and its workers, from ``getrusage``) — the peers'
+   per-run cost next to our law's at the same run count (the same fixed costs per batch; the
+   peers' fair-tuning fit, once per campaign, included);
+5. one campaign batch of 200 paper-track runs (10 in quick mode) per controller kind in this
+   process (``validation.campaign.run_batch``, the peers' fit done before timing): CPU ms per
+   run of each kind, the same batch and random streams for all three.
 
 The profile of a campaign batch, before and after issue 16, is in docs/simulation.md
 ("Campaign performance").
@@ -204,6 +209,22 @@ def _cli(runs, peers):
     }
 
 
+def _batches(runs):
+    """CPU ms per run of one ``run_batch`` of ``runs`` runs, per controller kind."""
+    from tricycle_workbench.validation import campaign as C
+
+    kinds = ("law", "pure-pursuit", "stanley")
+    spec = C.CampaignSpec(scenario="paper-track", controllers=kinds, runs=runs, batch_size=runs)
+    inputs = C.load_inputs(spec)
+    C._tune_controllers(spec, inputs)  # the peers' fit, once, outside the timing
+    out = {"runs": runs}
+    for kind in kinds:
+        t0 = time.process_time()
+        C.run_batch(spec, kind, 0, list(range(runs)), inputs)
+        out[f"{kind}_cpu_ms_per_run"] = 1e3 * (time.process_time() - t0) / runs
+    return out
+
+
 def run(quick=False):
     """Measure; see the module docstring."""
     inputs, path = _paper_inputs()
@@ -212,12 +233,16 @@ def run(quick=False):
     camp = _campaign(60 if quick else 1000)
     cli_law = _cli(20 if quick else 1000, "none")
     cli_peers = _cli(20 if quick else 200, None)
+    cli_law_same = _cli(20 if quick else 200, "none")
+    batches = _batches(10 if quick else 200)
     return {
         "paper_track_run": one,
         "continuous_time": cont,
         "campaign": camp,
         "cli_validate_law": cli_law,
         "cli_validate_with_peers": cli_peers,
+        "cli_validate_law_same_runs": cli_law_same,
+        "batch_per_controller": batches,
         "baseline": (
             "python-control nlsys + input_output_response (RK45, loosest tolerance agreeing "
             "within 1e-6 m) on the same continuous-time closed loop"
