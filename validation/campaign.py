@@ -15,7 +15,7 @@ every run already on disk (and refuses a folder written with different settings,
 ``campaign.json``), so an interrupted campaign loses no finished run.
 
 Speed. A batch's cost is a fixed part (the Python work of every control period, about
-4 ms × the scenario's control steps) plus a part per run (the vectorised numpy work);
+3–4 ms × the scenario's control steps) plus a part per run (the vectorised numpy work);
 :func:`default_batch_size` picks the batch size that minimises the campaign's makespan on the
 given workers under that model. The batch size is part of the random stream, so a campaign is
 reproduced by its settings *including* the batch size (recorded in ``campaign.json``, reused on
