@@ -184,7 +184,7 @@ def _write_timeseries(spec, inputs, single, out_dir, k):
     whose files are missing (a resumed campaign, a cluster run) is simulated again with the
     campaign's random stream: the same runs.
     """
-    from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
+    from tricycle_workbench.validation.campaign import run_batch
     from tricycle_workbench.validation.timeseries import run_file, write_timeseries
 
     files = []
@@ -192,28 +192,14 @@ def _write_timeseries(spec, inputs, single, out_dir, k):
         for res in single.values():
             files += write_timeseries(res, out_dir)
     else:
-        opts = SimulationOptions(randomise=spec.randomise, pose_feedback=spec.pose_feedback)
         for b, runs in spec.batches():
             if runs[0] >= k:
                 break
-            keep = [j for j, i in enumerate(runs) if i < k]
             for kind in spec.controllers:
-                paths = [run_file(out_dir, kind, runs[j]) for j in keep]
-                if all(p.exists() for p in paths):
-                    files += paths
-                    continue
-                res = simulate(
-                    inputs["scenario"],
-                    inputs["robot"],
-                    inputs["gains"],
-                    kind,
-                    n=len(runs),
-                    rng=run_rng(spec.seed, b),
-                    reflector_map=inputs["map"],
-                    errors=inputs["errors"],
-                    options=opts,
-                )
-                files += write_timeseries(res, out_dir, keep, first_index=runs[0])
+                paths = [run_file(out_dir, kind, i) for i in runs if i < k]
+                if not all(p.exists() for p in paths):  # the batch again, the same stream
+                    run_batch(spec, kind, b, runs, inputs, timeseries=(out_dir, k))
+                files += paths
     return {
         "folder": f"{out_dir}/timeseries",
         "runs": min(k, spec.runs),
