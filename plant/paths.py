@@ -236,6 +236,8 @@ class Path:
         self._k0 = np.array([s.k0 for s in segments])
         self._dk = np.array([(s.k1 - s.k0) / s.length for s in segments])
         self._flat = bool(np.all(self._dk == 0.0))  # lines and arcs only: closed form
+        #: largest |curvature| (linear in s on every segment: at a segment's ends) [1/m]
+        self._kmax = float(np.max(np.abs([(g.k0, g.k1) for g in segments])))
         self._last = n - 1
         # interior segment starts, for _locate's comparisons (a few segments: no binary search)
         self._inner = [float(v) for v in self._s0[1:-1]] if n <= 8 else None
@@ -390,15 +392,50 @@ class Path:
             if offs is None:
                 offs = self._offsets[window] = np.linspace(-window, window, 51)
                 offs.flags.writeable = False
-            rows = max(1, _SEARCH_BLOCK // offs.size)
-            if px.shape[0] <= rows:
-                s = self._nearest_candidate(hint, px, py, offs)
-            else:
-                s = np.empty(px.shape)
-                for i in range(0, px.shape[0], rows):
-                    b = slice(i, i + rows)
-                    s[b] = self._nearest_candidate(hint[b], px[b], py[b], offs)
+            s = self._windowed_candidate(hint, px, py, offs, window)
         return self._projection(self._newton(s, px, py, 6), px, py, psi)
+
+    def _windowed_candidate(self, hint, px, py, offs, window):
+        """:meth:`_nearest_candidate` (the nearest of the window's candidates to each point).
+
+        On lines and arcs, first among the 7 central candidates only: when the squared
+        distance is convex over the window — its second derivative along the path is at least
+        ``1 − κ_max |P(s) − X|``, and ``|P(s) − X| <= |P(s_c) − X| + window`` (``s_c`` the
+        central candidate), so ``κ_max (|P(s_c) − X| + window) < 0.9`` is enough — the
+        candidates' distances decrease then increase along the window, and a minimum strictly
+        inside the 7 is the window's, ties included (the first in order). Elsewhere (the
+        minimum on the edge of the 7, a point too far from the path, clothoids, whose points
+        depend on the batch) the whole window is searched. The same candidate either way.
+        """
+        s = None
+        c = offs.size // 2
+        if self._flat and c >= 4:
+            cand = hint[:, None] + offs[None, c - 3 : c + 4]
+            np.minimum(self.length, np.maximum(0.0, cand, out=cand), out=cand)  # np.clip
+            cx, cy = self.point(cand)
+            np.square(np.subtract(cx, px[:, None], out=cx), out=cx)
+            np.square(np.subtract(cy, py[:, None], out=cy), out=cy)
+            d2 = np.add(cx, cy, out=cx)
+            m = d2.argmin(axis=1)
+            s = cand.reshape(-1).take(m + 7 * np.arange(px.shape[0]))
+            with np.errstate(invalid="ignore"):
+                far = ~(self._kmax * (np.sqrt(d2[:, 3]) + window) < 0.9)
+            redo = np.flatnonzero(far | (m == 0) | (m == 6))
+            if not redo.size:
+                return s
+            hint, px, py = hint[redo], px[redo], py[redo]
+        rows = max(1, _SEARCH_BLOCK // offs.size)
+        if px.shape[0] <= rows:
+            full = self._nearest_candidate(hint, px, py, offs)
+        else:
+            full = np.empty(px.shape)
+            for i in range(0, px.shape[0], rows):
+                b = slice(i, i + rows)
+                full[b] = self._nearest_candidate(hint[b], px[b], py[b], offs)
+        if s is None:
+            return full
+        s[redo] = full
+        return s
 
     def _nearest_candidate(self, hint, px, py, offs):
         """The candidate ``clip(hint + offs, 0, length)`` nearest to each point (K,) [m].

@@ -240,3 +240,51 @@ def test_frame_is_point_heading_curvature_on_flat_and_clothoid_paths():
         px, py = path.point(s)
         assert np.array_equal(x, px) and np.array_equal(y, py)
         assert np.array_equal(th, path.heading(s)) and np.array_equal(k, path.curvature(s))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    turns=st.lists(
+        st.tuples(st.floats(0.2, 3.0), st.floats(-3.0, 3.0)), min_size=1, max_size=4
+    ),
+    seed=st.integers(0, 2**32 - 1),
+    window=st.sampled_from([0.05, 0.5, 2.0]),
+)
+def test_windowed_search_shortcut_is_the_full_window_search(turns, seed, window):
+    # on lines and arcs, the 7-candidate shortcut (convexity certificate, else the full
+    # window) must pick the very candidate the full 51-candidate search picks, bit for bit,
+    # for points near and far from the path, hints off by up to a window, and at the ends
+    segs = [line(1.0)] + [arc(r, a) if abs(a) > 1e-3 else line(r) for r, a in turns]
+    path = P.Path((0.0, 0.0), 0.3, segs)
+    rng = np.random.default_rng(seed)
+    n = 3000
+    s = rng.uniform(-0.5, path.length + 0.5, n)
+    x, y = path.point(np.clip(s, 0.0, path.length))
+    scale = rng.choice([1e-3, 0.05, 0.5, 3.0], n)
+    x, y = x + scale * rng.normal(size=n), y + scale * rng.normal(size=n)
+    hint = s + rng.uniform(-1.0, 1.0, n) * rng.choice([0.01, window], n)
+    offs = np.linspace(-window, window, 51)
+    got = path._windowed_candidate(hint, x, y, offs, window)
+    ref = path._nearest_candidate(hint, x, y, offs)
+    assert np.array_equal(got, ref)
+
+
+def test_windowed_search_shortcut_is_taken_when_tracking():
+    # a controller's case (paper track, points a few cm off, the hint one control period's
+    # travel behind): the 7 central candidates decide nearly always, else the shortcut would
+    # cost instead of save (in a paper-track campaign: 98.8 % of the projections)
+    path = paper_track()
+    rng = np.random.default_rng(3)
+    s = rng.uniform(0.0, path.length, 2000)
+    x, y = path.point(s)
+    x, y = x + rng.normal(0, 0.02, s.size), y + rng.normal(0, 0.02, s.size)
+    hint = np.clip(s - rng.uniform(0.0, 0.025, s.size), 0.0, path.length)
+    offs = np.linspace(-0.5, 0.5, 51)
+    cand = np.clip(hint[:, None] + offs[None, 22:29], 0.0, path.length)
+    cx, cy = path.point(cand)
+    d2 = (cx - x[:, None]) ** 2 + (cy - y[:, None]) ** 2
+    m = d2.argmin(axis=1)
+    certified = (m > 0) & (m < 6) & (path._kmax * (np.sqrt(d2[:, 3]) + 0.5) < 0.9)
+    assert certified.mean() > 0.9
+    got = path._windowed_candidate(hint, x, y, offs, 0.5)
+    assert np.array_equal(got, path._nearest_candidate(hint, x, y, offs))
