@@ -20,6 +20,7 @@ from tricycle_workbench.validation.localizer.dynamic import (
     EST_REJECTED,
     DynamicLocalizer,
     LocalizerConfig,
+    _shear,
 )
 from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 
@@ -370,3 +371,55 @@ def test_first_order_hold_of_odometry_is_second_order():
     x0 = loc.x[0]
     loc.propagate(period + 0.01)
     assert loc.x[0] - x0 == pytest.approx(v * 0.01, rel=1e-3)
+
+
+def test_covariance_algebra_against_explicit_matrices():
+    # the dead-reckoning step F Σ Fᵀ + G Q Gᵀ, the P -> O change and the predicted bearing
+    # variance H Σ Hᵀ, written out on entries, against the textbook matrix products
+    rng = np.random.default_rng(11)
+    n = 40
+    loc = DynamicLocalizer(ROBOT, LAB, n, LocalizerConfig(sigma_survey=0.003))
+    a = rng.normal(size=(n, 3, 3)) * [0.05, 0.05, 0.01]
+    loc.cov = a @ a.transpose(0, 2, 1)
+    loc.x, loc.y, loc.psi = rng.uniform(5, 9, n), rng.uniform(3, 6, n), rng.uniform(-3, 3, n)
+    v, g, dt = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.4, 1.4, n), rng.uniform(0, 0.1, n)
+    lw, cfg = ROBOT.wheelbase, loc.config
+    mid = loc.psi + 0.5 * v * np.sin(g) / lw * dt
+    f = np.tile(np.eye(3), (n, 1, 1))
+    f[:, 0, 2] = -v * np.cos(g) * dt * np.sin(mid)
+    f[:, 1, 2] = v * np.cos(g) * dt * np.cos(mid)
+    gm = np.stack(
+        [
+            np.stack([np.cos(g) * np.cos(mid), -v * np.sin(g) * np.cos(mid)], -1),
+            np.stack([np.cos(g) * np.sin(mid), -v * np.sin(g) * np.sin(mid)], -1),
+            np.stack([np.sin(g) / lw, v * np.cos(g) / lw], -1),
+        ],
+        1,
+    ) * dt[:, None, None]
+    q = np.zeros((n, 2, 2))
+    q[:, 0, 0], q[:, 1, 1] = (cfg.speed_sigma_rel * v) ** 2, cfg.steer_sigma**2
+    want = f @ loc.cov @ f.transpose(0, 2, 1) + gm @ q @ gm.transpose(0, 2, 1)
+    got = loc._propagate_cov(loc.cov, loc.psi, v, g, dt)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-18)
+    # predicted bearings: variance = h Σ hᵀ + σ_θ² + (σ_s/d)², h the numeric gradient
+    idx = np.arange(n)
+    _, d, sd, (ga, gb, gp) = loc._predict_bearings(idx)
+    h = np.stack([ga, gb, gp], -1)
+    var = np.einsum("nmi,nij,nmj->nm", h, loc.cov, h)
+    np.testing.assert_allclose(sd**2, var + loc.sigma_bearing**2 + (0.003 / d) ** 2, rtol=1e-12)
+    eps = 1e-6
+    for k, name in enumerate(("x", "y", "psi")):
+        plus = getattr(loc, name).copy()
+        setattr(loc, name, plus + eps)
+        th_p = loc._predict_bearings(idx)[0]
+        setattr(loc, name, plus - eps)
+        th_m = loc._predict_bearings(idx)[0]
+        setattr(loc, name, plus)
+        np.testing.assert_allclose(h[..., k], (th_p - th_m) / (2 * eps), atol=1e-6)
+    # the P -> O change of point of a fix: J Σ Jᵀ with J = I + u e₃ᵀ, any Σ
+    u = np.zeros((n, 3))
+    u[:, 0], u[:, 1] = ROBOT.laser_offset * np.sin(loc.psi), -ROBOT.laser_offset * np.cos(loc.psi)
+    j = np.tile(np.eye(3), (n, 1, 1))
+    j[:, :, 2] += u
+    m = rng.normal(size=(n, 3, 3))
+    np.testing.assert_allclose(_shear(m, u), j @ m @ j.transpose(0, 2, 1), rtol=1e-12, atol=1e-15)

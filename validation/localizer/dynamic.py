@@ -328,6 +328,18 @@ def _full(n, value, name):
     return a.astype(float, copy=True)
 
 
+def _shear(cov, u):
+    """F Σ Fᵀ for F = I + u e₃ᵀ (n, 3, 3), ``u`` (n, 3): Σ + u Σ₃,: + Σ:,₃ uᵀ + Σ₃₃ u uᵀ.
+
+    The Jacobians of a dead-reckoning step and of the P → O change of point only add
+    multiples of the heading column; written out instead of two stacked matrix products.
+    """
+    out = cov + u[:, :, None] * cov[:, None, 2, :]
+    out += cov[:, :, 2, None] * u[:, None, :]
+    out += (u * cov[:, 2, 2, None])[:, :, None] * u[:, None, :]
+    return out
+
+
 class DynamicLocalizer:
     """Consistent triangulation of N vehicles, one detection at a time (module docstring).
 
@@ -563,25 +575,29 @@ class DynamicLocalizer:
         self.range[idx] = np.hypot(qx, qy)
 
     def _propagate_cov(self, cov, psi, v, g, dt):
-        """Σ' = F Σ Fᵀ + G Q Gᵀ for one held odometry sample (first order)."""
+        """Σ' = F Σ Fᵀ + G Q Gᵀ for one held odometry sample (first order).
+
+        F = I + u e₃ᵀ with u = Δs (−sin ψ_m, cos ψ_m, 0) (:func:`_shear`) and Q = diag(q₀, q₁),
+        so G Q Gᵀ = q₀ g₀ g₀ᵀ + q₁ g₁ g₁ᵀ with g₀, g₁ the columns of G.
+        """
         lw = self.robot.wheelbase
-        ground = v * np.cos(g) * dt
-        mid = psi + 0.5 * v * np.sin(g) / lw * dt
-        f = np.zeros((psi.shape[0], 3, 3))
-        f[:, 0, 0] = f[:, 1, 1] = f[:, 2, 2] = 1.0
-        f[:, 0, 2] = -ground * np.sin(mid)
-        f[:, 1, 2] = ground * np.cos(mid)
-        gm = np.zeros((psi.shape[0], 3, 2))
-        gm[:, 0, 0] = np.cos(g) * np.cos(mid) * dt
-        gm[:, 1, 0] = np.cos(g) * np.sin(mid) * dt
-        gm[:, 2, 0] = np.sin(g) / lw * dt
-        gm[:, 0, 1] = -v * np.sin(g) * np.cos(mid) * dt
-        gm[:, 1, 1] = -v * np.sin(g) * np.sin(mid) * dt
-        gm[:, 2, 1] = v * np.cos(g) / lw * dt
-        q = np.zeros((psi.shape[0], 2, 2))
-        q[:, 0, 0] = (self.config.speed_sigma_rel * v) ** 2
-        q[:, 1, 1] = self.config.steer_sigma**2
-        return f @ cov @ f.transpose(0, 2, 1) + gm @ q @ gm.transpose(0, 2, 1)
+        cg, sg = np.cos(g), np.sin(g)
+        ground = v * cg * dt
+        mid = psi + 0.5 * v * sg / lw * dt
+        cm, sm = np.cos(mid), np.sin(mid)
+        n = psi.shape[0]
+        u = np.zeros((n, 3))
+        u[:, 0] = -ground * sm
+        u[:, 1] = ground * cm
+        out = _shear(cov, u)
+        gm = np.empty((n, 2, 3))  # the columns of G, each scaled by √q
+        gm[:, 0, 0], gm[:, 0, 1], gm[:, 0, 2] = cg * cm, cg * sm, sg / lw
+        gm[:, 1, 0], gm[:, 1, 1], gm[:, 1, 2] = -v * sg * cm, -v * sg * sm, v * cg / lw
+        gm[:, 0] *= (np.abs(self.config.speed_sigma_rel * v) * dt)[:, None]
+        gm[:, 1] *= (self.config.steer_sigma * dt)[:, None]
+        out += gm[:, 0, :, None] * gm[:, 0, None, :]
+        out += gm[:, 1, :, None] * gm[:, 1, None, :]
+        return out
 
     def estimate(self):
         """The current estimate and health of every run.
@@ -611,7 +627,12 @@ class DynamicLocalizer:
         return self.x[idx] + p * np.cos(self.psi[idx]), self.y[idx] + p * np.sin(self.psi[idx])
 
     def _predict_bearings(self, idx):
-        """Predicted bearings, ranges and their standard deviations, shape (n, M)."""
+        """Predicted bearings, ranges, their standard deviations and the gradient rows.
+
+        Returns ``theta, d, sd`` of shape (n, M) and the rows H = (a, b, h_ψ) of the bearings'
+        gradient w.r.t. the state (x_O, y_O, ψ) as three (n, M) arrays; the variance
+        H Σ Hᵀ is written out on the six entries of the symmetric Σ.
+        """
         px, py = self._head(idx)
         rx = self.xy[None, :, 0] - px[:, None]
         ry = self.xy[None, :, 1] - py[:, None]
@@ -622,16 +643,19 @@ class DynamicLocalizer:
         p = self.robot.laser_offset
         s, c = np.sin(self.psi[idx])[:, None], np.cos(self.psi[idx])[:, None]
         hp = -1.0 + p * (-a * s + b * c)
-        h = np.stack([a, b, hp], -1)  # (n, M, 3)
-        var = (
-            np.einsum("nmi,nij,nmj->nm", h, self.cov[idx], h)
-            + self.sigma_bearing**2
-            + (self.config.sigma_survey / d) ** 2
-        )
-        return theta, d, np.sqrt(var), h
+        cov = self.cov[idx].reshape(-1, 9)
+        var = a * a * cov[:, 0, None]
+        var += b * b * cov[:, 4, None]
+        var += hp * hp * cov[:, 8, None]
+        var += a * b * (cov[:, 1] + cov[:, 3])[:, None]
+        var += a * hp * (cov[:, 2] + cov[:, 6])[:, None]
+        var += b * hp * (cov[:, 5] + cov[:, 7])[:, None]
+        var += self.sigma_bearing**2 + (self.config.sigma_survey / d) ** 2
+        return theta, d, np.sqrt(var), (a, b, hp)
 
     def _associate(self, idx, z, reflector):
-        """Reflector index per detection (−1 = rejected) and the predicted ranges."""
+        """Reflector index per detection (−1 = rejected), the predicted ranges, the gradient
+        rows ``(a, b, h_ψ)`` (each (n, M)) and the predicted bearings."""
         theta, d, sd, h = self._predict_bearings(idx)
         lo, hi = self.robot.laser_min_range, self.robot.laser_range
         in_range = (d >= 0.9 * lo) & (d <= 1.02 * hi)
@@ -693,7 +717,8 @@ class DynamicLocalizer:
         ia, ka = idx[acc], k[acc]
         if ia.size:
             self.innov[ia, ka] = self._innov_now[acc]
-            self._accept(ia, ka, t[ia], z[acc], d_pred[acc, ka], h[acc, ka], theta_pred[acc, ka])
+            h_row = np.stack([h[0][acc, ka], h[1][acc, ka], h[2][acc, ka]], -1)
+            self._accept(ia, ka, t[ia], z[acc], d_pred[acc, ka], h_row, theta_pred[acc, ka])
         self._remember(idx, t[idx], z, hx, hy, h_psi)
         return self.status.copy()
 
@@ -857,11 +882,10 @@ class DynamicLocalizer:
             cov_p[crit, :2, :2] = fb
             cov_p[crit, 2, 2] = self.cov[ig[crit], 2, 2]
         cov_p = np.where(np.isfinite(cov_p), cov_p, 0.0)
-        j = np.zeros((ig.size, 3, 3))
-        j[:, 0, 0] = j[:, 1, 1] = j[:, 2, 2] = 1.0
-        j[:, 0, 2] = p * np.sin(psi)
-        j[:, 1, 2] = -p * np.cos(psi)
-        self.cov[ig] = j @ cov_p @ j.transpose(0, 2, 1)
+        u = np.zeros((ig.size, 3))  # O = P − p e(ψ): J = I + u e₃ᵀ
+        u[:, 0] = p * np.sin(psi)
+        u[:, 1] = -p * np.cos(psi)
+        self.cov[ig] = _shear(cov_p, u)
         self.x[ig] = x - p * np.cos(psi)
         self.y[ig] = y - p * np.sin(psi)
         self.psi[ig] = wrap_angle(psi)
