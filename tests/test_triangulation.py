@@ -311,6 +311,27 @@ def test_scalar_wrapper_and_chunking_match_batch():
             assert one.x == pytest.approx(big[0][k], abs=1e-9)
 
 
+def test_hybrid_decision_by_blocks_matches_one_block(monkeypatch):
+    """The predicted-error test of ``hybrid.decide`` runs by blocks of rows: the same
+    result with blocks of 7 rows as in one call, scalar and per-row σ_ψ."""
+    from tricycle_workbench.validation.localizer import hybrid as hybrid_module
+
+    rng = np.random.default_rng(13)
+    n = 20000
+    refl, p, psi = random_configs(rng, n)
+    b = true_bearings(refl, p, psi) + rng.uniform(-0.5, 0.5, (n, 3)) * 2 * np.pi / 65535
+    heading = psi + rng.normal(0.0, HEADING_SIGMA, n)
+    sh = rng.uniform(0.2, 2.0, n) * HEADING_SIGMA
+    for opts in ({}, {"sigma_heading": sh}):
+        one = triangulate("hybrid", refl, b, heading, **opts)
+        monkeypatch.setattr(hybrid_module, "_DECIDE_BLOCK", 7)
+        blocks = triangulate("hybrid", refl, b, heading, **opts)
+        monkeypatch.undo()
+        assert np.count_nonzero(one[3] == STATUS_CRITICAL) > 100
+        for u, v in zip(one, blocks, strict=True):
+            np.testing.assert_array_equal(u, v)
+
+
 def test_scalar_path_matches_batch_including_degenerate():
     """The pure-Python scalar ToTal/hybrid give the batch statuses and poses (noisy random
     configurations, near-critical ones, aligned, collinear, NaN)."""

@@ -29,6 +29,11 @@ from tricycle_workbench.validation.localizer.total import SINGULAR_TOL, _kernel,
 
 __all__ = ["decide", "hybrid", "resolve", "select"]
 
+#: Rows per call of the predicted-error test in :func:`decide`: its forty-odd temporaries
+#: stay in the L2 cache (2.8 against 3.9 ns per configuration measured at N = 10⁶, about
+#: 5·10⁴ screened rows; one call below).
+_DECIDE_BLOCK = 12288
+
 
 @np.errstate(all="ignore")
 def hybrid(
@@ -124,14 +129,14 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
     np.minimum(lb, s12_23, out=lb)
     maybe = lb > rhs
     np.logical_not(maybe, out=maybe)
-    low_sin2 = mid1 > 1.0 / 0.05**2  # |sin α|₂ < 0.05: always screened
-    maybe |= low_sin2
+    forced = mid1 > 1.0 / 0.05**2  # |sin α|₂ < 0.05: always screened
     # ToTal's denominator singular: its fix, finite or not, is meaningless (on the circle
     # the bearings fit every pose of it) -- always re-solved by the absolute-angle method
     good = ~bad
     singular = ~(np.abs(d) > SINGULAR_TOL * k["scale2"])
     singular &= good
-    maybe |= singular
+    forced |= singular
+    maybe |= forced
     maybe &= good
     ip = np.flatnonzero(maybe)
     # the exact screen on those rows
@@ -149,8 +154,7 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
     side2 = np.where(w1223, ux, s12_23[ip])
     cand = side2 > rhs[ip]
     np.logical_not(cand, out=cand)
-    cand |= low_sin2[ip]
-    cand |= singular[ip]
+    cand |= forced[ip]
     x, y, psi, status = fast_status(
         r, b[:, 0], b[:, 1], b[:, 2], bad, k["x"], k["y"], k["psi"],
         a12, a23, a31, singular, k["cross"], k["scale2"], amax=amax,
@@ -181,10 +185,14 @@ def decide(r, h, ic, screened, sigma_bearing, sigma_heading):
     sh = np.asarray(sigma_heading, dtype=float)
     shc = sh[ic] if sh.ndim else sh
     rc = np.take(r.reshape(-1, 6), ic, axis=0)  # rows of 6 (a faster gather than r[ic])
-    keep = prefer_fallback3(
-        rc[:, 0] - xc, rc[:, 1] - yc, rc[:, 2] - xc, rc[:, 3] - yc, rc[:, 4] - xc, rc[:, 5] - yc,
-        sigma_bearing, shc,
-    )  # fmt: skip
+    keep = np.empty(ic.size, dtype=bool)
+    for lo in range(0, ic.size, _DECIDE_BLOCK):  # by blocks: the temporaries stay in cache
+        sl = slice(lo, lo + _DECIDE_BLOCK)
+        q, x, y = rc[sl], xc[sl], yc[sl]
+        keep[sl] = prefer_fallback3(
+            q[:, 0] - x, q[:, 1] - y, q[:, 2] - x, q[:, 3] - y, q[:, 4] - x, q[:, 5] - y,
+            sigma_bearing, shc[sl] if sh.ndim else shc,
+        )  # fmt: skip
     keep |= ~(np.abs(wrap_angle(h[ic] - psic)) <= HEADING_GATE * shc)
     keep |= singular
     return np.compress(keep, ic)
