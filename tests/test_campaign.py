@@ -257,24 +257,43 @@ def test_batches_keep_their_freed_temporaries_instead_of_page_faulting_them_back
     assert kept < default / 10
 
 
-def test_peers_are_tuned_once_in_the_parent_not_in_every_worker(tmp_path, spec_of, monkeypatch):
+def test_peers_are_tuned_once_side_by_side_not_in_every_worker(tmp_path, spec_of, monkeypatch):
     import os
 
     from tricycle_workbench.validation import peers
 
-    log = tmp_path / "fits.txt"
-    fit = peers._fit
+    fits, batches = tmp_path / "fits.txt", tmp_path / "batches.txt"
+    fit, run_batch = peers._fit, C.run_batch
 
-    def logged(*args):
-        with open(log, "a") as fh:
-            fh.write(f"{os.getpid()}\n")
+    def logged_fit(*args):
+        with open(fits, "a") as fh:
+            fh.write(f"{os.getpid()} {args[0]}\n")
         return fit(*args)
 
-    peers._fair_params_cached.cache_clear()
-    monkeypatch.setattr(peers, "_fit", logged)
+    def logged_batch(*args, **kwargs):
+        with open(batches, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+        return run_batch(*args, **kwargs)
+
+    monkeypatch.setattr(peers, "_FITS", {})
+    monkeypatch.setattr(peers, "_fit", logged_fit)
     spec = spec_of(runs=4, batch=2, controllers=("law", "pure-pursuit", "stanley"))
-    res = C.run_campaign(spec, None, workers=2, progress=False)
-    peers._fair_params_cached.cache_clear()
-    assert sorted(res.results["stanley"]) == [0, 1, 2, 3]
-    pids = set(log.read_text().split())
-    assert pids == {str(os.getpid())}  # every fit ran here, before the workers forked
+    res = C.run_campaign(spec, None, workers=1, progress=False)  # the reference, serial
+    serial = {k: v for k, v in peers._FITS.items()}
+    n_serial = len(fits.read_text().split("\n")) - 1
+    fits.unlink()
+    monkeypatch.setattr(peers, "_FITS", {})
+    monkeypatch.setattr(C, "run_batch", logged_batch)
+    res2 = C.run_campaign(spec, None, workers=2, progress=False)
+    assert sorted(res2.results["stanley"]) == [0, 1, 2, 3]
+    assert res2.results == res.results
+    rows = [line.split() for line in fits.read_text().splitlines()]
+    assert len(rows) == n_serial > 0  # every speed fitted once, not once per worker
+    by_law = {}
+    for pid, law in rows:
+        by_law.setdefault(law, set()).add(pid)
+    assert len(by_law) == 2 and all(len(p) == 1 for p in by_law.values())
+    fit_pids = set().union(*by_law.values())
+    assert len(fit_pids) == 2 and str(os.getpid()) not in fit_pids  # side by side
+    assert not fit_pids & set(batches.read_text().split())  # no worker fitted again
+    assert peers._FITS == serial  # handed back to this process: the same tunings

@@ -123,3 +123,31 @@ def test_damaged_manifest_is_exit_2_naming_it(tmp_path):
     (tmp_path / "campaign.json").write_text('{"schema": "tricycle-campaign/1", "controllers": 3}')
     with pytest.raises(campaign.TricycleInputError, match=r"campaign\.json.*controllers"):
         campaign.run_campaign(spec, tmp_path, resume=True, progress=False)
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_to_the_parent_stops_its_busy_workers_at_once(tmp_path, sig, code):
+    # the signal reaches the parent alone (kill PID, not the terminal's process group): its
+    # workers, each inside a batch with more queued, are stopped too; before, the command
+    # waited for the running and queued batches (7-10 s here) before exiting
+    proc = subprocess.Popen(
+        [*CLI, *VAL, "--runs", "40", "--batch-size", "10", "--workers", "2", "--out", "o"],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert _wait(lambda: len(_children(proc.pid)) >= 2, 60), "no worker started"
+        workers = _children(proc.pid)
+        time.sleep(1.0)  # inside their first batch (a 10-run batch takes several seconds)
+        t0 = time.monotonic()
+        os.kill(proc.pid, sig)
+        err = proc.communicate(timeout=30)[1]
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    print(f"exit {proc.returncode} {elapsed:.2f} s after {sig.name}")
+    assert proc.returncode == code
+    assert elapsed < 3.0
+    assert len(err.strip().splitlines()) == 1 and "--resume" in err
+    assert _wait(lambda: not any(_alive(w) for w in workers), 5)
+    assert not list((tmp_path / "o").rglob("*.tmp"))  # nothing half written left

@@ -29,6 +29,7 @@ CPU time: 1.2 million page faults and 1.3-1.9 s of system time fewer); a worker'
 stays at its largest batch's.
 """
 
+import contextlib
 import ctypes
 import functools
 import heapq
@@ -49,6 +50,7 @@ from tricycle_workbench.design.gains import load_gain_table, require_matching_wh
 from tricycle_workbench.plant.error_model import load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.plant.robot import load_robot
+from tricycle_workbench.validation import peers
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.controller_factory import make_controller
 from tricycle_workbench.validation.progress import Progress
@@ -86,6 +88,9 @@ _FIXED_COST_RUNS = 150
 _EXACT_SEARCH_RUNS = 2000
 #: Threads writing the per-run files of a finished batch (the time of a file is its fsync).
 _WRITER_THREADS = 16
+#: Whether the peers' fair tunings are fitted in forked processes side by side (not on macOS,
+#: whose campaign workers are spawned, nor where there is no ``fork``).
+_FORK_FITS = sys.platform != "darwin" and "fork" in mp.get_all_start_methods()
 #: Whether signals can be held while a batch's files are written (POSIX).
 _CAN_MASK = hasattr(signal, "pthread_sigmask")
 #: glibc ``mallopt`` parameters and the values :func:`_keep_freed_memory` sets [bytes]
@@ -319,20 +324,40 @@ def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
     return out
 
 
-def _tune_controllers(spec, inputs):
+def _tune_controllers(spec, inputs, workers=1):
     """Build every controller of the campaign once, in this process, before the workers fork.
 
     A peer's fair tuning (:func:`~tricycle_workbench.validation.peers.fair_params`, a few
-    seconds of fitting per peer) is cached per process: forked workers inherit the cache instead
-    of each fitting every peer again.
+    seconds of fitting per peer) is kept per process: forked workers inherit it instead of each
+    fitting every peer again. With ``workers`` > 1 and several peers (and ``fork``), the peers
+    are fitted side by side in that many short-lived processes first, which hand their tunings
+    back (the same computation, hence the same parameters).
     """
-    scenario, robot = inputs["scenario"], inputs["robot"]
-    paths = build_paths(scenario, robot)
+    kinds = [k for k in spec.controllers if k != "law"]
+    if workers > 1 and len(kinds) > 1 and _FORK_FITS:
+        with _worker_pool(min(int(workers), len(kinds)), mp.get_context("fork")) as pool:
+            for entries in pool.map(_fit_peer, [(spec, kind) for kind in kinds]):
+                peers.add_fitted_tunings(entries)
     for kind in spec.controllers:
-        for leg, path in zip(scenario.legs, paths, strict=True):
-            make_controller(
-                kind, path, robot, gains=inputs["gains"][leg.mode], guide_point=leg.guide_point
-            )
+        _make_controllers(inputs, kind)
+
+
+def _make_controllers(inputs, kind):
+    """Every leg's controller of one kind (fits and keeps a peer's fair tuning)."""
+    scenario, robot = inputs["scenario"], inputs["robot"]
+    for leg, path in zip(scenario.legs, build_paths(scenario, robot), strict=True):
+        make_controller(
+            kind, path, robot, gains=inputs["gains"][leg.mode], guide_point=leg.guide_point
+        )
+
+
+def _fit_peer(args):
+    """In a pool process: fit one peer kind for every leg; returns the new fair tunings."""
+    spec, kind = args
+    before = set(peers.fitted_tunings())
+    with _interruptible():
+        _make_controllers(load_inputs(spec), kind)
+    return {k: v for k, v in peers.fitted_tunings().items() if k not in before}
 
 
 @functools.cache
@@ -356,7 +381,8 @@ def _keep_freed_memory():
 
 def _task(args):
     spec, controller, batch, runs, timeseries = args
-    return controller, run_batch(spec, controller, batch, runs, timeseries=timeseries)
+    with _interruptible():
+        return controller, run_batch(spec, controller, batch, runs, timeseries=timeseries)
 
 
 def _run_file(out_dir, controller, i):
@@ -463,7 +489,7 @@ def run_campaign(
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         _check_manifest(out_dir, spec, resume)
     if scheduler is None:
-        _tune_controllers(spec, inputs)
+        _tune_controllers(spec, inputs, workers)
     tasks = []
     for controller in spec.controllers:
         for b, runs in spec.batches():
@@ -558,6 +584,38 @@ def _read_run(path, controller, i):
     return r
 
 
+def _worker_init(parent):
+    """Initializer of a worker process: :func:`_watch_parent`, and SIGINT or SIGTERM stops
+    the task it runs (files being written are cleaned up) and every task still queued for it
+    (:func:`_interruptible`), not only the running one; an idle worker just waits for the
+    pool to close (no traceback)."""
+    _watch_parent(parent)
+    signal.signal(signal.SIGINT, _on_worker_sigint)
+    signal.signal(signal.SIGTERM, _on_worker_sigint)
+
+
+#: A worker process's state for SIGINT/SIGTERM: interrupted at all, inside a task now.
+_WORKER = {"interrupted": False, "busy": False}
+
+
+def _on_worker_sigint(signum, frame):
+    _WORKER["interrupted"] = True
+    if _WORKER["busy"]:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _interruptible():
+    """A task of a worker process: not started after a SIGINT, stopped by one."""
+    if _WORKER["interrupted"]:
+        raise KeyboardInterrupt("interrupted before this task started")
+    _WORKER["busy"] = True
+    try:
+        yield
+    finally:
+        _WORKER["busy"] = False
+
+
 def _watch_parent(parent):
     """In a worker process: exit as soon as the parent process ``parent`` is gone.
 
@@ -574,28 +632,44 @@ def _watch_parent(parent):
     threading.Thread(target=watch, name="tricycle-parent-watchdog", daemon=True).start()
 
 
+@contextlib.contextmanager
+def _worker_pool(workers, ctx):
+    """A process pool whose workers stop within a moment when the parent is interrupted.
+
+    On any exception in the ``with`` body (SIGINT, SIGTERM, an error) the queued tasks are
+    cancelled and every worker gets SIGINT (:func:`_worker_init`), then the pool is joined:
+    a SIGTERM of the parent alone, or a batch already handed to a worker, does not keep the
+    command alive until those batches end.
+    """
+    pool = ProcessPoolExecutor(
+        max_workers=int(workers), mp_context=ctx, initializer=_worker_init,
+        initargs=(os.getpid(),),
+    )  # fmt: skip
+    try:
+        yield pool
+    except BaseException:
+        for proc in list((pool._processes or {}).values()):  # no public API before 3.14
+            try:
+                os.kill(proc.pid, signal.SIGINT)
+            except (ProcessLookupError, PermissionError):
+                pass
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
 def _run_processes(workers, tasks, collect):
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "fork")
     keep = {}
-    with ProcessPoolExecutor(
-        max_workers=int(workers),
-        mp_context=ctx,
-        initializer=_watch_parent,
-        initargs=(os.getpid(),),
-    ) as pool:
-        futs = {}
+    with _worker_pool(workers, ctx) as pool:
+        futs = []
         for spec, controller, b, runs, ts, k in tasks:
             f = pool.submit(_task, (spec, controller, b, runs, ts))
-            futs[f] = None
+            futs.append(f)
             keep[f] = k
-        try:
-            for f in as_completed(futs):
-                controller, pairs = f.result()
-                collect(controller, pairs, keep[f])
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+        for f in as_completed(futs):
+            controller, pairs = f.result()
+            collect(controller, pairs, keep[f])
 
 
 def _run_dask(address, tasks, collect):

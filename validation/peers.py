@@ -53,7 +53,6 @@ domain ``l_d ∝ |v|``, in the distance domain ``l_d`` is constant. Same actuato
 inputs, same control period: the comparison is of structure, not of tuning effort.
 """
 
-import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -71,7 +70,9 @@ __all__ = [
     "RearAxleParams",
     "Stanley",
     "StanleyParams",
+    "add_fitted_tunings",
     "fair_params",
+    "fitted_tunings",
     "make_peer",
     "peer_linear_coefficients",
     "peer_poles",
@@ -268,14 +269,41 @@ def fair_params(kind, table, robot, *, guide_point=None, reverse=False, softenin
     """
     law = _peer_law(kind, guide_point, reverse)
     speeds, poles = _table_targets(table)
-    return _fair_params_cached(
+    key = (
         law, speeds.tobytes(), poles.tobytes(), table.mode, bool(reverse), float(softening),
         float(robot.wheelbase),
     )  # fmt: skip
+    params = _FITS.get(key)
+    if params is None:
+        params = _fair_fit(*key)
+        add_fitted_tunings({key: params})
+    return params
 
 
-@functools.lru_cache(maxsize=64)
-def _fair_params_cached(law, speeds_bytes, poles_bytes, mode, reverse, softening, wheelbase):
+#: Fair tunings fitted (or received) by this process, oldest first: the fit's arguments ->
+#: its parameters (at most ``_MAX_FITS``). Forked processes inherit them.
+_FITS = {}
+_MAX_FITS = 64
+
+
+def fitted_tunings():
+    """The fair tunings this process holds: ``{key: params}`` (a copy).
+
+    With :func:`add_fitted_tunings`, a process pool can fit the peers in parallel and hand
+    the results back (:func:`validation.campaign.run_campaign` does, before its workers fork).
+    """
+    return dict(_FITS)
+
+
+def add_fitted_tunings(entries):
+    """Keep fair tunings fitted elsewhere (``entries`` as from :func:`fitted_tunings`); the
+    oldest are dropped beyond 64."""
+    _FITS.update(entries)
+    while len(_FITS) > _MAX_FITS:
+        del _FITS[next(iter(_FITS))]
+
+
+def _fair_fit(law, speeds_bytes, poles_bytes, mode, reverse, softening, wheelbase):
     speeds = np.frombuffer(speeds_bytes, dtype=float)
     poles = np.frombuffer(poles_bytes, dtype=complex).reshape(speeds.size, 3)
     sign = -1.0 if reverse else 1.0
