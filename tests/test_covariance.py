@@ -158,3 +158,30 @@ def test_best_triples_is_the_argmin_of_triple_drms_over_all_triples():
         np.testing.assert_allclose(best[fin], ref[fin], rtol=1e-12)
         assert np.array_equal(tri[fin], combos[k[fin]])
         assert (tri[~fin] == -1).all()
+
+
+def test_best_triples_degenerate_positions_never_pick_nan():
+    # the head on a reflector (infinite gradient) or on the critical circle of three of them:
+    # those triples are skipped (never a NaN chosen by argmin), the others still compete
+    lab = default_lab_map().xy
+    on_reflector = lab[:3] + 0.0
+    centre = np.mean(lab[:3], axis=0)  # a point on no circle, for comparison
+    for sh in (None, 3.5e-3):
+        tri, best = best_triples(lab, np.vstack([on_reflector, centre]), None, 3e-5, sh)
+        assert np.isfinite(best).all() and (tri >= 0).all()
+        for k in range(3):  # the triple chosen for a head on reflector k does not contain it
+            assert k not in tri[k]
+    # exactly on the circle through reflectors 0, 1, 2: that triple has no exact fix
+    (x1, y1), (x2, y2), (x3, y3) = lab[:3]
+    d = 2 * (x1 * (y2 - y3) + x2 * (y3 - y1) + x3 * (y1 - y2))
+    q1, q2, q3 = x1**2 + y1**2, x2**2 + y2**2, x3**2 + y3**2
+    ux = (q1 * (y2 - y3) + q2 * (y3 - y1) + q3 * (y1 - y2)) / d
+    uy = (q1 * (x3 - x2) + q2 * (x1 - x3) + q3 * (x2 - x1)) / d
+    r = math.hypot(x1 - ux, y1 - uy)
+    p = np.array([[ux + r * math.cos(0.3), uy + r * math.sin(0.3)]])
+    vis = np.zeros((1, len(lab)), bool)
+    vis[0, :3] = True
+    tri, best = best_triples(lab, p, vis, 3e-5, None)
+    assert (tri == -1).all() and np.isinf(best).all()  # exact only: none
+    tri, best = best_triples(lab, p, vis, 3e-5, 3.5e-3)
+    assert (tri == [0, 1, 2]).all() and np.isfinite(best).all()  # the fallback is usable

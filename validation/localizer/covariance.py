@@ -416,6 +416,15 @@ def best_triples(
 ):
     """The triple of reflectors with the smallest predicted DRMS, for N positions at once.
 
+    The predicted DRMS is :func:`triple_drms`'s, written per pair of reflectors instead of
+    from per-triple sums (the same quantities, in fewer operations; equal to rounding). With
+    g_i = (a_i, b_i) the gradients, σ_i² the bearing variances, Δ_ij = g_i − g_j and
+    c_ij = g_i × g_j: the exact fix of triple (i, j, k) has DRMS² = (σ_i²|Δ_jk|² +
+    σ_j²|Δ_ik|² + σ_k²|Δ_ij|²) / (Δ_ij × Δ_ik)² (its 3 × 3 bearing system is square: the
+    position rows of H⁻¹ are the cofactors); the fallback with the heading known, tr A⁻¹ +
+    σ_ψ²|A⁻¹s|² with A = Σ w_i g_i g_iᵀ, has det A = Σ_pairs w_i w_j c_ij² (Cauchy–Binet) and
+    adj(A) s = J Σ_pairs w_i w_j c_ij Δ_ij (J the quarter turn), w_i = 1/σ_i².
+
     Parameters
     ----------
     xy : ndarray, shape (M, 2)
@@ -436,56 +445,92 @@ def best_triples(
     -------
     triples : ndarray of int, shape (N, 3)
         Reflector indices (ascending) of the best triple; -1 where no triple is usable.
-        Collinear triples are never chosen (the triangulation methods refuse them).
+        Collinear triples are never chosen (the triangulation methods refuse them), nor
+        triples whose gradient triangle is degenerate (on the critical circle) without a
+        usable fallback.
     drms : ndarray, shape (N,)
         Its predicted DRMS [m]; ``inf`` where none.
     """
     xy = np.asarray(xy, dtype=float)
     p = np.asarray(p, dtype=float)
     m = xy.shape[0]
-    combos, cols, usable = _triple_table(xy.tobytes(), m)
+    combos, cols, usable, pairs, pcols = _triple_table(xy.tobytes(), m)
     a, b = bearing_gradients(np.broadcast_to(xy, (p.shape[0], m, 2)), p)  # (N, M)
     a, b = a.T, b.T  # (M, N): the gathers below copy whole rows
-    sh = sigma_heading
-    if sh is not None and np.ndim(sh):
-        sh = np.asarray(sh, dtype=float)[None, :]  # one value per run (column)
-    # triple_drms's products per reflector (6, M, N) instead of per triple (N, T, 3), then
-    # summed per triple in the same order (x0 + x1) + x2: bit-identical
-    q = np.empty((6, *a.shape))
+    r0, r1, r2 = cols  # reflectors i < j < k of each triple
+    p0, p1, p2 = pcols  # its pairs ij, ik, jk
     with np.errstate(all="ignore"):
-        w = q[5]
+        g2 = a * a
+        g2 += b * b  # |g_i|² = 1/d_i²
         if sigma_survey > 0.0:
-            d2 = 1.0 / (a * a + b * b)  # a² + b² = 1/d²
-            np.divide(1.0, sigma_bearing**2 + sigma_survey**2 / d2, out=w)
+            s2 = g2 * sigma_survey**2
+            s2 += sigma_bearing**2
         else:
-            w[...] = 1.0 / sigma_bearing**2
-        wa, wb = np.multiply(w, a, out=q[3]), np.multiply(w, b, out=q[4])
-        np.multiply(wa, a, out=q[0])
-        np.multiply(wa, b, out=q[1])
-        np.multiply(wb, b, out=q[2])
-    sums = []
-    for qi in q:  # one (T, N) array per sum: a stacked (6, T, N) would leave the cache
-        s3 = qi.take(cols[0], axis=0)
-        s3 += qi.take(cols[1], axis=0)
-        s3 += qi.take(cols[2], axis=0)
-        sums.append(s3)
-    d = _drms_from_sums(*sums, sh)  # (T, N)
+            s2 = np.full(a.shape, sigma_bearing**2)
+        ai, aj = a.take(pairs[0], 0), a.take(pairs[1], 0)
+        bi, bj = b.take(pairs[0], 0), b.take(pairs[1], 0)
+        da, db = ai - aj, bi - bj  # Δ_ij per pair (P, N)
+        nn = da * da
+        nn += db * db
+        d = da.take(p0, 0) * db.take(p1, 0)
+        d -= db.take(p0, 0) * da.take(p1, 0)  # Δ_ij × Δ_ik
+        d *= d
+        e2 = s2.take(r0, 0) * nn.take(p2, 0)
+        e2 += s2.take(r1, 0) * nn.take(p1, 0)
+        e2 += s2.take(r2, 0) * nn.take(p0, 0)
+        # a degenerate gradient triangle (the critical circle): no exact fix
+        flat = ~(d > 1e-12 * nn.take(p0, 0) * nn.take(p1, 0))
+        e2 /= d
+        np.copyto(e2, np.inf, where=flat)
+        if sigma_heading is not None:
+            w = np.divide(1.0, s2, out=s2)
+            c = np.multiply(ai, bj, out=ai)
+            c -= np.multiply(aj, bi, out=aj)  # c_ij = g_i × g_j
+            wc = w.take(pairs[0], 0)
+            wc *= w.take(pairs[1], 0)
+            wc *= c  # w_i w_j c_ij
+            wcc = np.multiply(wc, c, out=c)
+            da *= wc
+            db *= wc
+            det = wcc.take(p0, 0) + wcc.take(p1, 0)
+            det += wcc.take(p2, 0)
+            vx = da.take(p0, 0) + da.take(p1, 0)
+            vx += da.take(p2, 0)
+            vy = db.take(p0, 0) + db.take(p1, 0)
+            vy += db.take(p2, 0)
+            g2 *= w  # w_i |g_i|²
+            f2 = g2.take(r0, 0) + g2.take(r1, 0)
+            f2 += g2.take(r2, 0)
+            f2 /= det
+            vx *= vx
+            vx += vy * vy
+            vx /= det
+            vx /= det
+            sh = np.asarray(sigma_heading, dtype=float)
+            vx *= sh**2 if not sh.ndim else (sh**2)[None, :]
+            f2 += vx
+            np.copyto(f2, np.inf, where=~(det > 0))
+            e2 = np.fmin(e2, f2, out=e2)
     # coincident or exactly collinear reflector triples are never chosen; nor are triples
-    # with a reflector not visible in the run
-    usable = usable[:, None]
+    # with a reflector not visible in the run; NaN (a position on a reflector) is none
+    ok = e2 >= 0
+    ok &= usable[:, None]
     if visible is not None:
         vis = np.asarray(visible, dtype=bool).T
-        usable = usable & vis[cols[0]] & vis[cols[1]] & vis[cols[2]]
-    np.copyto(d, np.inf, where=~usable)
-    k = np.argmin(d, axis=0)
-    best = d[k, np.arange(p.shape[0])]
+        ok &= vis[r0]
+        ok &= vis[r1]
+        ok &= vis[r2]
+    np.copyto(e2, np.inf, where=~ok)
+    k = np.argmin(e2, axis=0)
+    best = np.sqrt(e2[k, np.arange(p.shape[0])])
     tri = np.where(np.isfinite(best)[:, None], combos[k], -1)
     return tri, best
 
 
 @functools.lru_cache(maxsize=16)
 def _triple_table(xy_bytes, m):
-    """Triples of a map: indices (T, 3), their columns (3, T), and not collinear (T,).
+    """Triples of a map: indices (T, 3), their columns (3, T), not collinear (T,), the
+    pairs (2, P) and each triple's pairs ij, ik, jk as indices into them (3, T).
 
     Cached by the map's bytes (a campaign asks for the same map at every detection).
     """
@@ -500,5 +545,13 @@ def _triple_table(xy_bytes, m):
     for arr in (combos, usable):
         arr.flags.writeable = False
     cols = np.ascontiguousarray(combos.T)
-    cols.flags.writeable = False
-    return combos, cols, usable
+    pair_list = list(combinations(range(m), 2))
+    pairs = np.array(pair_list, dtype=np.intp).reshape(-1, 2).T.copy()
+    at = {pq: i for i, pq in enumerate(pair_list)}
+    pcols = np.array(
+        [[at[(i, j)] for i, j, _ in combos], [at[(i, k)] for i, _, k in combos],
+         [at[(j, k)] for _, j, k in combos]], dtype=np.intp,
+    ).reshape(3, -1)  # fmt: skip
+    for arr in (cols, pairs, pcols):
+        arr.flags.writeable = False
+    return combos, cols, usable, pairs, pcols
