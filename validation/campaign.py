@@ -12,7 +12,9 @@ error draws and initial conditions). A run's result therefore depends only on th
 settings, never on the number of workers or on interruptions. With an output folder each
 finished run is written atomically to ``runs/<controller>/run_<i>.json``; ``resume`` skips
 every run already on disk (and refuses a folder written with different settings, recorded in
-``campaign.json``), so an interrupted campaign loses no finished run.
+``campaign.json``), so an interrupted campaign loses no finished run. SIGINT or SIGTERM
+stops the worker processes too, within a fraction of a second (:func:`_worker_pool`), and a
+worker exits by itself when its parent dies (:func:`_watch_parent`).
 
 Speed. A batch's cost is a fixed part (the Python work of every control period, about
 3–4 ms × the scenario's control steps) plus a part per run (the vectorised numpy work);
