@@ -129,7 +129,7 @@ def test_damaged_manifest_is_exit_2_naming_it(tmp_path):
 def test_a_signal_to_the_parent_stops_its_busy_workers_at_once(tmp_path, sig, code):
     # the signal reaches the parent alone (kill PID, not the terminal's process group): its
     # workers, each inside a batch with more queued, are stopped too; before, the command
-    # waited for the running and queued batches (7-10 s here) before exiting
+    # let the running and queued batches finish (6-10 s here) before exiting
     proc = subprocess.Popen(
         [*CLI, *VAL, "--runs", "40", "--batch-size", "10", "--workers", "2", "--out", "o"],
         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -147,7 +147,9 @@ def test_a_signal_to_the_parent_stops_its_busy_workers_at_once(tmp_path, sig, co
             proc.kill()
     print(f"exit {proc.returncode} {elapsed:.2f} s after {sig.name}")
     assert proc.returncode == code
-    assert elapsed < 3.0
+    # the batch running at the signal (runs 0-9, whose time series its worker writes when it
+    # ends) was stopped, not finished
+    assert not list((tmp_path / "o").rglob("*.csv"))
     assert len(err.strip().splitlines()) == 1 and "--resume" in err
     assert _wait(lambda: not any(_alive(w) for w in workers), 5)
     assert not list((tmp_path / "o").rglob("*.tmp"))  # nothing half written left
