@@ -592,15 +592,15 @@ def _worker_init(parent):
     (:func:`_interruptible`), not only the running one; an idle worker just waits for the
     pool to close (no traceback)."""
     _watch_parent(parent)
-    signal.signal(signal.SIGINT, _on_worker_sigint)
-    signal.signal(signal.SIGTERM, _on_worker_sigint)
+    signal.signal(signal.SIGINT, _on_worker_signal)
+    signal.signal(signal.SIGTERM, _on_worker_signal)
 
 
 #: A worker process's state for SIGINT/SIGTERM: interrupted at all, inside a task now.
 _WORKER = {"interrupted": False, "busy": False}
 
 
-def _on_worker_sigint(signum, frame):
+def _on_worker_signal(signum, frame):
     _WORKER["interrupted"] = True
     if _WORKER["busy"]:
         raise KeyboardInterrupt
