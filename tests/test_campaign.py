@@ -279,7 +279,7 @@ def test_peers_are_tuned_once_side_by_side_not_in_every_worker(tmp_path, spec_of
     monkeypatch.setattr(peers, "_fit", logged_fit)
     spec = spec_of(runs=4, batch=2, controllers=("law", "pure-pursuit", "stanley"))
     res = C.run_campaign(spec, None, workers=1, progress=False)  # the reference, serial
-    serial = {k: v for k, v in peers._FITS.items()}
+    serial = dict(peers._FITS)
     n_serial = len(fits.read_text().split("\n")) - 1
     fits.unlink()
     monkeypatch.setattr(peers, "_FITS", {})

@@ -475,11 +475,12 @@ def best_triples(
         d = da.take(p0, 0) * db.take(p1, 0)
         d -= db.take(p0, 0) * da.take(p1, 0)  # Δ_ij × Δ_ik
         d *= d
+        n_ij, n_ik = nn.take(p0, 0), nn.take(p1, 0)
         e2 = s2.take(r0, 0) * nn.take(p2, 0)
-        e2 += s2.take(r1, 0) * nn.take(p1, 0)
-        e2 += s2.take(r2, 0) * nn.take(p0, 0)
+        e2 += s2.take(r1, 0) * n_ik
+        e2 += s2.take(r2, 0) * n_ij
         # a degenerate gradient triangle (the critical circle): no exact fix
-        flat = ~(d > 1e-12 * nn.take(p0, 0) * nn.take(p1, 0))
+        flat = ~(d > 1e-12 * n_ij * n_ik)
         e2 /= d
         np.copyto(e2, np.inf, where=flat)
         if sigma_heading is not None:
