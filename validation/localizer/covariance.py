@@ -22,6 +22,7 @@ import functools
 import math
 from itertools import combinations
 
+import numba
 import numpy as np
 
 __all__ = [
@@ -451,87 +452,93 @@ def best_triples(
     drms : ndarray, shape (N,)
         Its predicted DRMS [m]; ``inf`` where none.
     """
-    xy = np.asarray(xy, dtype=float)
-    p = np.asarray(p, dtype=float)
-    m = xy.shape[0]
-    combos, cols, usable, pairs, pcols = _triple_table(xy.tobytes(), m)
-    a, b = bearing_gradients(np.broadcast_to(xy, (p.shape[0], m, 2)), p)  # (N, M)
-    a, b = a.T, b.T  # (M, N): the gathers below copy whole rows
-    r0, r1, r2 = cols  # reflectors i < j < k of each triple
-    p0, p1, p2 = pcols  # its pairs ij, ik, jk
-    with np.errstate(all="ignore"):
-        g2 = a * a
-        g2 += b * b  # |g_i|² = 1/d_i²
-        if sigma_survey > 0.0:
-            s2 = g2 * sigma_survey**2
-            s2 += sigma_bearing**2
-        else:
-            s2 = np.full(a.shape, sigma_bearing**2)
-        ai, aj = a.take(pairs[0], 0), a.take(pairs[1], 0)
-        bi, bj = b.take(pairs[0], 0), b.take(pairs[1], 0)
-        da, db = ai - aj, bi - bj  # Δ_ij per pair (P, N)
-        nn = da * da
-        nn += db * db
-        d = da.take(p0, 0) * db.take(p1, 0)
-        d -= db.take(p0, 0) * da.take(p1, 0)  # Δ_ij × Δ_ik
-        d *= d
-        n_ij, n_ik = nn.take(p0, 0), nn.take(p1, 0)
-        e2 = s2.take(r0, 0) * nn.take(p2, 0)
-        e2 += s2.take(r1, 0) * n_ik
-        e2 += s2.take(r2, 0) * n_ij
-        # a degenerate gradient triangle (the critical circle): no exact fix
-        flat = ~(d > 1e-12 * n_ij * n_ik)
-        e2 /= d
-        np.copyto(e2, np.inf, where=flat)
-        if sigma_heading is not None:
-            w = np.divide(1.0, s2, out=s2)
-            c = np.multiply(ai, bj, out=ai)
-            c -= np.multiply(aj, bi, out=aj)  # c_ij = g_i × g_j
-            wc = w.take(pairs[0], 0)
-            wc *= w.take(pairs[1], 0)
-            wc *= c  # w_i w_j c_ij
-            wcc = np.multiply(wc, c, out=c)
-            da *= wc
-            db *= wc
-            det = wcc.take(p0, 0) + wcc.take(p1, 0)
-            det += wcc.take(p2, 0)
-            vx = da.take(p0, 0) + da.take(p1, 0)
-            vx += da.take(p2, 0)
-            vy = db.take(p0, 0) + db.take(p1, 0)
-            vy += db.take(p2, 0)
-            g2 *= w  # w_i |g_i|²
-            f2 = g2.take(r0, 0) + g2.take(r1, 0)
-            f2 += g2.take(r2, 0)
-            f2 /= det
-            vx *= vx
-            vx += vy * vy
-            vx /= det
-            vx /= det
-            sh = np.asarray(sigma_heading, dtype=float)
-            vx *= sh**2 if not sh.ndim else (sh**2)[None, :]
-            f2 += vx
-            np.copyto(f2, np.inf, where=~(det > 0))
-            e2 = np.fmin(e2, f2, out=e2)
-    # coincident or exactly collinear reflector triples are never chosen; nor are triples
-    # with a reflector not visible in the run; NaN (a position on a reflector) is none
-    ok = e2 >= 0
-    ok &= usable[:, None]
+    # fresh writeable arrays of fixed types: one compiled signature for every caller
+    xy = np.array(xy, dtype=np.float64, order="C")
+    p = np.asarray(p, dtype=np.float64)
+    m, n = xy.shape[0], p.shape[0]
+    combos, usable, pairs, pcols = _triple_table(xy.tobytes(), m)
+    vis = np.ones((n, m), dtype=bool)
     if visible is not None:
-        vis = np.asarray(visible, dtype=bool).T
-        ok &= vis[r0]
-        ok &= vis[r1]
-        ok &= vis[r2]
-    np.copyto(e2, np.inf, where=~ok)
-    k = np.argmin(e2, axis=0)
-    best = np.sqrt(e2[k, np.arange(p.shape[0])])
-    tri = np.where(np.isfinite(best)[:, None], combos[k], -1)
+        vis[...] = np.asarray(visible, dtype=bool)
+    heading = sigma_heading is not None
+    sh2 = np.empty(n)
+    sh2[...] = np.asarray(sigma_heading if heading else 0.0, dtype=np.float64) ** 2
+    tri = np.empty((n, 3), dtype=np.intp)
+    best = np.empty(n)
+    _best_triples_kernel(
+        xy, p[:, 0].copy(), p[:, 1].copy(), vis, usable, combos, pairs, pcols,
+        float(sigma_bearing) ** 2, float(sigma_survey) ** 2, bool(sigma_survey > 0.0), heading,
+        sh2, tri, best,
+    )  # fmt: skip
     return tri, best
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _best_triples_kernel(
+    xy, px, py, vis, usable, combos, pairs, pcols, sb2, ss2, survey, heading, sh2, tri, best
+):
+    """:func:`best_triples` row by row, compiled: the per-reflector and per-pair terms of a
+    row's visible reflectors, then its visible triples in order (the first smallest wins).
+    ``sb2, ss2`` = σ_θ², σ_s²; ``sh2`` (N,) = σ_ψ²; ``tri, best`` are written."""
+    m, npair = xy.shape[0], pairs.shape[1]
+    a, b, s2, g2, w = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    da, db, nn = np.empty(npair), np.empty(npair), np.empty(npair)
+    wcc, wda, wdb = np.empty(npair), np.empty(npair), np.empty(npair)
+    for r in range(px.shape[0]):
+        for i in range(m):
+            if vis[r, i]:
+                dx = xy[i, 0] - px[r]
+                dy = xy[i, 1] - py[r]
+                inv = 1.0 / (dx * dx + dy * dy)
+                a[i] = dy * inv  # the bearing gradient g_i (bearing_gradients)
+                b[i] = -dx * inv
+                g2[i] = a[i] * a[i] + b[i] * b[i]  # 1/d_i²
+                s2[i] = g2[i] * ss2 + sb2 if survey else sb2
+                w[i] = 1.0 / s2[i]
+        for q in range(npair):
+            i, j = pairs[0, q], pairs[1, q]
+            if vis[r, i] and vis[r, j]:
+                da[q] = a[i] - a[j]  # Δ_ij
+                db[q] = b[i] - b[j]
+                nn[q] = da[q] * da[q] + db[q] * db[q]
+                if heading:
+                    c = a[i] * b[j] - a[j] * b[i]  # c_ij
+                    wc = w[i] * w[j] * c
+                    wcc[q] = wc * c
+                    wda[q] = da[q] * wc
+                    wdb[q] = db[q] * wc
+        k_best, e_best = 0, math.inf
+        for t in range(combos.shape[0]):
+            i, j, k = combos[t, 0], combos[t, 1], combos[t, 2]
+            if not (usable[t] and vis[r, i] and vis[r, j] and vis[r, k]):
+                continue
+            p0, p1, p2 = pcols[0, t], pcols[1, t], pcols[2, t]  # pairs ij, ik, jk
+            d = da[p0] * db[p1] - db[p0] * da[p1]  # Δ_ij × Δ_ik
+            d = d * d
+            e2 = s2[i] * nn[p2] + s2[j] * nn[p1] + s2[k] * nn[p0]
+            flat = not (d > 1e-12 * nn[p0] * nn[p1])  # degenerate: no exact fix
+            e2 = math.inf if flat else e2 / d
+            if heading:  # the fallback with the odometric heading
+                det = wcc[p0] + wcc[p1] + wcc[p2]
+                vx = wda[p0] + wda[p1] + wda[p2]
+                vy = wdb[p0] + wdb[p1] + wdb[p2]
+                f2 = (g2[i] * w[i] + g2[j] * w[j] + g2[k] * w[k]) / det
+                f2 = f2 + (vx * vx + vy * vy) / det / det * sh2[r]
+                if not (det > 0):
+                    f2 = math.inf
+                if math.isnan(e2) or f2 < e2:  # fmin
+                    e2 = f2
+            if e2 >= 0 and e2 < e_best:  # NaN (a position on a reflector) is none
+                k_best, e_best = t, e2
+        best[r] = math.sqrt(e_best)
+        for c3 in range(3):
+            tri[r, c3] = combos[k_best, c3] if e_best < math.inf else -1
 
 
 @functools.lru_cache(maxsize=16)
 def _triple_table(xy_bytes, m):
-    """Triples of a map: indices (T, 3), their columns (3, T), not collinear (T,), the
-    pairs (2, P) and each triple's pairs ij, ik, jk as indices into them (3, T).
+    """Triples of a map: indices (T, 3), not collinear (T,), the pairs (2, P) and each
+    triple's pairs ij, ik, jk as indices into them (3, T).
 
     Cached by the map's bytes (a campaign asks for the same map at every detection).
     """
@@ -545,7 +552,6 @@ def _triple_table(xy_bytes, m):
     usable = np.abs(cr) > 1e-9 * sc  # relative tolerance
     for arr in (combos, usable):
         arr.flags.writeable = False
-    cols = np.ascontiguousarray(combos.T)
     pair_list = list(combinations(range(m), 2))
     pairs = np.array(pair_list, dtype=np.intp).reshape(-1, 2).T.copy()
     at = {pq: i for i, pq in enumerate(pair_list)}
@@ -553,6 +559,6 @@ def _triple_table(xy_bytes, m):
         [[at[(i, j)] for i, j, _ in combos], [at[(i, k)] for i, _, k in combos],
          [at[(j, k)] for _, j, k in combos]], dtype=np.intp,
     ).reshape(3, -1)  # fmt: skip
-    for arr in (cols, pairs, pcols):
+    for arr in (pairs, pcols):
         arr.flags.writeable = False
-    return combos, cols, usable, pairs, pcols
+    return combos, usable, pairs, pcols
