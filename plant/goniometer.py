@@ -49,11 +49,13 @@ sources' draws are the same with these sources on or off.
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
-from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import require_number
+from tricycle_workbench.plant.vehicle import arc
 
 __all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors", "tilt_bearing_error"]
 
@@ -318,8 +320,10 @@ class Goniometer:
         px, py = x + p * np.cos(psi), y + p * np.sin(psi)
         if ref_xy is None:
             ref_xy = self.true_xy[run, refl, 0], self.true_xy[run, refl, 1]
-        rx = ref_xy[0] - px
-        ry = ref_xy[1] - py
+        return self._bearing(ref_xy[0] - px, ref_xy[1] - py, psi, need_range)
+
+    def _bearing(self, rx, ry, psi, need_range):
+        """The second half of :meth:`_target`, from the head-to-reflector vector (rx, ry)."""
         w, div = self.errors.reflector_width, self.errors.beam_divergence
         leading_width = w > 0.0 and self.errors.detection == "leading"
         d = np.hypot(rx, ry) if need_range or leading_width else None
@@ -461,21 +465,26 @@ class Goniometer:
         fa = gc - target  # < 0
         fb = g.take(at1) - target  # >= 0
         ref_xy = self.true_xy[run, refl, 0], self.true_xy[run, refl, 1]
-        # the side kept by the last iteration: right (halve fa if kept again) or left (fb)
-        was_right = was_left = np.zeros(ta.shape, dtype=bool)
         tcoarse = ta.copy()
+        # Illinois (regula falsi, halving the retained end's value when the same side is kept
+        # twice) on every crossing at once, until all have converged: the arithmetic of each
+        # iteration in two compiled passes around numpy's arctan2 (the bearing)
+        was_right = np.zeros(ta.shape, dtype=bool)  # the side kept by the last iteration
+        was_left = np.zeros(ta.shape, dtype=bool)
+        tm, rx, ry, psi = (np.empty(ta.shape) for _ in range(4))
+        arcs = tuple(np.ascontiguousarray(a) for a in (traj.x, traj.y, traj.psi, traj.gamma))
+        arcs += (np.ascontiguousarray(traj.v),)
+        run_c = np.ascontiguousarray(run, dtype=np.int64)
         for _ in range(60):
-            tm = tb - fb * (tb - ta) / (fb - fa)
-            tm = np.minimum(tb, np.maximum(ta, tm))  # np.clip(tm, ta, tb) without its overhead
-            fm = self._phase(traj, tm, tcoarse, gc, thc, run, refl, h, ref_xy, False)[0] - target
-            right = fm >= 0.0
-            # Illinois: halve the retained end's value when the same side is kept twice
-            fa = np.where(right, np.where(was_right, 0.5 * fa, fa), fm)
-            ta = np.where(right, ta, tm)
-            fb = np.where(right, fm, np.where(was_left, 0.5 * fb, fb))
-            tb = np.where(right, tm, tb)
-            was_right, was_left = right, ~right
-            if (((tb - ta) < 1e-12) | (fb < 1e-11)).all():
+            _illinois_point(
+                float(traj.t[0]), h, traj.t, *arcs, traj.wheelbase, self.robot.laser_offset,
+                run_c, ref_xy[0], ref_xy[1], ta, tb, fa, fb, tm, rx, ry, psi,
+            )  # fmt: skip
+            th_m = self._bearing(rx, ry, psi, False)[0]
+            if _illinois_update(
+                th_m, thc, gc, tm, tcoarse, self._omega_h, target, ta, tb, fa, fb, was_right,
+                was_left,
+            ):  # fmt: skip
                 break
         t_star = tb
         d = self._phase(traj, t_star, tcoarse, gc, thc, run, refl, h, ref_xy, True)[2]
@@ -529,6 +538,65 @@ class Goniometer:
             self.robot.encoder_counts
         )
         return Detections(run, t, count, count * res, np.full(run.shape, -1, dtype=np.int64))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _illinois_point(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y,
+                    ta, tb, fa, fb, tm, rx, ry, psi):  # fmt: skip
+    """First half of an Illinois iteration of :meth:`Goniometer._polish`, per crossing: the
+    false-position time ``tm`` in [ta, tb], the pose there on its sub-step's arc
+    (:func:`~tricycle_workbench.plant.vehicle.arc`) and the head-to-reflector vector."""
+    s_last = gammas.shape[0] - 1
+    for c in range(ta.shape[0]):
+        t = tb[c] - fb[c] * (tb[c] - ta[c]) / (fb[c] - fa[c])
+        t = _nan_min(tb[c], _nan_max(ta[c], t))
+        tm[c] = t
+        q = math.floor((t - t0) / h)  # the sub-step (_substep: NaN and overflow give 0)
+        k = 0 if not (0.0 <= q < 9223372036854775808.0) else min(int(q), s_last)
+        j = run[c]
+        x, y, ps = arc(xs[k, j], ys[k, j], psis[k, j], gammas[k, j], vs[k, j], t - tk[k], wheelbase)
+        rx[c] = ref_x[c] - (x + p * math.cos(ps))
+        ry[c] = ref_y[c] - (y + p * math.sin(ps))
+        psi[c] = ps
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _illinois_update(theta, thc, gc, tm, tc, omega_h, target, ta, tb, fa, fb, was_right,
+                     was_left):  # fmt: skip
+    """Second half of an Illinois iteration, per crossing: the phase at ``tm`` from its
+    bearing, the bracket and the end values updated in place; True when every crossing has
+    converged (bracket below 1e-12 s or phase within 1e-11 rad)."""
+    done = True
+    for c in range(ta.shape[0]):
+        fm = gc[c] + omega_h * (tm[c] - tc[c]) - wrap_scalar(theta[c] - thc[c]) - target[c]
+        right = fm >= 0.0
+        if right:
+            if was_right[c]:
+                fa[c] = 0.5 * fa[c]
+            fb[c] = fm
+            tb[c] = tm[c]
+        else:
+            fa[c] = fm
+            ta[c] = tm[c]
+            if was_left[c]:
+                fb[c] = 0.5 * fb[c]
+        was_right[c] = right
+        was_left[c] = not right
+        if not ((tb[c] - ta[c]) < 1e-12 or fb[c] < 1e-11):
+            done = False
+    return done
+
+
+@numba.njit(cache=True, nogil=True)
+def _nan_max(a, b):
+    """``np.maximum`` of two floats (NaN if either is NaN)."""
+    return a if (a >= b or a != a) else b
+
+
+@numba.njit(cache=True, nogil=True)
+def _nan_min(a, b):
+    """``np.minimum`` of two floats (NaN if either is NaN)."""
+    return a if (a <= b or a != a) else b
 
 
 def tilt_bearing_error(theta, roll, pitch):

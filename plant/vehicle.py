@@ -32,6 +32,7 @@ import functools
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
@@ -42,6 +43,7 @@ __all__ = [
     "DEFAULT_PLANT_STEP",
     "Trajectory",
     "VehicleState",
+    "arc",
     "arc_step",
     "initial_state",
     "step",
@@ -205,6 +207,26 @@ def arc_step(x, y, psi, gamma, v, dt, wheelbase, wrap=True):
     mid = psi + 0.5 * dpsi
     psi1 = psi + dpsi
     return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angle(psi1) if wrap else psi1
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def arc(x, y, psi, gamma, v, dt, wheelbase):
+    """:func:`arc_step` of one vehicle for compiled kernels (numba ``njit``; ψ not wrapped).
+
+    The same operations in the same order as :func:`arc_step` (its ground speed v cos γ and
+    yaw rate (v / L) sin γ from :mod:`~tricycle_workbench.plant.kinematics`, ``np.sinc``),
+    so a kernel's pose is :func:`arc_step`'s bit for bit (``tests/test_vehicle.py``); numpy's
+    own loops stay the faster way to evaluate it on arrays.
+    """
+    ground = v * math.cos(gamma)
+    omega = v / wheelbase * math.sin(gamma)
+    dpsi = omega * dt
+    u = math.pi * (dpsi / (2.0 * math.pi))
+    if u == 0.0:
+        u = _EPS
+    chord = ground * dt * (math.sin(u) / u)
+    mid = psi + 0.5 * dpsi
+    return x + chord * math.cos(mid), y + chord * math.sin(mid), psi + dpsi
 
 
 def initial_state(x, y, psi, gamma, v=0.0, n=None, t=0.0):

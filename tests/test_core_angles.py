@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 
 
 @given(st.floats(-1e6, 1e6, allow_nan=False))
@@ -60,3 +60,18 @@ def test_wrap_angle_of_a_large_strided_view_and_of_every_boundary():
     assert np.array_equal(wrap_angle(x), want, equal_nan=True)
     view = np.tile(x, (3, 1)).T[::2, 1]  # non-contiguous
     assert np.array_equal(wrap_angle(view), want[::2], equal_nan=True)
+
+
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=1023))
+def test_wrap_angle_of_small_arrays_and_wrap_scalar_are_bit_for_bit_the_definition(values):
+    # the compiled path (below 1,024 angles) and the scalar the kernels use
+    for x in (np.array(values), np.array(_SPECIAL)):
+        want = _wrap_by_mod(x)
+        got = wrap_angle(x)
+        assert np.array_equal(got, want, equal_nan=True)
+        assert np.array_equal(np.signbit(got), np.signbit(want))
+        one = np.array([wrap_scalar(float(v)) for v in x])
+        assert np.array_equal(one, want, equal_nan=True)
+        assert np.array_equal(np.signbit(one), np.signbit(want))
+    assert isinstance(wrap_angle(values[0]), float)
+    assert wrap_angle(np.array(values).reshape(1, -1)).shape == (1, len(values))

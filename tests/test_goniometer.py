@@ -348,7 +348,8 @@ def test_tilt_closed_form_equals_brute_force_geometry(theta, roll, pitch):
     # second order: roll·pitch·sin²θ + ½(roll² − pitch²)·sinθ·cosθ, third-order remainder
     s, c = math.sin(theta), math.cos(theta)
     second = roll * pitch * s * s + 0.5 * (roll**2 - pitch**2) * s * c
-    assert abs(second - exact) < 2 * max(abs(roll), abs(pitch)) ** 3 + 1e-15
+    # (+ the brute force's own root tolerance: brentq's xtol 1e-14 plus rtol·|θ|)
+    assert abs(second - exact) < 2 * max(abs(roll), abs(pitch)) ** 3 + 1e-14 + 5e-15
     # the beam along the chassis axis is not moved (ψ is the azimuth of the chassis axis)
     assert abs(float(tilt_bearing_error(0.0, roll, pitch))) < 1e-15
 

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from tricycle_workbench.plant.robot import default_robot
-from tricycle_workbench.plant.vehicle import arc_step, initial_state, step
+from tricycle_workbench.plant.vehicle import arc, arc_step, initial_state, step
 
 L = 1.0
 
@@ -44,6 +44,29 @@ def test_arc_step_matches_circle_closed_form(gamma, v, t, psi0):
     assert abs(x - xe) < tol and abs(y - ye) < tol
     assert abs(math.remainder(psi - pe, 2 * math.pi)) < 1e-9
     assert -math.pi <= psi < math.pi
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), st.floats(-1e3, 1e3),
+            st.one_of(st.floats(-1.6, 1.6), st.sampled_from([0.0, -0.0, 1e-300])),
+            st.one_of(st.floats(-3.0, 3.0), st.just(0.0)),
+            st.one_of(st.floats(-1.0, 1.0), st.just(0.0)),
+        ),
+        min_size=1, max_size=40,
+    ),
+    st.floats(0.05, 5.0),
+)  # fmt: skip
+def test_compiled_arc_is_arc_step_bit_for_bit(rows, wheelbase):
+    # the goniometer's compiled crossing search moves the vehicles with arc(); its poses
+    # must be the simulator's
+    x, y, psi, gamma, v, dt = np.array(rows).T
+    want = arc_step(x, y, psi, gamma, v, dt, wheelbase, wrap=False)
+    got = np.array([arc(*row, wheelbase) for row in rows]).T
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(g, w)
 
 
 def test_arc_step_is_reversible():

@@ -1,12 +1,16 @@
 """Angle conventions: the project's single ``wrap_angle``.
 
 Angles are in radians, counter-clockwise positive, and wrapped to the half-open interval
-[−π, π) (SPEC §2).
+[−π, π) (SPEC §2). :func:`wrap_scalar` is the same wrap for one float inside the compiled
+(numba) kernels, and :func:`wrap_angle` uses it for small arrays: one formula.
 """
 
+import math
+
+import numba
 import numpy as np
 
-__all__ = ["wrap_angle"]
+__all__ = ["wrap_angle", "wrap_scalar"]
 
 _TWO_PI = 2.0 * np.pi
 
@@ -32,10 +36,27 @@ def wrap_angle(angle):
     a = np.asarray(angle, dtype=float)
     if a.size >= _LARGE:
         return _wrap_large(a)
-    r = np.mod(a + np.pi, _TWO_PI) - np.pi
-    # np.mod may round up to 2π for tiny negative arguments: keep the interval half-open.
-    r = np.where(r >= np.pi, r - _TWO_PI, r)
+    r = np.empty(a.shape)
+    _wrap_kernel(np.ascontiguousarray(a).reshape(-1), r.reshape(-1))
     return float(r) if r.ndim == 0 else r
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def wrap_scalar(angle):
+    """:func:`wrap_angle` of one float, for compiled kernels (numba, ``njit``) [rad].
+
+    ``np.mod(angle + π, 2π) − π`` (the floored remainder, as numpy and Python compute it:
+    ``fmod``, plus 2π for a negative remainder, +0.0 for a zero one), then 2π less where
+    that rounds up to π: the interval stays half-open.
+    """
+    r = (angle + math.pi) % _TWO_PI - math.pi
+    return r - _TWO_PI if r >= math.pi else r
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _wrap_kernel(a, out):
+    for i in range(a.shape[0]):
+        out[i] = wrap_scalar(a[i])
 
 
 #: Array size from which :func:`_wrap_large` costs less than ``np.mod`` (about 16 ns per
