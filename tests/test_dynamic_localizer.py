@@ -399,8 +399,10 @@ def test_covariance_algebra_against_explicit_matrices():
     q = np.zeros((n, 2, 2))
     q[:, 0, 0], q[:, 1, 1] = (cfg.speed_sigma_rel * v) ** 2, cfg.steer_sigma**2
     want = f @ loc.cov @ f.transpose(0, 2, 1) + gm @ q @ gm.transpose(0, 2, 1)
-    got = loc._propagate_cov(loc.cov, loc.psi, v, g, dt)
-    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-18)
+    before = loc.cov.copy()
+    loc._propagate_cov(np.arange(n), loc.psi, v, g, dt)  # in place
+    np.testing.assert_allclose(loc.cov, want, rtol=1e-12, atol=1e-18)
+    loc.cov = before
     # predicted bearings: variance = h Σ hᵀ + σ_θ² + (σ_s/d)², h the numeric gradient
     idx = np.arange(n)
     _, d, sd, (ga, gb, gp) = loc._predict_bearings(idx)

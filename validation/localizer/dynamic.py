@@ -79,6 +79,7 @@ and fix gates. A failed search is retried every half revolution.
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
@@ -332,12 +333,57 @@ def _shear(cov, u):
     """F Σ Fᵀ for F = I + u e₃ᵀ (n, 3, 3), ``u`` (n, 3): Σ + u Σ₃,: + Σ:,₃ uᵀ + Σ₃₃ u uᵀ.
 
     The Jacobians of a dead-reckoning step and of the P → O change of point only add
-    multiples of the heading column; written out instead of two stacked matrix products.
+    multiples of the heading column; written out (:func:`_shear3`) instead of two stacked
+    matrix products.
     """
-    out = cov + u[:, :, None] * cov[:, None, 2, :]
-    out += cov[:, :, 2, None] * u[:, None, :]
-    out += (u * cov[:, 2, 2, None])[:, :, None] * u[:, None, :]
+    out = np.empty(cov.shape)
+    _shear_kernel(np.ascontiguousarray(cov, dtype=float), np.ascontiguousarray(u, dtype=float), out)
     return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _shear3(c, u, out):
+    """:func:`_shear` of one 3 × 3 matrix ``c`` into ``out`` (not ``c``), term by term."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = c[i, j] + u[i] * c[2, j]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] += c[i, 2] * u[j]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] += u[i] * c[2, 2] * u[j]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _shear_kernel(cov, u, out):
+    for r in range(cov.shape[0]):
+        _shear3(cov[r], u[r], out[r])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _propagate_cov_kernel(cov, idx, psi, v, g, dt, wheelbase, speed_sigma_rel, steer_sigma):
+    """:meth:`DynamicLocalizer._propagate_cov` of the rows ``idx`` of ``cov``, in place."""
+    c, u, g0, g1 = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3)
+    for r in range(idx.shape[0]):
+        j = idx[r]
+        cg, sg = math.cos(g[r]), math.sin(g[r])
+        ground = v[r] * cg * dt[r]
+        mid = psi[r] + 0.5 * v[r] * sg / wheelbase * dt[r]
+        cm, sm = math.cos(mid), math.sin(mid)
+        u[0], u[1], u[2] = -ground * sm, ground * cm, 0.0
+        c[:, :] = cov[j]
+        _shear3(c, u, cov[j])
+        # the columns of G, each scaled by √q
+        s0, s1 = abs(speed_sigma_rel * v[r]) * dt[r], steer_sigma * dt[r]
+        g0[0], g0[1], g0[2] = cg * cm * s0, cg * sm * s0, sg / wheelbase * s0
+        g1[0], g1[1], g1[2] = -v[r] * sg * cm * s1, -v[r] * sg * sm * s1, v[r] * cg / wheelbase * s1
+        for a in range(3):
+            for b in range(3):
+                cov[j, a, b] += g0[a] * g0[b]
+        for a in range(3):
+            for b in range(3):
+                cov[j, a, b] += g1[a] * g1[b]
 
 
 class DynamicLocalizer:
@@ -555,7 +601,7 @@ class DynamicLocalizer:
         lw = self.robot.wheelbase
         x0, y0, p0 = self.x[idx], self.y[idx], self.psi[idx]
         x1, y1, p1 = dead_reckon(x0, y0, p0, v, g, dt, lw)
-        self.cov[idx] = self._propagate_cov(self.cov[idx], p0, v, g, dt)
+        self._propagate_cov(idx, p0, v, g, dt)
         self.x[idx], self.y[idx], self.psi[idx] = x1, y1, p1
         self.t[idx] = np.maximum(self.t[idx], t[idx])
         self.dist[idx] += np.abs(v * np.cos(g)) * dt
@@ -574,30 +620,20 @@ class DynamicLocalizer:
         self.theta[idx] = np.arctan2(qy, qx) - dpsi[:, None]
         self.range[idx] = np.hypot(qx, qy)
 
-    def _propagate_cov(self, cov, psi, v, g, dt):
-        """Σ' = F Σ Fᵀ + G Q Gᵀ for one held odometry sample (first order).
+    def _propagate_cov(self, idx, psi, v, g, dt):
+        """Σ' = F Σ Fᵀ + G Q Gᵀ for one held odometry sample (first order), in place on the
+        rows ``idx`` of ``self.cov``; ``psi`` their headings before the sample.
 
         F = I + u e₃ᵀ with u = Δs (−sin ψ_m, cos ψ_m, 0) (:func:`_shear`) and Q = diag(q₀, q₁),
-        so G Q Gᵀ = q₀ g₀ g₀ᵀ + q₁ g₁ g₁ᵀ with g₀, g₁ the columns of G.
+        so G Q Gᵀ = q₀ g₀ g₀ᵀ + q₁ g₁ g₁ᵀ with g₀, g₁ the columns of G, g₀ = (cos γ cos ψ_m,
+        cos γ sin ψ_m, sin γ / L) and g₁ = v (−sin γ cos ψ_m, −sin γ sin ψ_m, cos γ / L), with
+        √q₀ = |σ_v,rel v| Δt and √q₁ = σ_γ Δt.
         """
-        lw = self.robot.wheelbase
-        cg, sg = np.cos(g), np.sin(g)
-        ground = v * cg * dt
-        mid = psi + 0.5 * v * sg / lw * dt
-        cm, sm = np.cos(mid), np.sin(mid)
-        n = psi.shape[0]
-        u = np.zeros((n, 3))
-        u[:, 0] = -ground * sm
-        u[:, 1] = ground * cm
-        out = _shear(cov, u)
-        gm = np.empty((n, 2, 3))  # the columns of G, each scaled by √q
-        gm[:, 0, 0], gm[:, 0, 1], gm[:, 0, 2] = cg * cm, cg * sm, sg / lw
-        gm[:, 1, 0], gm[:, 1, 1], gm[:, 1, 2] = -v * sg * cm, -v * sg * sm, v * cg / lw
-        gm[:, 0] *= (np.abs(self.config.speed_sigma_rel * v) * dt)[:, None]
-        gm[:, 1] *= (self.config.steer_sigma * dt)[:, None]
-        out += gm[:, 0, :, None] * gm[:, 0, None, :]
-        out += gm[:, 1, :, None] * gm[:, 1, None, :]
-        return out
+        cfg = self.config
+        _propagate_cov_kernel(
+            self.cov, idx.astype(np.int64), psi, v, g, dt, float(self.robot.wheelbase),
+            float(cfg.speed_sigma_rel), float(cfg.steer_sigma),
+        )  # fmt: skip
 
     def estimate(self):
         """The current estimate and health of every run.
