@@ -185,3 +185,15 @@ def test_best_triples_degenerate_positions_never_pick_nan():
     assert (tri == -1).all() and np.isinf(best).all()  # exact only: none
     tri, best = best_triples(lab, p, vis, 3e-5, 3.5e-3)
     assert (tri == [0, 1, 2]).all() and np.isfinite(best).all()  # the fallback is usable
+
+
+def test_compiled_row_sums_are_numpys_sums_bit_for_bit():
+    # fix_covariance's kernel sums over the reflectors in numpy's pairwise order, so its
+    # values are those of the array expressions; lengths across every branch of that order
+    from tricycle_workbench.validation.localizer.covariance import _row_sum
+
+    rng = np.random.default_rng(4)
+    for m in [*range(0, 40), 127, 128, 129, 255, 256, 300, 1000, 4099]:
+        x = rng.normal(size=m) * 10.0 ** rng.uniform(-8, 8, m)
+        for row in (x, -np.abs(x) * 0.0, np.where(rng.random(m) < 0.5, -0.0, x)):
+            assert np.float64(_row_sum(row)).tobytes() == row.sum().tobytes()

@@ -115,32 +115,131 @@ def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
         Covariance of (x_P, y_P, ψ) [m², m², rad²]; ``inf`` where HᵀH is singular (critical
         circle, fewer than three reflectors, collinear).
     """
-    a, b, n = _sums(reflectors, np.asarray(p, dtype=float), mask)
-    with np.errstate(all="ignore"):
-        am = a.sum(1) / n
-        bm = b.sum(1) / n
-        if mask is None:
-            ac, bc = a - am[:, None], b - bm[:, None]
-        else:
-            m = np.asarray(mask, dtype=bool)
-            ac, bc = np.where(m, a - am[:, None], 0.0), np.where(m, b - bm[:, None], 0.0)
-        sxx = (ac * ac).sum(1)
-        sxy = (ac * bc).sum(1)
-        syy = (bc * bc).sum(1)
+    r = np.asarray(reflectors, dtype=float)
+    p = np.asarray(p, dtype=float)
+    n = np.broadcast_shapes(r.shape[:-2], p.shape[:-1])[0]
+    r = np.ascontiguousarray(np.broadcast_to(r, (n, *r.shape[-2:])))
+    p = np.ascontiguousarray(np.broadcast_to(p, (n, 2)))
+    m = np.ones(r.shape[:2], dtype=bool)
+    if mask is not None:
+        m[...] = np.asarray(mask, dtype=bool)
+    s2 = np.empty(n)
+    s2[...] = np.asarray(sigma_bearing, dtype=float) ** 2
+    out = np.empty((n, 3, 3))
+    _fix_covariance_kernel(r, p, m, s2, out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _fix_covariance_kernel(r, p, mask, s2, out):
+    """:func:`fix_covariance` row by row: the centred gradients' Schur complement S and the
+    closed form of the module docstring; every sum over the reflectors in numpy's order
+    (:func:`_row_sum`), so the values are those of the array expressions."""
+    m = r.shape[1]
+    a, b, ac, bc, t = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    for i in range(r.shape[0]):
+        used = 0
+        for k in range(m):
+            dx = r[i, k, 0] - p[i, 0]
+            dy = r[i, k, 1] - p[i, 1]
+            inv = 1.0 / (dx * dx + dy * dy)
+            a[k] = dy * inv if mask[i, k] else 0.0  # the bearing gradient (bearing_gradients)
+            b[k] = -dx * inv if mask[i, k] else 0.0
+            used += mask[i, k]
+        n = float(used)
+        am, bm = _row_sum(a) / n, _row_sum(b) / n
+        for k in range(m):
+            ac[k] = a[k] - am if mask[i, k] else 0.0
+            bc[k] = b[k] - bm if mask[i, k] else 0.0
+        for k in range(m):
+            t[k] = ac[k] * ac[k]
+        sxx = _row_sum(t)
+        for k in range(m):
+            t[k] = ac[k] * bc[k]
+        sxy = _row_sum(t)
+        for k in range(m):
+            t[k] = bc[k] * bc[k]
+        syy = _row_sum(t)
         det = sxx * syy - sxy * sxy
-        s2 = np.asarray(sigma_bearing, dtype=float) ** 2 / det
-        cxx, cxy, cyy = syy * s2, -sxy * s2, sxx * s2
+        q = s2[i] / det
+        cxx, cxy, cyy = syy * q, -sxy * q, sxx * q
         cxp = cxx * am + cxy * bm
         cyp = cxy * am + cyy * bm
-        cpp = np.asarray(sigma_bearing, dtype=float) ** 2 / n + am * cxp + bm * cyp
-    out = np.empty((*cxx.shape, 3, 3))
-    for i, row in enumerate(((cxx, cxy, cxp), (cxy, cyy, cyp), (cxp, cyp, cpp))):
-        for j, v in enumerate(row):
-            out[..., i, j] = v
-    with np.errstate(all="ignore"):
-        singular = ~(det > 1e-12 * (sxx + syy) ** 2) | (n < 3)
-    out[singular] = np.inf
-    return out
+        cpp = s2[i] / n + am * cxp + bm * cyp
+        tr = sxx + syy
+        o = out[i]
+        if not (det > 1e-12 * (tr * tr)) or n < 3:  # singular
+            o[:, :] = np.inf
+        else:
+            o[0, 0], o[0, 1], o[0, 2] = cxx, cxy, cxp
+            o[1, 0], o[1, 1], o[1, 2] = cxy, cyy, cyp
+            o[2, 0], o[2, 1], o[2, 2] = cxp, cyp, cpp
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _row_sum(x):
+    """``x.sum()`` of a row as numpy reduces it (its pairwise sum, from +0.0)."""
+    return 0.0 + _pairwise_sum(x, 0, x.shape[0])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _pairwise_sum(x, lo, n):
+    """numpy's pairwise summation of ``x[lo:lo + n]``: blocks of at most 128 terms
+    (:func:`_block_sum`) summed as numpy's halving recursion does (left + right, a halving
+    point a multiple of 8), written as an explicit post-order walk (no recursion)."""
+    if n <= 128:
+        return _block_sum(x, lo, n)
+    depth = 2 * (64 - 7)  # halvings from 2⁶³ terms down to 128, two entries each
+    los, ns, state = np.empty(depth, np.int64), np.empty(depth, np.int64), np.empty(depth, np.int64)
+    vals = np.empty(depth)
+    top, nv = 0, 0
+    los[0], ns[0], state[0] = lo, n, 0
+    while top >= 0:
+        a, m = los[top], ns[top]
+        if m <= 128:
+            vals[nv] = _block_sum(x, a, m)
+            nv += 1
+            top -= 1
+            continue
+        half = m // 2
+        half -= half % 8
+        if state[top] == 0:  # the left half first
+            state[top] = 1
+            top += 1
+            los[top], ns[top], state[top] = a, half, 0
+        elif state[top] == 1:  # then the right half
+            state[top] = 2
+            top += 1
+            los[top], ns[top], state[top] = a + half, m - half, 0
+        else:  # both done: left + right
+            nv -= 1
+            vals[nv - 1] = vals[nv - 1] + vals[nv]
+            top -= 1
+    return vals[0]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _block_sum(x, lo, n):
+    """numpy's pairwise sum of at most 128 terms: below 8 in sequence (from −0.0), else in 8
+    interleaved partial sums and the rest in sequence."""
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += x[i]
+        return res
+    r0, r1, r2, r3 = x[lo], x[lo + 1], x[lo + 2], x[lo + 3]
+    r4, r5, r6, r7 = x[lo + 4], x[lo + 5], x[lo + 6], x[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        j = lo + i
+        r0, r1, r2, r3 = r0 + x[j], r1 + x[j + 1], r2 + x[j + 2], r3 + x[j + 3]
+        r4, r5, r6, r7 = r4 + x[j + 4], r5 + x[j + 5], r6 + x[j + 6], r7 + x[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += x[lo + i]
+        i += 1
+    return res
 
 
 def drms(cov):
