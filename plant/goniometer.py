@@ -49,12 +49,12 @@ sources' draws are the same with these sources on or off.
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import require_number
+from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.plant.vehicle import arc
 
 __all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors", "tilt_bearing_error"]
@@ -540,7 +540,7 @@ class Goniometer:
         return Detections(run, t, count, count * res, np.full(run.shape, -1, dtype=np.int64))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _illinois_point(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y,
                     ta, tb, fa, fb, tm, rx, ry, psi):  # fmt: skip
     """First half of an Illinois iteration of :meth:`Goniometer._polish`, per crossing: the
@@ -560,7 +560,7 @@ def _illinois_point(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_
         psi[c] = ps
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _illinois_update(theta, thc, gc, tm, tc, omega_h, target, ta, tb, fa, fb, was_right,
                      was_left):  # fmt: skip
     """Second half of an Illinois iteration, per crossing: the phase at ``tm`` from its
@@ -587,13 +587,13 @@ def _illinois_update(theta, thc, gc, tm, tc, omega_h, target, ta, tb, fa, fb, wa
     return done
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _nan_max(a, b):
     """``np.maximum`` of two floats (NaN if either is NaN)."""
     return a if (a >= b or a != a) else b
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _nan_min(a, b):
     """``np.minimum`` of two floats (NaN if either is NaN)."""
     return a if (a <= b or a != a) else b

@@ -32,11 +32,11 @@ import functools
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.plant import kinematics
 
 __all__ = [
@@ -209,7 +209,7 @@ def arc_step(x, y, psi, gamma, v, dt, wheelbase, wrap=True):
     return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angle(psi1) if wrap else psi1
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def arc(x, y, psi, gamma, v, dt, wheelbase):
     """:func:`arc_step` of one vehicle for compiled kernels (numba ``njit``; ψ not wrapped).
 

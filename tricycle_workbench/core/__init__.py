@@ -1,7 +1,8 @@
 """The workbench's core: what every package uses and that is not physics.
 
 ``errors`` (the input-error exception and its message helper), ``fileio`` (atomic writes,
-strict JSON and CSV readers), ``angles`` (the project's single ``wrap_angle``). The core imports
+strict JSON and CSV readers), ``angles`` (the project's single ``wrap_angle``), ``jit`` (the
+compiled-kernel decorator). The core imports
 nothing of ``plant``, ``design`` or ``validation``.
 """
 

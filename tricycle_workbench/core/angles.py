@@ -7,8 +7,9 @@ Angles are in radians, counter-clockwise positive, and wrapped to the half-open 
 
 import math
 
-import numba
 import numpy as np
+
+from tricycle_workbench.core.jit import kernel
 
 __all__ = ["wrap_angle", "wrap_scalar"]
 
@@ -41,7 +42,7 @@ def wrap_angle(angle):
     return float(r) if r.ndim == 0 else r
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def wrap_scalar(angle):
     """:func:`wrap_angle` of one float, for compiled kernels (numba, ``njit``) [rad].
 
@@ -53,7 +54,7 @@ def wrap_scalar(angle):
     return r - _TWO_PI if r >= math.pi else r
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _wrap_kernel(a, out):
     for i in range(a.shape[0]):
         out[i] = wrap_scalar(a[i])

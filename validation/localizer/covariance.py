@@ -22,8 +22,9 @@ import functools
 import math
 from itertools import combinations
 
-import numba
 import numpy as np
+
+from tricycle_workbench.core.jit import kernel
 
 __all__ = [
     "HEADING_SIGMA",
@@ -130,7 +131,7 @@ def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
     return out
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _fix_covariance_kernel(r, p, mask, s2, out):
     """:func:`fix_covariance` row by row: the centred gradients' Schur complement S and the
     closed form of the module docstring; every sum over the reflectors in numpy's order
@@ -176,13 +177,13 @@ def _fix_covariance_kernel(r, p, mask, s2, out):
             o[2, 0], o[2, 1], o[2, 2] = cxp, cyp, cpp
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _row_sum(x):
     """``x.sum()`` of a row as numpy reduces it (its pairwise sum, from +0.0)."""
     return 0.0 + _pairwise_sum(x, 0, x.shape[0])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _pairwise_sum(x, lo, n):
     """numpy's pairwise summation of ``x[lo:lo + n]``: blocks of at most 128 terms
     (:func:`_block_sum`) summed as numpy's halving recursion does (left + right, a halving
@@ -218,7 +219,7 @@ def _pairwise_sum(x, lo, n):
     return vals[0]
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _block_sum(x, lo, n):
     """numpy's pairwise sum of at most 128 terms: below 8 in sequence (from −0.0), else in 8
     interleaved partial sums and the rest in sequence."""
@@ -572,7 +573,7 @@ def best_triples(
     return tri, best
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _best_triples_kernel(
     xy, px, py, vis, usable, combos, pairs, pcols, sb2, ss2, survey, heading, sh2, tri, best
 ):

@@ -79,11 +79,11 @@ and fix gates. A failed search is retried every half revolution.
 import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.plant.odometry import dead_reckon
 from tricycle_workbench.validation.localizer import STATUS_CRITICAL, is_fix, triangulate
 from tricycle_workbench.validation.localizer.covariance import (
@@ -341,7 +341,7 @@ def _shear(cov, u):
     return out
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _shear3(c, u, out):
     """:func:`_shear` of one 3 × 3 matrix ``c`` into ``out`` (not ``c``), term by term."""
     for i in range(3):
@@ -355,13 +355,13 @@ def _shear3(c, u, out):
             out[i, j] += u[i] * c[2, 2] * u[j]
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _shear_kernel(cov, u, out):
     for r in range(cov.shape[0]):
         _shear3(cov[r], u[r], out[r])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _propagate_cov_kernel(cov, idx, psi, v, g, dt, wheelbase, speed_sigma_rel, steer_sigma):
     """:meth:`DynamicLocalizer._propagate_cov` of the rows ``idx`` of ``cov``, in place."""
     c, u, g0, g1 = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3)
