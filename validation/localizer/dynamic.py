@@ -81,7 +81,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.plant.odometry import dead_reckon
@@ -386,6 +386,76 @@ def _propagate_cov_kernel(cov, idx, psi, v, g, dt, wheelbase, speed_sigma_rel, s
                 cov[j, a, b] += g1[a] * g1[b]
 
 
+@kernel
+def _reflector_vectors(x, y, psi, idx, xy, p, rx, ry):
+    """The vectors from the head P = O + p e(ψ) of the runs ``idx`` to every reflector."""
+    for r in range(idx.shape[0]):
+        j = idx[r]
+        px = x[j] + p * math.cos(psi[j])
+        py = y[j] + p * math.sin(psi[j])
+        for q in range(xy.shape[0]):
+            rx[r, q] = xy[q, 0] - px
+            ry[r, q] = xy[q, 1] - py
+
+
+@kernel
+def _bearing_rows(theta, rx, ry, psi, cov, idx, p, sb2, ss, d, sd, a, b, hp):
+    """:meth:`DynamicLocalizer._predict_bearings` from the reflector vectors and their
+    world bearings ``theta`` (made chassis-relative in place): ranges, the gradient rows
+    (a, b, h_ψ) and σ = √(H Σ Hᵀ + σ_θ² + (σ_s/d)²) on the six entries of the symmetric Σ."""
+    for r in range(idx.shape[0]):
+        j = idx[r]
+        s, c = math.sin(psi[j]), math.cos(psi[j])
+        v = cov[j]
+        c0, c4, c8 = v[0, 0], v[1, 1], v[2, 2]
+        c13, c26, c57 = v[0, 1] + v[1, 0], v[0, 2] + v[2, 0], v[1, 2] + v[2, 1]
+        for q in range(theta.shape[1]):
+            theta[r, q] = theta[r, q] - psi[j]
+            dd = math.hypot(rx[r, q], ry[r, q])
+            d2 = dd * dd
+            aa = ry[r, q] / d2  # gradient w.r.t. (x_O, y_O, ψ): P = O + p e(ψ)
+            bb = -rx[r, q] / d2
+            h = -1.0 + p * (-aa * s + bb * c)
+            var = aa * aa * c0
+            var += bb * bb * c4
+            var += h * h * c8
+            var += aa * bb * c13
+            var += aa * h * c26
+            var += bb * h * c57
+            e = ss / dd
+            var += sb2 + e * e
+            d[r, q], sd[r, q] = dd, np.sqrt(var)
+            a[r, q], b[r, q], hp[r, q] = aa, bb, h
+
+
+@kernel
+def _gate(z, theta, d, sd, t, t_det, innov, idx, lo, hi, gate_sigma, gate_min, half_rev, k, best):
+    """Data association of one detection per run: the in-range reflector of smallest
+    innovation |wrap(z − θ̂)| (numpy's argmin: the first smallest, a NaN first), accepted
+    within max(gate_sigma σ, gate_min) unless the same reflector was seen less than half a
+    revolution ago with a smaller innovation; ``k`` = −1 when rejected, ``best`` the
+    innovation."""
+    for r in range(idx.shape[0]):
+        j = idx[r]
+        kb, sb = 0, math.inf
+        for q in range(theta.shape[1]):
+            score = math.inf
+            if d[r, q] >= lo and d[r, q] <= hi:
+                score = abs(wrap_scalar(z[r] - theta[r, q]))
+            if score != score:
+                kb, sb = q, score
+                break
+            if score < sb:
+                kb, sb = q, score
+        g = gate_sigma * sd[r, kb]
+        gate = g if (g >= gate_min or g != g) else gate_min  # np.maximum
+        ok = sb <= gate
+        recent = (t[j] - t_det[j, kb]) < half_rev
+        ok = ok and not (recent and sb > innov[j, kb])
+        k[r] = kb if ok else -1
+        best[r] = sb
+
+
 class DynamicLocalizer:
     """Consistent triangulation of N vehicles, one detection at a time (module docstring).
 
@@ -669,50 +739,37 @@ class DynamicLocalizer:
         gradient w.r.t. the state (x_O, y_O, ψ) as three (n, M) arrays; the variance
         H Σ Hᵀ is written out on the six entries of the symmetric Σ.
         """
-        px, py = self._head(idx)
-        rx = self.xy[None, :, 0] - px[:, None]
-        ry = self.xy[None, :, 1] - py[:, None]
-        d = np.hypot(rx, ry)
-        theta = np.arctan2(ry, rx) - self.psi[idx][:, None]
-        # gradient w.r.t. the state (x_O, y_O, ψ): P = O + p e(ψ)
-        a, b = ry / d**2, -rx / d**2
-        p = self.robot.laser_offset
-        s, c = np.sin(self.psi[idx])[:, None], np.cos(self.psi[idx])[:, None]
-        hp = -1.0 + p * (-a * s + b * c)
-        cov = self.cov[idx].reshape(-1, 9)
-        var = a * a * cov[:, 0, None]
-        var += b * b * cov[:, 4, None]
-        var += hp * hp * cov[:, 8, None]
-        var += a * b * (cov[:, 1] + cov[:, 3])[:, None]
-        var += a * hp * (cov[:, 2] + cov[:, 6])[:, None]
-        var += b * hp * (cov[:, 5] + cov[:, 7])[:, None]
-        var += self.sigma_bearing**2 + (self.config.sigma_survey / d) ** 2
-        return theta, d, np.sqrt(var), (a, b, hp)
+        n, m, p = idx.shape[0], self.xy.shape[0], self.robot.laser_offset
+        idx = idx.astype(np.int64)
+        rx, ry = np.empty((n, m)), np.empty((n, m))
+        _reflector_vectors(self.x, self.y, self.psi, idx, self.xy, p, rx, ry)
+        theta = np.arctan2(ry, rx)  # numpy's arctan2 (not the C library's): then − ψ
+        d, sd, a, b, hp = (np.empty((n, m)) for _ in range(5))
+        _bearing_rows(
+            theta, rx, ry, self.psi, self.cov, idx, p, self.sigma_bearing**2,
+            float(self.config.sigma_survey), d, sd, a, b, hp,
+        )  # fmt: skip
+        return theta, d, sd, (a, b, hp)
 
     def _associate(self, idx, z, reflector):
         """Reflector index per detection (−1 = rejected), the predicted ranges, the gradient
         rows ``(a, b, h_ψ)`` (each (n, M)) and the predicted bearings."""
         theta, d, sd, h = self._predict_bearings(idx)
         lo, hi = self.robot.laser_min_range, self.robot.laser_range
-        in_range = (d >= 0.9 * lo) & (d <= 1.02 * hi)
         if reflector is not None:
             k = np.asarray(reflector, dtype=np.int64)
             ok = (k >= 0) & (k < self.xy.shape[0])
             self._innov_now = np.zeros(idx.size)
             return np.where(ok, k, -1), d, h, theta
-        innov = np.abs(wrap_angle(z[:, None] - theta))
-        gate = np.maximum(self.config.gate_sigma * sd, self.config.gate_min)
-        score = np.where(in_range, innov, np.inf)
-        k = np.argmin(score, axis=1)
-        rows = np.arange(idx.size)
-        best = score[rows, k]
-        ok = best <= gate[rows, k]
-        # a reflector is seen once per revolution: a second reading within half a revolution
-        # keeps whichever of the two had the smaller innovation
-        recent = (self.t[idx] - self.t_det[idx, k]) < 0.5 / self.robot.laser_rate
-        ok &= ~(recent & (best > self.innov[idx, k]))
+        k, best = np.empty(idx.size, dtype=np.int64), np.empty(idx.size)
+        cfg = self.config
+        _gate(
+            np.ascontiguousarray(z, dtype=float), theta, d, sd, self.t, self.t_det, self.innov,
+            idx.astype(np.int64), 0.9 * lo, 1.02 * hi, float(cfg.gate_sigma),
+            float(cfg.gate_min), 0.5 / self.robot.laser_rate, k, best,
+        )  # fmt: skip
         self._innov_now = best
-        return np.where(ok, k, -1), d, h, theta
+        return k, d, h, theta
 
     def update(self, mask, t, bearing, reflector=None):
         """Process at most one detection per run.
