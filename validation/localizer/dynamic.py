@@ -701,7 +701,7 @@ class DynamicLocalizer:
         """
         cfg = self.config
         _propagate_cov_kernel(
-            self.cov, idx.astype(np.int64), psi, v, g, dt, float(self.robot.wheelbase),
+            self.cov, np.asarray(idx, dtype=np.int64), psi, v, g, dt, float(self.robot.wheelbase),
             float(cfg.speed_sigma_rel), float(cfg.steer_sigma),
         )  # fmt: skip
 
@@ -740,7 +740,7 @@ class DynamicLocalizer:
         H Σ Hᵀ is written out on the six entries of the symmetric Σ.
         """
         n, m, p = idx.shape[0], self.xy.shape[0], self.robot.laser_offset
-        idx = idx.astype(np.int64)
+        idx = np.asarray(idx, dtype=np.int64)
         rx, ry = np.empty((n, m)), np.empty((n, m))
         _reflector_vectors(self.x, self.y, self.psi, idx, self.xy, p, rx, ry)
         theta = np.arctan2(ry, rx)  # numpy's arctan2 (not the C library's): then − ψ
@@ -765,7 +765,7 @@ class DynamicLocalizer:
         cfg = self.config
         _gate(
             np.ascontiguousarray(z, dtype=float), theta, d, sd, self.t, self.t_det, self.innov,
-            idx.astype(np.int64), 0.9 * lo, 1.02 * hi, float(cfg.gate_sigma),
+            np.asarray(idx, dtype=np.int64), 0.9 * lo, 1.02 * hi, float(cfg.gate_sigma),
             float(cfg.gate_min), 0.5 / self.robot.laser_rate, k, best,
         )  # fmt: skip
         self._innov_now = best
