@@ -352,81 +352,43 @@ def prefer_fallback3(dx0, dy0, dx1, dy1, dx2, dy2, sigma_bearing, sigma_heading)
     """:func:`prefer_fallback` for three reflectors, from R_k − P (``dxk, dyk``, (N,) each,
     consumed: overwritten) -- the same arithmetic in the same order (bit for bit the same
     decision) on contiguous 1-D arrays, without the (N, 3, 2) gather and its temporaries."""
-    # a_k = (y_k − y)/d_k², b_k = −(x_k − x)/d_k²; the sums in the order of .sum(0)
-    inv = dx0 * dx0
-    inv += dy0 * dy0
-    np.divide(1.0, inv, out=inv)
-    a0 = dy0
-    a0 *= inv
-    b0 = np.negative(dx0, out=dx0)
-    b0 *= inv
-    inv = dx1 * dx1
-    inv += dy1 * dy1
-    np.divide(1.0, inv, out=inv)
-    a1 = dy1
-    a1 *= inv
-    b1 = np.negative(dx1, out=dx1)
-    b1 *= inv
-    inv = dx2 * dx2
-    inv += dy2 * dy2
-    np.divide(1.0, inv, out=inv)
-    a2 = dy2
-    a2 *= inv
-    b2 = np.negative(dx2, out=dx2)
-    b2 *= inv
-    saa = a0 * a0
-    saa += a1 * a1
-    saa += a2 * a2
-    sab = a0 * b0
-    sab += a1 * b1
-    sab += a2 * b2
-    sbb = b0 * b0
-    sbb += b1 * b1
-    sbb += b2 * b2
-    sa = a0 + a1
-    sa += a2
-    sb = b0 + b1
-    sb += b2
-    # exact fix: Schur complement S = A − s sᵀ/M, tr S⁻¹ = tr S / det S
-    t = sa * sa
-    t /= 3
-    cxx = saa - t
-    np.multiply(sa, sb, out=t)
-    t /= 3
-    cxy = sab - t
-    np.multiply(sb, sb, out=t)
-    t /= 3
-    cyy = sbb - t
-    e2 = cxx + cyy
-    cxx *= cyy
-    cxy *= cxy
-    cxx -= cxy
-    e2 /= cxx
-    # fallback: σ_θ² tr A⁻¹ + σ_ψ² |A⁻¹ s|²
-    det = saa * sbb
-    np.multiply(sab, sab, out=t)
-    det -= t
-    gx = sbb * sa
-    np.multiply(sab, sb, out=t)
-    gx -= t
-    gx /= det
-    gy = saa * sb
-    np.multiply(sab, sa, out=t)
-    gy -= t
-    gy /= det
-    st2, sp2 = sigma_bearing**2, sigma_heading**2
-    f2 = saa + sbb
-    f2 *= st2
-    f2 /= det
-    gx *= gx
-    gy *= gy
-    gx += gy
-    gx *= sp2
-    f2 += gx
-    out = e2 < 0
-    e2 *= st2
-    out |= ~(e2 <= f2)
+    n = np.shape(dx0)[0]
+    sp2 = np.ascontiguousarray(np.asarray(sigma_heading, dtype=float).reshape(-1) ** 2)
+    out = np.empty(n, dtype=bool)
+    _prefer_fallback3_kernel(
+        *(np.ascontiguousarray(v, dtype=float) for v in (dx0, dy0, dx1, dy1, dx2, dy2)),
+        float(sigma_bearing) ** 2, sp2, out,
+    )  # fmt: skip
     return out
+
+
+@kernel
+def _prefer_fallback3_kernel(dx0, dy0, dx1, dy1, dx2, dy2, st2, sp2, out):
+    """:func:`prefer_fallback3` row by row: a_k = (y_k − y)/d_k², b_k = −(x_k − x)/d_k², the
+    sums over the three in order; the exact fix's tr S⁻¹ = tr S / det S from the Schur
+    complement S = A − s sᵀ/3 against the fallback's σ_θ² tr A⁻¹ + σ_ψ² |A⁻¹ s|²."""
+    nh = sp2.shape[0]
+    for i in range(dx0.shape[0]):
+        inv = 1.0 / (dx0[i] * dx0[i] + dy0[i] * dy0[i])
+        a0, b0 = dy0[i] * inv, -dx0[i] * inv
+        inv = 1.0 / (dx1[i] * dx1[i] + dy1[i] * dy1[i])
+        a1, b1 = dy1[i] * inv, -dx1[i] * inv
+        inv = 1.0 / (dx2[i] * dx2[i] + dy2[i] * dy2[i])
+        a2, b2 = dy2[i] * inv, -dx2[i] * inv
+        saa = a0 * a0 + a1 * a1 + a2 * a2
+        sab = a0 * b0 + a1 * b1 + a2 * b2
+        sbb = b0 * b0 + b1 * b1 + b2 * b2
+        sa = a0 + a1 + a2
+        sb = b0 + b1 + b2
+        cxx = saa - sa * sa / 3.0
+        cxy = sab - sa * sb / 3.0
+        cyy = sbb - sb * sb / 3.0
+        e2 = (cxx + cyy) / (cxx * cyy - cxy * cxy)
+        det = saa * sbb - sab * sab
+        gx = (sbb * sa - sab * sb) / det
+        gy = (saa * sb - sab * sa) / det
+        f2 = (saa + sbb) * st2 / det + (gx * gx + gy * gy) * sp2[i if nh > 1 else 0]
+        out[i] = e2 < 0 or not (e2 * st2 <= f2)
 
 
 def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, weights=None):

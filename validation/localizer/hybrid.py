@@ -18,6 +18,7 @@ close to ToTal's cost.
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.validation.localizer.absolute import HEADING_GATE, SCREEN_FACTOR, absolute
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
@@ -88,79 +89,77 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
     """
     k = _kernel(r, b)
     bad |= ~finite_rows(k, b)
-    t12, t23, t31 = k["t12"], k["t23"], k["t31"]
-    x12, y12, x31, y31 = k["x12"], k["y12"], k["x31"], k["y31"]
-    # in place on ToTal's intermediates that are no longer needed (fewer cache misses); x1,
-    # y1, x3, y3 are dead after finite_rows and serve as scratch
-    a12 = np.multiply(t12, t12, out=t12)  # cot² per pair
-    a23 = np.multiply(t23, t23, out=t23)
-    a31 = np.multiply(t31, t31, out=t31)
-    mx = np.maximum(a12, a23, out=k["x3"])
-    amax = np.maximum(mx, a31)  # worst pair = largest |cot|
-    # 1 + cot² of the second-worst pair: the median of three, max(min(a, b), min(max(a, b), c))
-    np.minimum(mx, a31, out=mx)
-    mid1 = np.minimum(a12, a23, out=k["y3"])
-    np.maximum(mid1, mx, out=mid1)
-    mid1 += 1.0
-    # squared upper bound of the largest reflector distance:
-    # (|P − R₂| + max|R_k − R₂|)² ≤ 2(|P − R₂|² + max|R_k − R₂|²) ≤ 2(|P − R₂|² + L²);
-    # the test of critical_screen, squared (no square roots): |sin α|₂² = 1 / (1 + mid),
-    # side2 <= rhs with side2 the squared side of the modified-centre triangle opposite the
-    # worst pair: (C23, C31) for 12, (C31, C12) for 23, (C12, C23) for 31
-    dx, dy = k["dx12"], k["dy12"]
-    s12_23 = np.multiply(dx, dx, out=dx)
-    s12_23 += np.multiply(dy, dy, out=dy)
-    f = k["f"]
-    rhs = np.multiply(f, f, out=f)
-    rhs *= s12_23
-    rhs += k["scale2"]
-    rhs *= mid1
-    rhs *= 8.0 * (SCREEN_FACTOR * sigma_bearing / sigma_heading) ** 2  # 2 · 4 (¼ side²)
-    # a lower bound of side2 without picking the side first: side (C12, C23) itself, or
-    # D²/|C12 − C23|² for the two others (|D| = |cross| ≤ the product of two sides); the
-    # margins cover the rounding of D, which is computed from (C12 − C23, C23 − C31) only.
-    # Rows above the bound are out of the band; the exact test runs on the others.
-    d = k["d"]
-    lb = np.divide(d, s12_23, out=k["x1"])
-    lb *= d
-    lb *= 1.0 - 1e-12
-    t = np.multiply(s12_23, 1e-12, out=k["y1"])
-    lb -= t
-    np.minimum(lb, s12_23, out=lb)
-    maybe = lb > rhs
-    np.logical_not(maybe, out=maybe)
-    forced = mid1 > 1.0 / 0.05**2  # |sin α|₂ < 0.05: always screened
-    # ToTal's denominator singular: its fix, finite or not, is meaningless (on the circle
-    # the bearings fit every pose of it) -- always re-solved by the absolute-angle method
-    good = ~bad
-    singular = ~(np.abs(d) > SINGULAR_TOL * k["scale2"])
-    singular &= good
-    forced |= singular
-    maybe |= forced
-    maybe &= good
-    ip = np.flatnonzero(maybe)
-    # the exact screen on those rows
-    a12i, a23i, amaxi = a12[ip], a23[ip], amax[ip]
-    w12 = a12i == amaxi
-    w1223 = a23i == amaxi
-    w1223 |= w12
-    ux = np.where(w12, k["x23"][ip], x12[ip])
-    uy = np.where(w12, k["y23"][ip], y12[ip])
-    ux -= x31[ip]
-    uy -= y31[ip]
-    ux *= ux
-    uy *= uy
-    ux += uy
-    side2 = np.where(w1223, ux, s12_23[ip])
-    cand = side2 > rhs[ip]
-    np.logical_not(cand, out=cand)
-    cand |= forced[ip]
+    n = bad.shape[0]
+    # the screen's factor 8 (SCREEN_FACTOR σ_θ / σ_ψ)², per row or one for all
+    factor = np.asarray(8.0 * (SCREEN_FACTOR * sigma_bearing / np.asarray(sigma_heading)) ** 2)
+    factor = np.ascontiguousarray(factor.reshape(-1), dtype=float)
+    a12, a23, a31, amax = (np.empty(n) for _ in range(4))
+    singular, cand = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
+    _screen(
+        k["t12"], k["t23"], k["t31"], k["dx12"], k["dy12"], k["f"], k["d"], k["scale2"],
+        k["x12"], k["y12"], k["x23"], k["y23"], k["x31"], k["y31"], bad, factor,
+        SINGULAR_TOL, 1.0 / 0.05**2, a12, a23, a31, amax, singular, cand,
+    )  # fmt: skip
     x, y, psi, status = fast_status(
         r, b[:, 0], b[:, 1], b[:, 2], bad, k["x"], k["y"], k["psi"],
         a12, a23, a31, singular, k["cross"], k["scale2"], amax=amax,
     )  # fmt: skip
-    ic = np.compress(cand, ip)  # (a boolean index is slower at this density)
+    ic = np.flatnonzero(cand)
     return x, y, psi, status, ic, (singular[ic], x[ic], y[ic], psi[ic])
+
+
+@kernel
+def _screen(t12, t23, t31, dx12, dy12, f, d, scale2, x12, y12, x23, y23, x31, y31, bad, factor,
+            singular_tol, forced_above, a12, a23, a31, amax, singular, cand):  # fmt: skip
+    """:func:`select`'s band screen row by row, from ToTal's intermediates.
+
+    Writes the cot² of the three pairs and their largest (``a12, a23, a31, amax``, for the
+    statuses), ``singular`` (ToTal's denominator singular on a finite row) and ``cand`` (the
+    rows that may lie in the critical-circle band: :func:`decide` tests them). With the worst
+    pair the one of largest |cot|, mid = 1 + cot² of the second worst (1 / |sin α|₂²), the
+    squared upper bound of the largest reflector distance 2(|P − R₂|² + max|R_k − R₂|²) and
+    s = |C12 − C23|²: the test of ``critical_screen``, squared, is side² ≤ rhs with
+    rhs = 8 (SCREEN_FACTOR σ_θ/σ_ψ)² mid (f² s + L²) and side² the squared side of the
+    modified-centre triangle opposite the worst pair. A row is first screened by a lower bound
+    of side² that needs no choice of side (s itself, or D²/s for the two others, |D| = |cross|
+    being at most the product of two sides; the margins cover the rounding of D); rows under
+    it get the exact side. Rows with |sin α|₂ < 0.05 and singular rows are always candidates.
+    """
+    nf = factor.shape[0]
+    for i in range(t12.shape[0]):
+        b12, b23, b31 = t12[i] * t12[i], t23[i] * t23[i], t31[i] * t31[i]
+        a12[i], a23[i], a31[i] = b12, b23, b31
+        mx = _nan_max(b12, b23)
+        am = _nan_max(mx, b31)
+        amax[i] = am
+        mid = _nan_max(_nan_min(b12, b23), _nan_min(mx, b31)) + 1.0  # the median, + 1
+        s = dx12[i] * dx12[i] + dy12[i] * dy12[i]
+        rhs = (f[i] * f[i] * s + scale2[i]) * mid * factor[i if nf > 1 else 0]
+        lb = _nan_min(d[i] / s * d[i] * (1.0 - 1e-12) - s * 1e-12, s)
+        good = not bad[i]
+        sing = good and not (abs(d[i]) > singular_tol * scale2[i])
+        singular[i] = sing
+        forced = mid > forced_above or sing
+        c = False
+        if good and (forced or not (lb > rhs)):  # the exact side on the rows left
+            w12 = b12 == am
+            ux = (x23[i] if w12 else x12[i]) - x31[i]
+            uy = (y23[i] if w12 else y12[i]) - y31[i]
+            side2 = ux * ux + uy * uy if (b23 == am or w12) else s
+            c = forced or not (side2 > rhs)
+        cand[i] = c
+
+
+@kernel
+def _nan_max(a, b):
+    """``np.maximum`` of two floats (NaN if either is NaN)."""
+    return a if (a >= b or a != a) else b
+
+
+@kernel
+def _nan_min(a, b):
+    """``np.minimum`` of two floats (NaN if either is NaN)."""
+    return a if (a <= b or a != a) else b
 
 
 @np.errstate(all="ignore")
