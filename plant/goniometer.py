@@ -54,7 +54,7 @@ import numpy as np
 from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import require_number
-from tricycle_workbench.core.jit import kernel
+from tricycle_workbench.core.jit import kernel, nan_max, nan_min
 from tricycle_workbench.plant.vehicle import arc
 
 __all__ = ["DETECTION_MODES", "Detections", "Goniometer", "LaserErrors", "tilt_bearing_error"]
@@ -549,7 +549,7 @@ def _illinois_point(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_
     s_last = gammas.shape[0] - 1
     for c in range(ta.shape[0]):
         t = tb[c] - fb[c] * (tb[c] - ta[c]) / (fb[c] - fa[c])
-        t = _nan_min(tb[c], _nan_max(ta[c], t))
+        t = nan_min(tb[c], nan_max(ta[c], t))
         tm[c] = t
         q = math.floor((t - t0) / h)  # the sub-step (_substep: NaN and overflow give 0)
         k = 0 if not (0.0 <= q < 9223372036854775808.0) else min(int(q), s_last)
@@ -585,18 +585,6 @@ def _illinois_update(theta, thc, gc, tm, tc, omega_h, target, ta, tb, fa, fb, wa
         if not ((tb[c] - ta[c]) < 1e-12 or fb[c] < 1e-11):
             done = False
     return done
-
-
-@kernel
-def _nan_max(a, b):
-    """``np.maximum`` of two floats (NaN if either is NaN)."""
-    return a if (a >= b or a != a) else b
-
-
-@kernel
-def _nan_min(a, b):
-    """``np.minimum`` of two floats (NaN if either is NaN)."""
-    return a if (a <= b or a != a) else b
 
 
 def tilt_bearing_error(theta, roll, pitch):

@@ -36,3 +36,12 @@ def test_kernel_without_a_writable_cache_compiles_in_memory(monkeypatch):
     assert twice(1.5) == 3.0
     assert [c.get("cache", False) for c in calls] == [True, False]
     assert all(c["error_model"] == "numpy" and c["nogil"] for c in calls)
+
+
+def test_nan_max_and_nan_min_are_numpys_maximum_and_minimum():
+    vals = [0.0, -0.0, 1.5, -2.0, math.inf, -math.inf, math.nan, 5e-324]
+    for a in vals:
+        for b in vals:
+            for ours, theirs in ((jit.nan_max, np.maximum), (jit.nan_min, np.minimum)):
+                got, want = ours(a, b), float(theirs(a, b))
+                assert (math.isnan(got) and math.isnan(want)) or got == want, (a, b)

@@ -3,12 +3,13 @@
 A kernel is a row-by-row loop that replaces many small numpy operations (ARCHITECTURE.md,
 "Compiled kernels"): ``nopython`` mode, no GIL held, numpy's floating-point error model (a
 division by zero gives inf or NaN, never an exception), and compiled machine code cached on
-disk so that a new process loads it instead of compiling again.
+disk so that a new process loads it instead of compiling again. ``nan_max`` and ``nan_min``
+are numpy's ``maximum`` and ``minimum`` for the kernels.
 """
 
 import numba
 
-__all__ = ["kernel"]
+__all__ = ["kernel", "nan_max", "nan_min"]
 
 _OPTIONS = {"nogil": True, "error_model": "numpy"}
 
@@ -35,3 +36,15 @@ def kernel(func):
         return numba.njit(cache=True, **_OPTIONS)(func)
     except RuntimeError:  # "cannot cache function ...: no locator available"
         return numba.njit(**_OPTIONS)(func)
+
+
+@kernel
+def nan_max(a, b):
+    """``np.maximum`` of two floats inside a kernel (NaN if either is NaN)."""
+    return a if (a >= b or a != a) else b
+
+
+@kernel
+def nan_min(a, b):
+    """``np.minimum`` of two floats inside a kernel (NaN if either is NaN)."""
+    return a if (a <= b or a != a) else b

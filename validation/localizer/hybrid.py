@@ -18,7 +18,7 @@ close to ToTal's cost.
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
-from tricycle_workbench.core.jit import kernel
+from tricycle_workbench.core.jit import kernel, nan_max, nan_min
 from tricycle_workbench.validation.localizer.absolute import HEADING_GATE, SCREEN_FACTOR, absolute
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
@@ -129,13 +129,13 @@ def _screen(t12, t23, t31, dx12, dy12, f, d, scale2, x12, y12, x23, y23, x31, y3
     for i in range(t12.shape[0]):
         b12, b23, b31 = t12[i] * t12[i], t23[i] * t23[i], t31[i] * t31[i]
         a12[i], a23[i], a31[i] = b12, b23, b31
-        mx = _nan_max(b12, b23)
-        am = _nan_max(mx, b31)
+        mx = nan_max(b12, b23)
+        am = nan_max(mx, b31)
         amax[i] = am
-        mid = _nan_max(_nan_min(b12, b23), _nan_min(mx, b31)) + 1.0  # the median, + 1
+        mid = nan_max(nan_min(b12, b23), nan_min(mx, b31)) + 1.0  # the median, + 1
         s = dx12[i] * dx12[i] + dy12[i] * dy12[i]
         rhs = (f[i] * f[i] * s + scale2[i]) * mid * factor[i if nf > 1 else 0]
-        lb = _nan_min(d[i] / s * d[i] * (1.0 - 1e-12) - s * 1e-12, s)
+        lb = nan_min(d[i] / s * d[i] * (1.0 - 1e-12) - s * 1e-12, s)
         good = not bad[i]
         sing = good and not (abs(d[i]) > singular_tol * scale2[i])
         singular[i] = sing
@@ -148,18 +148,6 @@ def _screen(t12, t23, t31, dx12, dy12, f, d, scale2, x12, y12, x23, y23, x31, y3
             side2 = ux * ux + uy * uy if (b23 == am or w12) else s
             c = forced or not (side2 > rhs)
         cand[i] = c
-
-
-@kernel
-def _nan_max(a, b):
-    """``np.maximum`` of two floats (NaN if either is NaN)."""
-    return a if (a >= b or a != a) else b
-
-
-@kernel
-def _nan_min(a, b):
-    """``np.minimum`` of two floats (NaN if either is NaN)."""
-    return a if (a <= b or a != a) else b
 
 
 @np.errstate(all="ignore")
