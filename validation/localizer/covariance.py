@@ -84,6 +84,13 @@ def bearing_gradients(reflectors, p):
         return dy * inv, -dx * inv
 
 
+@kernel
+def _gradient(dx, dy):
+    """:func:`bearing_gradients` of one reflector at R − P = (dx, dy), for kernels [1/m]."""
+    inv = 1.0 / (dx * dx + dy * dy)
+    return dy * inv, -dx * inv
+
+
 def _sums(reflectors, p, mask):
     a, b = bearing_gradients(reflectors, p)
     if mask is None:
@@ -143,9 +150,7 @@ def _fix_covariance_kernel(r, p, mask, s2, out):
         for k in range(m):
             dx = r[i, k, 0] - p[i, 0]
             dy = r[i, k, 1] - p[i, 1]
-            inv = 1.0 / (dx * dx + dy * dy)
-            a[k] = dy * inv if mask[i, k] else 0.0  # the bearing gradient (bearing_gradients)
-            b[k] = -dx * inv if mask[i, k] else 0.0
+            a[k], b[k] = _gradient(dx, dy) if mask[i, k] else (0.0, 0.0)
             used += mask[i, k]
         n = float(used)
         am, bm = _row_sum(a) / n, _row_sum(b) / n
@@ -369,12 +374,9 @@ def _prefer_fallback3_kernel(dx0, dy0, dx1, dy1, dx2, dy2, st2, sp2, out):
     complement S = A − s sᵀ/3 against the fallback's σ_θ² tr A⁻¹ + σ_ψ² |A⁻¹ s|²."""
     nh = sp2.shape[0]
     for i in range(dx0.shape[0]):
-        inv = 1.0 / (dx0[i] * dx0[i] + dy0[i] * dy0[i])
-        a0, b0 = dy0[i] * inv, -dx0[i] * inv
-        inv = 1.0 / (dx1[i] * dx1[i] + dy1[i] * dy1[i])
-        a1, b1 = dy1[i] * inv, -dx1[i] * inv
-        inv = 1.0 / (dx2[i] * dx2[i] + dy2[i] * dy2[i])
-        a2, b2 = dy2[i] * inv, -dx2[i] * inv
+        a0, b0 = _gradient(dx0[i], dy0[i])
+        a1, b1 = _gradient(dx1[i], dy1[i])
+        a2, b2 = _gradient(dx2[i], dy2[i])
         saa = a0 * a0 + a1 * a1 + a2 * a2
         sab = a0 * b0 + a1 * b1 + a2 * b2
         sbb = b0 * b0 + b1 * b1 + b2 * b2
@@ -551,9 +553,7 @@ def _best_triples_kernel(
             if vis[r, i]:
                 dx = xy[i, 0] - px[r]
                 dy = xy[i, 1] - py[r]
-                inv = 1.0 / (dx * dx + dy * dy)
-                a[i] = dy * inv  # the bearing gradient g_i (bearing_gradients)
-                b[i] = -dx * inv
+                a[i], b[i] = _gradient(dx, dy)  # the bearing gradient g_i
                 g2[i] = a[i] * a[i] + b[i] * b[i]  # 1/d_i²
                 s2[i] = g2[i] * ss2 + sb2 if survey else sb2
                 w[i] = 1.0 / s2[i]
