@@ -211,6 +211,52 @@ def test_screen_and_hybrid_match_full_decision():
     np.testing.assert_array_equal(s_full, s_hyb)
 
 
+def test_absolute_compiled_matches_numpy_bit_for_bit():
+    """The default absolute-angle method runs in two kernels (``_compiled``); the numpy path
+    of every option (``_numpy``) with the same options gives the same bits: random noisy
+    configurations, on and 1 mm off the critical circle (exact and quantised bearings),
+    hostile rows, σ_ψ scalar and per row, with and without the screen."""
+    from tricycle_workbench.validation.localizer import absolute as absolute_module
+    from tricycle_workbench.validation.localizer.geometry import check_inputs
+
+    rng = np.random.default_rng(21)
+    n = 6000
+    refl, p, psi = random_configs(rng, n)
+    # a third of the rows with P on (or 1 mm off) the circle through the reflectors
+    m = n // 3
+    c = rng.uniform(-5.0, 5.0, (m, 2))
+    rad = rng.uniform(1.0, 8.0, m)
+    ang = rng.uniform(0.0, 2 * np.pi, (m, 4))
+    pts = c[:, None, :] + rad[:, None, None] * np.stack([np.cos(ang), np.sin(ang)], -1)
+    refl[:m], p[:m] = pts[:, :3], pts[:, 3] + rng.normal(0.0, 1e-3, (m, 2)) * (
+        rng.random((m, 1)) < 0.5
+    )
+    exact = true_bearings(refl, p, psi)
+    quantised = (np.floor(np.mod(exact, 2 * np.pi) / (2 * np.pi / 65535)) + 0.5) * (
+        2 * np.pi / 65535
+    )
+    heading = psi + rng.normal(0.0, HEADING_SIGMA, n)
+    refl[m, 0] = np.nan  # hostile rows: NaN, inf, coincident, collinear, aligned, NaN heading
+    quantised[m + 1, 1] = exact[m + 1, 1] = np.inf
+    refl[m + 2, 1] = refl[m + 2, 0]
+    refl[m + 3, 2] = 0.5 * (refl[m + 3, 0] + refl[m + 3, 1])
+    quantised[m + 4, 1], exact[m + 4, 1] = quantised[m + 4, 0], exact[m + 4, 0]
+    heading[m + 5] = np.nan
+    per_row = rng.uniform(0.2, 5.0, n) * HEADING_SIGMA
+    seen = set()
+    for b in (exact, quantised):
+        r, bb, h, bad = check_inputs(refl, b, heading, need_heading=True)
+        for sh in (HEADING_SIGMA, per_row):
+            for screen in (True, False):
+                args = (r, bb, h, bad.copy(), 1e-4, sh)
+                fast = absolute_module._compiled(*args, screen)
+                ref = absolute_module._numpy(*args, "complex", "best", screen)
+                for u, v in zip(fast, ref, strict=True):
+                    np.testing.assert_array_equal(u, v)
+                seen.update(np.unique(ref[3]).tolist())
+    assert {STATUS_OK, STATUS_CRITICAL, STATUS_INVALID} <= seen and len(seen) >= 5, seen
+
+
 def _no_warnings(func, *args, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -38,12 +38,16 @@ cheap screen (:func:`critical_screen`) limits that covariance evaluation to the
 configurations that can be in the band.
 """
 
+import math
+
 import numpy as np
 
+from tricycle_workbench.core.jit import kernel, nan_max, nan_min
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,
     prefer_fallback3,
+    prefers_fallback,
 )
 from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
@@ -160,43 +164,50 @@ def absolute(
     if average not in ("best", "weighted"):
         raise ValueError(f"average: got {average!r}, expected 'best' or 'weighted'")
     r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        g = _Geometry(r, b, h)
-        if delta_method == "complex":
-            c2, s2 = g.delta_complex()
-        else:
-            c2, s2 = g.delta_area()
-        if average == "best":
-            px, py = g.best_pair_position(c2, s2)
-        else:
-            px, py = g.corrected_position(c2, s2)
-        psi = h - 0.5 * np.arctan2(s2, c2)
-        n = r.shape[0]
-        if screen:
-            cand = g.screen(sigma_bearing, sigma_heading)
-        else:
-            cand = np.ones(n, dtype=bool)
-        cand &= ~bad
-        fb = np.zeros(n, dtype=bool)
-        if cand.any():
-            sub = g if cand.all() else g.subset(cand)
-            x0, y0 = sub.corrected_position(np.ones(sub.n), np.zeros(sub.n))
-            sh = np.asarray(sigma_heading, dtype=float)
-            sh = sh[cand] if sh.ndim else sh
-            # both at the odometric-heading point and at the exact fix: when the
-            # odometric heading is far off (a large error triangle) the former alone misleads
-            every = cand.all()
-            rc = r if every else r[cand]
-            pxc, pyc = (px, py) if every else (px[cand], py[cand])
-            use = _prefer(rc, x0, y0, sigma_bearing, sh)
-            use &= _prefer(rc, pxc, pyc, sigma_bearing, sh) | ~(
-                np.abs((h if every else h[cand]) - (psi if every else psi[cand]))
-                <= HEADING_GATE * sh
-            )
-            fb[cand] = use
-            px[fb] = x0[use]
-            py[fb] = y0[use]
-            psi[fb] = h[fb]
+    if delta_method == "complex" and average == "best":
+        return _compiled(r, b, h, bad, sigma_bearing, sigma_heading, screen)
+    return _numpy(r, b, h, bad, sigma_bearing, sigma_heading, delta_method, average, screen)
+
+
+@np.errstate(all="ignore")
+def _numpy(r, b, h, bad, sigma_bearing, sigma_heading, delta_method, average, screen):
+    """:func:`absolute` in numpy, for every choice of ``delta_method`` and ``average``
+    (``r, b, h, bad`` as returned by ``check_inputs``); the reference of :func:`_compiled`."""
+    n = r.shape[0]
+    g = _Geometry(r, b, h)
+    if delta_method == "complex":
+        c2, s2 = g.delta_complex()
+    else:
+        c2, s2 = g.delta_area()
+    if average == "best":
+        px, py = g.best_pair_position(c2, s2)
+    else:
+        px, py = g.corrected_position(c2, s2)
+    psi = h - 0.5 * np.arctan2(s2, c2)
+    if screen:
+        cand = g.screen(sigma_bearing, sigma_heading)
+    else:
+        cand = np.ones(n, dtype=bool)
+    cand &= ~bad
+    fb = np.zeros(n, dtype=bool)
+    if cand.any():
+        sub = g if cand.all() else g.subset(cand)
+        x0, y0 = sub.corrected_position(np.ones(sub.n), np.zeros(sub.n))
+        sh = np.asarray(sigma_heading, dtype=float)
+        sh = sh[cand] if sh.ndim else sh
+        # both at the odometric-heading point and at the exact fix: when the
+        # odometric heading is far off (a large error triangle) the former alone misleads
+        every = cand.all()
+        rc = r if every else r[cand]
+        pxc, pyc = (px, py) if every else (px[cand], py[cand])
+        use = _prefer(rc, x0, y0, sigma_bearing, sh)
+        use &= _prefer(rc, pxc, pyc, sigma_bearing, sh) | ~(
+            np.abs((h if every else h[cand]) - (psi if every else psi[cand])) <= HEADING_GATE * sh
+        )
+        fb[cand] = use
+        px[fb] = x0[use]
+        py[fb] = y0[use]
+        psi[fb] = h[fb]
     status = np.full(n, STATUS_OK, dtype=np.int8)
     n_aligned = (
         (g.abs_sin[0] < ALIGN_TOL).astype(np.int8)
@@ -210,6 +221,179 @@ def absolute(
     status[collinear_rows(r, px, py, exact=~fb)] = STATUS_COLLINEAR
     status[bad] = STATUS_INVALID
     return finalize(px, py, psi, status)
+
+
+@np.errstate(all="ignore")
+def _compiled(r, b, h, bad, sigma_bearing, sigma_heading, screen):
+    """:func:`absolute` with ``delta_method="complex"`` and ``average="best"`` in two
+    kernels, bit for bit the arithmetic of :func:`_numpy` (tests): :func:`_exact_kernel`
+    (error triangle, δ, the best pair's corrected point, the screen, the fallback point of
+    the screened rows, the statuses that need no heading), ``arctan2`` in numpy (its SIMD
+    result differs from libm's in the last bit), :func:`_fallback_kernel` (the decision by
+    predicted error on the screened rows)."""
+    n = r.shape[0]
+    rr = np.ascontiguousarray(r.reshape(n, 6))
+    bb = np.ascontiguousarray(b)
+    hh = np.ascontiguousarray(h)
+    sh = np.ascontiguousarray(np.asarray(sigma_heading, dtype=float).reshape(-1))
+    px, py, c2, s2, x0, y0, cross, scale2 = (np.empty(n) for _ in range(8))
+    status, n_aligned = np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int8)
+    cand = np.empty(n, dtype=bool)
+    _exact_kernel(
+        rr, bb, hh, bad, float(sigma_bearing), sh, screen, SCREEN_FACTOR, ALIGN_TOL, COT_MAX,
+        STATUS_ALIGNED, STATUS_DEGENERATE, px, py, c2, s2, x0, y0, cross, scale2, status,
+        n_aligned, cand,
+    )  # fmt: skip
+    psi = hh - 0.5 * np.arctan2(s2, c2)
+    fb = np.zeros(n, dtype=bool)
+    ic = np.flatnonzero(cand)
+    if ic.size:
+        _fallback_kernel(
+            ic, rr, hh, float(sigma_bearing) ** 2, sh**2, sh, HEADING_GATE, STATUS_CRITICAL,
+            STATUS_DEGENERATE, x0, y0, n_aligned, px, py, psi, status, fb,
+        )  # fmt: skip
+    status[collinear_rows(r, px, py, cross=cross, scale2=scale2, exact=~fb)] = STATUS_COLLINEAR
+    status[bad] = STATUS_INVALID
+    return finalize(px, py, psi, status)
+
+
+@kernel
+def _exact_kernel(rr, b, h, bad, sigma_bearing, sh, screen, screen_factor, align_tol, cot_max,
+                  aligned, degenerate, px, py, c2, s2, x0, y0, cross, scale2, status, n_aligned,
+                  cand):  # fmt: skip
+    """:func:`_compiled`'s first pass, row by row (:class:`_Geometry`'s arithmetic in its
+    order; pairs 01, 02, 12). Writes the exact fix (``px, py``), e^{2iδ} (``c2, s2``), the
+    weighted fallback point (``x0, y0``, screened rows only), ``cross`` and ``scale2`` (for
+    the collinear test), ``status`` (aligned, inconsistent, doubly aligned), ``n_aligned``
+    and ``cand`` (screened and valid). Constants are arguments: a cached kernel would not
+    see a changed module constant."""
+    nh = sh.shape[0]
+    # per-pair (01, 02, 12) and per-reflector scratch, allocated once
+    tx, ty, cx, cy, sn, asn = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                               np.empty(3), np.empty(3))  # fmt: skip
+    mx, my, dx, dy, fx, fy = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                              np.empty(3), np.empty(3))  # fmt: skip
+    ux, uy, rx, ry = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    fin = np.empty(3, dtype=np.bool_)
+    for i in range(rr.shape[0]):
+        for k in range(3):
+            rx[k], ry[k] = rr[i, 2 * k], rr[i, 2 * k + 1]
+            phi = b[i, k] + h[i]
+            ux[k], uy[k] = math.cos(phi), math.sin(phi)
+        for k in range(3):
+            p, q = (0, 0, 1)[k], (1, 2, 2)[k]
+            sin_a = ux[p] * uy[q] - uy[p] * ux[q]
+            cos_a = ux[p] * ux[q] + uy[p] * uy[q]
+            ex, ey = rx[q] - rx[p], ry[q] - ry[p]
+            inv = 1.0 / sin_a
+            s = (ex * uy[q] - ey * ux[q]) * inv
+            tx[k], ty[k] = rx[p] + s * ux[p], ry[p] + s * uy[p]
+            cot = cos_a * inv
+            if cot < -cot_max:
+                cot = -cot_max
+            elif cot > cot_max:
+                cot = cot_max
+            mx[k], my[k] = 0.5 * (rx[p] + rx[q]), 0.5 * (ry[p] + ry[q])
+            cx[k] = mx[k] - 0.5 * cot * ey
+            cy[k] = my[k] + 0.5 * cot * ex
+            sn[k], asn[k], dx[k], dy[k] = sin_a, abs(sin_a), ex, ey
+        a0, a1, a2 = asn[0], asn[1], asn[2]
+        w2 = a2 <= a0 and a2 <= a1
+        w1 = not w2 and a1 <= a0
+        sa = 0 if (w1 or w2) else 1  # the side opposite the worst pair: pairs (sa, sb)
+        sb = 1 if w2 else 2
+        if a0 >= a1 and a0 >= a2:
+            best = 0
+        elif a1 >= a2:
+            best = 1
+        else:
+            best = 2
+        dtx, dty = tx[sa] - tx[sb], ty[sa] - ty[sb]
+        dcx, dcy = cx[sa] - cx[sb], cy[sa] - cy[sb]
+        dc2 = dcx * dcx + dcy * dcy
+        qr = (dtx * dcx + dty * dcy) / dc2
+        qi = (dty * dcx - dtx * dcy) / dc2
+        mr, mi = 1.0 - qr, -qi
+        norm = math.hypot(mr, mi)
+        c, sd = mr / norm, mi / norm
+        c2[i], s2[i] = c, sd
+        ex, ey = tx[best] - cx[best], ty[best] - cy[best]
+        x, y = cx[best] + c * ex + sd * ey, cy[best] - sd * ex + c * ey
+        px[i], py[i] = x, y
+        sh_i = sh[i if nh > 1 else 0]
+        if not screen:
+            c_i = True
+        else:
+            sin2 = nan_min(a0, a1) if w2 else (nan_min(a0, a2) if w1 else nan_min(a1, a2))
+            tax, tay = (tx[0], ty[0]) if (w1 or w2) else (tx[1], ty[1])
+            d2 = (rx[0] - tax) * (rx[0] - tax) + (ry[0] - tay) * (ry[0] - tay)
+            for k in range(1, 3):
+                d2 = nan_max(d2, (rx[k] - tax) * (rx[k] - tax) + (ry[k] - tay) * (ry[k] - tay))
+            ratio = math.hypot(dcx, dcy) * sh_i * sin2 / (sigma_bearing * math.sqrt(d2))
+            c_i = not (ratio >= screen_factor) or sin2 < 0.05
+        c_i = c_i and not bad[i]
+        cand[i] = c_i
+        if c_i:  # the fallback: δ = 0, the weighted mean (7) of the vertices
+            for k in range(3):
+                ex, ey = tx[k] - cx[k], ty[k] - cy[k]
+                vx, vy = cx[k] + 1.0 * ex + 0.0 * ey, cy[k] - 0.0 * ex + 1.0 * ey
+                fin[k] = math.isfinite(vx) and math.isfinite(vy) and asn[k] > align_tol
+                fx[k], fy[k] = (vx, vy) if fin[k] else (0.0, 0.0)
+            cnt = (1.0 if fin[0] else 0.0) + (1.0 if fin[1] else 0.0) + (1.0 if fin[2] else 0.0)
+            ax, ay = (fx[0] + fx[1] + fx[2]) / cnt, (fy[0] + fy[1] + fy[2]) / cnt
+            sw = sx = sy = 0.0
+            for k in range(3):
+                rho = math.hypot(mx[k] - ax, my[k] - ay)
+                lij = math.hypot(dx[k], dy[k])
+                w = asn[k] / nan_max(lij, 2.0 * rho) if fin[k] else 0.0
+                sw = sw + w
+                sx = sx + w * fx[k]
+                sy = sy + w * fy[k]
+            x0[i], y0[i] = sx / sw, sy / sw
+        # statuses without the heading (ALIGNED, inconsistent: DEGENERATE, doubly aligned)
+        na = (a0 < align_tol) + (a1 < align_tol) + (a2 < align_tol)
+        n_aligned[i] = na
+        st = aligned if na == 1 else 0
+        bx0, by0 = rx[0] - x, ry[0] - y
+        c01 = bx0 * (ry[1] - y) - by0 * (rx[1] - x)
+        c02 = bx0 * (ry[2] - y) - by0 * (rx[2] - x)
+        if (c01 * sn[0] < 0 and abs(sn[0]) > align_tol) or (
+            c02 * sn[1] < 0 and abs(sn[1]) > align_tol
+        ):
+            st = degenerate
+        if na >= 2:
+            st = degenerate
+        status[i] = st
+        x1, y1 = rx[0] - rx[1], ry[0] - ry[1]
+        x3, y3 = rx[2] - rx[1], ry[2] - ry[1]
+        cross[i] = x1 * y3 - x3 * y1
+        scale2[i] = x1 * x1 + y1 * y1 + x3 * x3 + y3 * y3
+
+
+@kernel
+def _fallback_kernel(ic, rr, h, st2, sp2, sh, gate, critical, degenerate, x0, y0, n_aligned,
+                     px, py, psi, status, fb):  # fmt: skip
+    """:func:`_compiled`'s second pass on the screened rows ``ic``: the fallback where it is
+    predicted better both at its own point and at the exact fix (or the exact fix's heading
+    is more than ``gate`` σ_ψ from the odometric one); then STATUS_CRITICAL (DEGENERATE if
+    doubly aligned) and the odometric heading."""
+    nh = sh.shape[0]
+    for i in ic:
+        j = i if nh > 1 else 0
+        r = rr[i]
+        use = prefers_fallback(
+            r[0] - x0[i], r[1] - y0[i], r[2] - x0[i], r[3] - y0[i], r[4] - x0[i], r[5] - y0[i],
+            st2, sp2[j],
+        )  # fmt: skip
+        if use and abs(h[i] - psi[i]) <= gate * sh[j]:  # else the heading decides
+            use = prefers_fallback(
+                r[0] - px[i], r[1] - py[i], r[2] - px[i], r[3] - py[i], r[4] - px[i],
+                r[5] - py[i], st2, sp2[j],
+            )  # fmt: skip
+        if use:
+            fb[i] = True
+            px[i], py[i], psi[i] = x0[i], y0[i], h[i]
+            status[i] = degenerate if n_aligned[i] >= 2 else critical
 
 
 def _prefer(r, x, y, sigma_bearing, sigma_heading):

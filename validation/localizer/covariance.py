@@ -36,6 +36,7 @@ __all__ = [
     "fix_covariance",
     "prefer_fallback",
     "prefer_fallback3",
+    "prefers_fallback",
     "quantisation_sigma",
     "triple_drms",
 ]
@@ -374,23 +375,32 @@ def _prefer_fallback3_kernel(dx0, dy0, dx1, dy1, dx2, dy2, st2, sp2, out):
     complement S = A − s sᵀ/3 against the fallback's σ_θ² tr A⁻¹ + σ_ψ² |A⁻¹ s|²."""
     nh = sp2.shape[0]
     for i in range(dx0.shape[0]):
-        a0, b0 = _gradient(dx0[i], dy0[i])
-        a1, b1 = _gradient(dx1[i], dy1[i])
-        a2, b2 = _gradient(dx2[i], dy2[i])
-        saa = a0 * a0 + a1 * a1 + a2 * a2
-        sab = a0 * b0 + a1 * b1 + a2 * b2
-        sbb = b0 * b0 + b1 * b1 + b2 * b2
-        sa = a0 + a1 + a2
-        sb = b0 + b1 + b2
-        cxx = saa - sa * sa / 3.0
-        cxy = sab - sa * sb / 3.0
-        cyy = sbb - sb * sb / 3.0
-        e2 = (cxx + cyy) / (cxx * cyy - cxy * cxy)
-        det = saa * sbb - sab * sab
-        gx = (sbb * sa - sab * sb) / det
-        gy = (saa * sb - sab * sa) / det
-        f2 = (saa + sbb) * st2 / det + (gx * gx + gy * gy) * sp2[i if nh > 1 else 0]
-        out[i] = e2 < 0 or not (e2 * st2 <= f2)
+        out[i] = prefers_fallback(
+            dx0[i], dy0[i], dx1[i], dy1[i], dx2[i], dy2[i], st2, sp2[i if nh > 1 else 0]
+        )
+
+
+@kernel
+def prefers_fallback(dx0, dy0, dx1, dy1, dx2, dy2, st2, sp2):
+    """One row of :func:`prefer_fallback3` inside a kernel (R_k − P as ``dxk, dyk`` [m],
+    σ_θ² ``st2`` and σ_ψ² ``sp2`` [rad²]): True where the fallback is preferred."""
+    a0, b0 = _gradient(dx0, dy0)
+    a1, b1 = _gradient(dx1, dy1)
+    a2, b2 = _gradient(dx2, dy2)
+    saa = a0 * a0 + a1 * a1 + a2 * a2
+    sab = a0 * b0 + a1 * b1 + a2 * b2
+    sbb = b0 * b0 + b1 * b1 + b2 * b2
+    sa = a0 + a1 + a2
+    sb = b0 + b1 + b2
+    cxx = saa - sa * sa / 3.0
+    cxy = sab - sa * sb / 3.0
+    cyy = sbb - sb * sb / 3.0
+    e2 = (cxx + cyy) / (cxx * cyy - cxy * cxy)
+    det = saa * sbb - sab * sab
+    gx = (sbb * sa - sab * sb) / det
+    gy = (saa * sb - sab * sa) / det
+    f2 = (saa + sbb) * st2 / det + (gx * gx + gy * gy) * sp2
+    return e2 < 0 or not (e2 * st2 <= f2)
 
 
 def triple_drms(a, b, sigma_bearing=QUANTISATION_SIGMA, sigma_heading=None, weights=None):
