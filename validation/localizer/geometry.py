@@ -130,7 +130,7 @@ def check_inputs(reflectors, bearings, heading=None, need_heading=False, finite=
         Raise if ``heading`` is missing.
     finite : bool
         Compute ``bad`` (False: the caller finds non-finite rows itself, e.g. from ToTal's
-        differences, :func:`validation.localizer.total.finite_rows`; ``bad`` is then only the
+        differences, in :func:`validation.localizer.total.solve`; ``bad`` is then only the
         heading's).
 
     Returns
@@ -336,80 +336,46 @@ def count_aligned(any_aligned, a12, a23, a31, lim2):
     return n
 
 
-def fast_status(r, b0, b1, b2, bad, x, y, psi, a12, a23, a31, singular, cross, scale2, amax=None):
-    """Statuses of a relative-angle fix from the quantities ToTal already has, then
-    :func:`finalize` -- without a sine (the fast path of ``total`` and ``hybrid``).
-
-    The inconsistency test of :func:`inconsistent_rows` needs only the *sign* of sin α, which
-    is the sign of α wrapped to [−π, π] (a rounding, not a transcendental); |sin α| > ALIGN_TOL
-    is cot² α < 1/ALIGN_TOL². Every rare condition is resolved on its rows only.
+def fast_status(r, k, bad):
+    """Statuses of a ToTal fix from what :func:`validation.localizer.total.solve` found, then
+    :func:`finalize` -- every rare condition resolved on its rows only.
 
     Parameters
     ----------
     r : ndarray, shape (N, 3, 2)
         Reflector positions [m].
-    b0, b1, b2 : ndarray, shape (N,)
-        Bearings [rad].
+    k : dict
+        :func:`~validation.localizer.total.solve`'s result (``x, y, psi, rare, n_aligned,
+        wrong, singular, near, cross, scale2``).
     bad : ndarray of bool, shape (N,)
         Non-finite input.
-    x, y, psi : ndarray, shape (N,)
-        Candidate pose of P [m, m, rad].
-    a12, a23, a31 : ndarray, shape (N,)
-        cot² of the pairs 01, 12, 20 (θ₁ − θ₀, θ₂ − θ₁, θ₀ − θ₂).
-    singular : ndarray of bool, shape (N,)
-        Rows on the critical circle.
-    cross, scale2 : ndarray, shape (N,)
-        As :func:`collinear_rows`.
-    amax : ndarray, shape (N,), optional
-        max(a12, a23, a31), if already computed.
 
     Returns
     -------
     tuple
         ``(x, y, psi, status)`` as :func:`status_and_finish` (same precedence).
     """
-    lim2 = 1.0 / ALIGN_TOL**2
-    two_pi = 2.0 * np.pi
-    with np.errstate(all="ignore"):
-        # cross(R₀ − P, R₁ − P) and cross(R₀ − P, R₂ − P)
-        ax = r[:, 0, 0] - x
-        ay = r[:, 0, 1] - y
-        bx = r[:, 1, 0] - x
-        by = r[:, 1, 1] - y
-        c01 = ax * by - ay * bx
-        bx = r[:, 2, 0] - x
-        by = r[:, 2, 1] - y
-        c02 = ax * by - ay * bx
-        w = b1 - b0
-        w -= two_pi * np.rint(w * (1.0 / two_pi))
-        wrong = (c01 * w < 0.0) & (a12 < lim2)
-        w = b2 - b0
-        w -= two_pi * np.rint(w * (1.0 / two_pi))
-        wrong |= (c02 * w < 0.0) & (a31 < lim2)
-        if amax is None:
-            amax = np.maximum(np.maximum(a12, a23), a31)
-        near = ~(np.abs(cross) > COLLINEAR_SCREEN * scale2)
-        rare = wrong | singular | (amax > lim2) | bad | near
+    x, y, rare = k["x"], k["y"], k["rare"]
     status = np.zeros(x.shape[0], dtype=np.int8)
     if rare.any():
         i = np.flatnonzero(rare)
-        n_al = (a12[i] > lim2).astype(np.int8) + (a23[i] > lim2) + (a31[i] > lim2)
+        n_al = k["n_aligned"][i]
         st = np.zeros(i.size, dtype=np.int8)
         st[n_al == 1] = STATUS_ALIGNED
-        st[wrong[i]] = STATUS_DEGENERATE
-        st[singular[i]] = STATUS_SINGULAR
+        st[k["wrong"][i]] = STATUS_DEGENERATE
+        st[k["singular"][i]] = STATUS_SINGULAR
         st[n_al >= 2] = STATUS_DEGENERATE
-        sub = near[i]
+        sub = k["near"][i]
         if sub.any():
             j = i[sub]
             st[sub] = np.where(
-                collinear_rows(r[j], x[j], y[j], cross=cross[j], scale2=scale2[j]),
+                collinear_rows(r[j], x[j], y[j], cross=k["cross"][j], scale2=k["scale2"][j]),
                 STATUS_COLLINEAR,
                 st[sub],
             )
         st[bad[i]] = STATUS_INVALID
         status[i] = st
-    return finalize(x, y, psi, status)
+    return finalize(x, y, k["psi"], status)
 
 
 def status_and_finish(r, b, bad, x, y, psi, singular, n_aligned=None):

@@ -1,9 +1,9 @@
 """Hybrid triangulation (the paper's future work (a)): ToTal away from the critical circle,
 the absolute-angle method with the odometric heading inside its band. The localizer default.
 
-Every configuration is first solved by ToTal (:func:`validation.localizer.total.total_core`),
+Every configuration is first solved by ToTal (:func:`validation.localizer.total.solve`),
 the cheapest exact method (measured in ``benchmarks/bench_triangulation.py``). A cheap screen
-built from ToTal's own intermediates — the side of the triangle of centres opposite the pair
+computed in the same compiled pass from ToTal's own intermediates — the side of the triangle of centres opposite the pair
 with the largest |cot α| (half the modified-centre side of ToTal), the second-smallest |sin α|
 and an upper bound of the largest reflector distance from ToTal's P — flags the
 configurations that may lie in the critical-circle band; of those, the ones where the
@@ -18,7 +18,6 @@ close to ToTal's cost.
 import numpy as np
 
 from tricycle_workbench.core.angles import wrap_angle
-from tricycle_workbench.core.jit import kernel, nan_max, nan_min
 from tricycle_workbench.validation.localizer.absolute import HEADING_GATE, SCREEN_FACTOR, absolute
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
@@ -26,7 +25,7 @@ from tricycle_workbench.validation.localizer.covariance import (
     prefer_fallback3,
 )
 from tricycle_workbench.validation.localizer.geometry import check_inputs, fast_status
-from tricycle_workbench.validation.localizer.total import SINGULAR_TOL, _kernel, finite_rows
+from tricycle_workbench.validation.localizer.total import solve
 
 __all__ = ["decide", "hybrid", "resolve", "select"]
 
@@ -87,67 +86,12 @@ def select(r, b, bad, sigma_bearing, sigma_heading):
         indices of the screened rows and, for :func:`decide`, their singular flags and
         ToTal's pose ``(singular, x, y, psi)`` (gathered here, while the block is in cache).
     """
-    k = _kernel(r, b)
-    bad |= ~finite_rows(k, b)
-    n = bad.shape[0]
     # the screen's factor 8 (SCREEN_FACTOR σ_θ / σ_ψ)², per row or one for all
     factor = np.asarray(8.0 * (SCREEN_FACTOR * sigma_bearing / np.asarray(sigma_heading)) ** 2)
-    factor = np.ascontiguousarray(factor.reshape(-1), dtype=float)
-    a12, a23, a31, amax = (np.empty(n) for _ in range(4))
-    singular, cand = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-    _screen(
-        k["t12"], k["t23"], k["t31"], k["dx12"], k["dy12"], k["f"], k["d"], k["scale2"],
-        k["x12"], k["y12"], k["x23"], k["y23"], k["x31"], k["y31"], bad, factor,
-        SINGULAR_TOL, 1.0 / 0.05**2, a12, a23, a31, amax, singular, cand,
-    )  # fmt: skip
-    x, y, psi, status = fast_status(
-        r, b[:, 0], b[:, 1], b[:, 2], bad, k["x"], k["y"], k["psi"],
-        a12, a23, a31, singular, k["cross"], k["scale2"], amax=amax,
-    )  # fmt: skip
-    ic = np.flatnonzero(cand)
-    return x, y, psi, status, ic, (singular[ic], x[ic], y[ic], psi[ic])
-
-
-@kernel
-def _screen(t12, t23, t31, dx12, dy12, f, d, scale2, x12, y12, x23, y23, x31, y31, bad, factor,
-            singular_tol, forced_above, a12, a23, a31, amax, singular, cand):  # fmt: skip
-    """:func:`select`'s band screen row by row, from ToTal's intermediates.
-
-    Writes the cot² of the three pairs and their largest (``a12, a23, a31, amax``, for the
-    statuses), ``singular`` (ToTal's denominator singular on a finite row) and ``cand`` (the
-    rows that may lie in the critical-circle band: :func:`decide` tests them). With the worst
-    pair the one of largest |cot|, mid = 1 + cot² of the second worst (1 / |sin α|₂²), the
-    squared upper bound of the largest reflector distance 2(|P − R₂|² + max|R_k − R₂|²) and
-    s = |C12 − C23|²: the test of ``critical_screen``, squared, is side² ≤ rhs with
-    rhs = 8 (SCREEN_FACTOR σ_θ/σ_ψ)² mid (f² s + L²) and side² the squared side of the
-    modified-centre triangle opposite the worst pair. A row is first screened by a lower bound
-    of side² that needs no choice of side (s itself, or D²/s for the two others, |D| = |cross|
-    being at most the product of two sides; the margins cover the rounding of D); rows under
-    it get the exact side. Rows with |sin α|₂ < 0.05 and singular rows are always candidates.
-    """
-    nf = factor.shape[0]
-    for i in range(t12.shape[0]):
-        b12, b23, b31 = t12[i] * t12[i], t23[i] * t23[i], t31[i] * t31[i]
-        a12[i], a23[i], a31[i] = b12, b23, b31
-        mx = nan_max(b12, b23)
-        am = nan_max(mx, b31)
-        amax[i] = am
-        mid = nan_max(nan_min(b12, b23), nan_min(mx, b31)) + 1.0  # the median, + 1
-        s = dx12[i] * dx12[i] + dy12[i] * dy12[i]
-        rhs = (f[i] * f[i] * s + scale2[i]) * mid * factor[i if nf > 1 else 0]
-        lb = nan_min(d[i] / s * d[i] * (1.0 - 1e-12) - s * 1e-12, s)
-        good = not bad[i]
-        sing = good and not (abs(d[i]) > singular_tol * scale2[i])
-        singular[i] = sing
-        forced = mid > forced_above or sing
-        c = False
-        if good and (forced or not (lb > rhs)):  # the exact side on the rows left
-            w12 = b12 == am
-            ux = (x23[i] if w12 else x12[i]) - x31[i]
-            uy = (y23[i] if w12 else y12[i]) - y31[i]
-            side2 = ux * ux + uy * uy if (b23 == am or w12) else s
-            c = forced or not (side2 > rhs)
-        cand[i] = c
+    k = solve(r, b, bad, screen=(factor, 1.0 / 0.05**2))
+    x, y, psi, status = fast_status(r, k, bad)
+    ic = np.flatnonzero(k["cand"])
+    return x, y, psi, status, ic, (k["singular"][ic], x[ic], y[ic], psi[ic])
 
 
 @np.errstate(all="ignore")
