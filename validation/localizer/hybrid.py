@@ -2,17 +2,16 @@
 the absolute-angle method with the odometric heading inside its band. The localizer default.
 
 Every configuration is first solved by ToTal (:func:`validation.localizer.total.solve`),
-the cheapest exact method (measured in ``benchmarks/bench_triangulation.py``). A cheap screen
-computed in the same compiled pass from ToTal's own intermediates — the side of the triangle of centres opposite the pair
-with the largest |cot α| (half the modified-centre side of ToTal), the second-smallest |sin α|
-and an upper bound of the largest reflector distance from ToTal's P — flags the
-configurations that may lie in the critical-circle band; of those, the ones where the
-fallback is also predicted better at ToTal's own fix are re-solved with
-:func:`tricycle_workbench.validation.localizer.absolute.absolute`,
-whose decision by predicted error (:func:`validation.localizer.covariance.prefer_fallback`)
-picks either the exact fix or the odometric-heading fallback (``STATUS_CRITICAL``). Off the
-band both methods are exact, so the hybrid returns the absolute-angle method's answer at
-close to ToTal's cost.
+the cheapest exact method (measured in ``benchmarks/bench_triangulation.py``). A cheap
+screen, computed in the same compiled pass from ToTal's own intermediates — the side of the
+triangle of centres opposite the pair with the largest |cot α| (half the modified-centre side
+of ToTal), the second-smallest |sin α| and an upper bound of the largest reflector distance
+from ToTal's P — flags the configurations that may lie in the critical-circle band; of
+those, the ones where the fallback is also predicted better at ToTal's own fix are re-solved
+with :func:`tricycle_workbench.validation.localizer.absolute.absolute`, whose decision by
+predicted error (:func:`validation.localizer.covariance.prefer_fallback`) picks either the
+exact fix or the odometric-heading fallback (``STATUS_CRITICAL``). Off the band both methods
+are exact, so the hybrid returns the absolute-angle method's answer at close to ToTal's cost.
 """
 
 import numpy as np
