@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import TricycleInputError, input_error
 from tricycle_workbench.core.fileio import (
     check_fields,
@@ -42,6 +42,7 @@ from tricycle_workbench.core.fileio import (
     require_number,
     require_range,
 )
+from tricycle_workbench.core.jit import kernel, nan_max, nan_min
 
 __all__ = [
     "MAX_CURVATURE_PER_M",
@@ -84,30 +85,66 @@ def _sinc(x):
 def _arc_points(u, k0, x0, y0, th0):
     """Points ``u`` into arcs of curvature ``k0`` (0: lines) from ``(x0, y0, th0)`` [m].
 
-    Arrays of one shape, at least 1-d (the temporaries are written in place).
-
-    ``x0 + chord cos(ang), y0 + chord sin(ang)`` with ``chord = u sinc(k0 u / 2π)`` and ``ang =
-    th0 + 0.5 k0 u``: the operations of :func:`_sinc` in the same order, computed in place
-    in four temporaries (the candidate search evaluates large arrays, whose allocations cost
-    as much as the arithmetic).
+    1-d arrays of one length; ``x0 + chord cos(ang), y0 + chord sin(ang)`` with ``chord = u
+    sinc(k0 u / 2π)`` and ``ang = th0 + 0.5 k0 u`` (:func:`_arc_point`, element by element).
     """
-    t = k0 * u
-    np.divide(t, 2.0 * np.pi, out=t)
-    np.multiply(np.pi, t, out=t)
-    np.copyto(t, _EPS, where=t == 0.0)  # _sinc's np.where(y, y, eps)
-    chord = np.sin(t)
-    np.divide(chord, t, out=chord)
-    np.multiply(u, chord, out=chord)
-    ang = np.multiply(0.5, k0)
-    np.multiply(ang, u, out=ang)
-    np.add(th0, ang, out=ang)
-    x = np.cos(ang)
-    np.multiply(chord, x, out=x)
-    np.add(x0, x, out=x)
-    y = np.sin(ang, out=t)
-    np.multiply(chord, y, out=y)
-    np.add(y0, y, out=y)
+    x, y = np.empty(u.shape), np.empty(u.shape)
+    _arc_points_kernel(
+        *(np.ascontiguousarray(v, dtype=float) for v in (u, k0, x0, y0, th0)),
+        2.0 * np.pi, _EPS, x, y,
+    )  # fmt: skip
     return x, y
+
+
+@kernel
+def _arc_point(u, k0, x0, y0, th0, two_pi, eps):
+    """One point of :func:`_arc_points`: the operations of :func:`_sinc` in its order (an
+    argument of 0 replaced by ``eps``), then the chord along the mean direction."""
+    t = k0 * u
+    t = t / two_pi
+    t = math.pi * t
+    if t == 0.0:
+        t = eps
+    chord = math.sin(t)
+    chord = chord / t
+    chord = u * chord
+    ang = 0.5 * k0
+    ang = ang * u
+    ang = th0 + ang
+    return x0 + chord * math.cos(ang), y0 + chord * math.sin(ang)
+
+
+@kernel
+def _arc_points_kernel(u, k0, x0, y0, th0, two_pi, eps, x, y):
+    """:func:`_arc_points` element by element."""
+    for i in range(u.shape[0]):
+        x[i], y[i] = _arc_point(u[i], k0[i], x0[i], y0[i], th0[i], two_pi, eps)
+
+
+@kernel
+def _newton_flat(s, px, py, iterations, s0, k0, dk, x0, y0, th0, length, two_pi, eps, out):
+    """:meth:`Path._newton` on a path of lines and arcs, point by point: the segment of
+    ``s`` (:meth:`Path._locate`'s count of the interior starts above it), the frame of
+    :meth:`Path._frame` and the clamped Newton step, ``iterations`` times."""
+    last = k0.shape[0] - 1
+    for i in range(s.shape[0]):
+        si = s[i]
+        for _ in range(iterations):
+            idx = last
+            for j in range(1, last + 1):
+                if si < s0[j]:
+                    idx -= 1
+            u = si - s0[idx]
+            qx, qy = _arc_point(u, k0[idx], x0[idx], y0[idx], th0[idx], two_pi, eps)
+            th = wrap_scalar(th0[idx] + k0[idx] * u)
+            k = k0[idx] + dk[idx] * u
+            c, sn = math.cos(th), math.sin(th)
+            dx, dy = qx - px[i], qy - py[i]
+            f = dx * c + dy * sn
+            fp = 1.0 + k * (-dx * sn + dy * c)
+            fp = fp if fp > 0.2 else 0.2
+            si = nan_min(length, nan_max(0.0, si - f / fp))
+        out[i] = si
 
 
 def _clip(x, lo, hi):
@@ -496,7 +533,16 @@ class Path:
         return out
 
     def _newton(self, s, px, py, iterations):
-        """``iterations`` Newton steps on (P(s) − X)·T(s) = 0 from ``s``, clamped to the path."""
+        """``iterations`` Newton steps on (P(s) − X)·T(s) = 0 from ``s``, clamped to the path
+        (lines and arcs: :func:`_newton_flat`, the same operations compiled)."""
+        if self._flat:
+            s, px, py = (np.ascontiguousarray(v, dtype=float).reshape(-1) for v in (s, px, py))
+            out = np.empty(s.shape)
+            _newton_flat(
+                s, px, py, int(iterations), self._s0, self._k0, self._dk, self._x0, self._y0,
+                self._th0, float(self.length), 2.0 * np.pi, _EPS, out,
+            )  # fmt: skip
+            return out
         for _ in range(iterations):
             qx, qy, th, k = self._frame(s)
             c, sn = np.cos(th), np.sin(th)

@@ -242,6 +242,30 @@ def test_frame_is_point_heading_curvature_on_flat_and_clothoid_paths():
         assert np.array_equal(th, path.heading(s)) and np.array_equal(k, path.curvature(s))
 
 
+def test_flat_path_kernels_are_the_general_numpy_path_bit_for_bit(monkeypatch):
+    """On lines and arcs, points and the Newton projection run compiled (``_arc_points``,
+    ``_newton_flat``); the general numpy path (the one clothoids take, with their closed-form
+    branch for dk = 0) gives the same bits: points inside, before and past the ends, NaN,
+    projections of noisy points from near and far, with many segments (a binary search)."""
+    rng = np.random.default_rng(17)
+    many = [line(0.5)] + [arc(rng.uniform(0.5, 3.0), rng.uniform(-2, 2)) for _ in range(11)]
+    for path in (P.paper_track(), P.paper_track(reverse=True), P.Path((1.0, 2.0), 0.4, many)):
+        s = rng.uniform(-0.5, path.length + 0.5, 4000)
+        s[:3] = np.nan, 0.0, path.length
+        x, y = path.point(np.clip(s, 0.0, path.length))
+        x, y = x + rng.choice([1e-3, 0.05, 2.0], s.size) * rng.normal(size=(2, s.size))
+        hint = s + rng.uniform(-0.3, 0.3, s.size)
+        fast = (path.point(s), path.project(x, y, s_hint=hint), path.project_near(x, y, hint))
+        monkeypatch.setattr(path, "_flat", False)
+        ref = (path.point(s), path.project(x, y, s_hint=hint), path.project_near(x, y, hint))
+        monkeypatch.undo()
+        for u, v in zip(fast[0], ref[0], strict=True):
+            assert np.array_equal(u, v, equal_nan=True)
+        for a, b in zip(fast[1:], ref[1:], strict=True):
+            for name in ("s", "x", "y", "heading", "curvature", "lateral"):
+                assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     turns=st.lists(
