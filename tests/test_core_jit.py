@@ -45,3 +45,11 @@ def test_nan_max_and_nan_min_are_numpys_maximum_and_minimum():
             for ours, theirs in ((jit.nan_max, np.maximum), (jit.nan_min, np.minimum)):
                 got, want = ours(a, b), float(theirs(a, b))
                 assert (math.isnan(got) and math.isnan(want)) or got == want, (a, b)
+
+
+def test_nan_clip_is_numpys_clip():
+    vals = [0.0, -0.0, 1.5, -2.0, 1e9, -1e9, math.inf, -math.inf, math.nan, 5e-324]
+    for v in vals:
+        got, want = jit.nan_clip(v, 1e8), float(np.clip(v, -1e8, 1e8))
+        same = got == want and math.copysign(1.0, got) == math.copysign(1.0, want)
+        assert (math.isnan(got) and math.isnan(want)) or same, v

@@ -3,13 +3,13 @@
 A kernel is a row-by-row loop that replaces many small numpy operations (ARCHITECTURE.md,
 "Compiled kernels"): ``nopython`` mode, no GIL held, numpy's floating-point error model (a
 division by zero gives inf or NaN, never an exception), and compiled machine code cached on
-disk so that a new process loads it instead of compiling again. ``nan_max`` and ``nan_min``
-are numpy's ``maximum`` and ``minimum`` for the kernels.
+disk so that a new process loads it instead of compiling again. ``nan_max``, ``nan_min``
+and ``nan_clip`` are numpy's ``maximum``, ``minimum`` and ``clip`` for the kernels.
 """
 
 import numba
 
-__all__ = ["kernel", "nan_max", "nan_min"]
+__all__ = ["kernel", "nan_clip", "nan_max", "nan_min"]
 
 _OPTIONS = {"nogil": True, "error_model": "numpy"}
 
@@ -48,3 +48,13 @@ def nan_max(a, b):
 def nan_min(a, b):
     """``np.minimum`` of two floats inside a kernel (NaN if either is NaN)."""
     return a if (a <= b or a != a) else b
+
+
+@kernel
+def nan_clip(v, lim):
+    """``np.clip(v, −lim, lim)`` of one float inside a kernel (NaN stays NaN, −0.0 stays)."""
+    if v < -lim:
+        return -lim
+    if v > lim:
+        return lim
+    return v

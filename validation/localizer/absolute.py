@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from tricycle_workbench.core.jit import kernel, nan_max, nan_min
+from tricycle_workbench.core.jit import kernel, nan_clip, nan_max, nan_min
 from tricycle_workbench.validation.localizer.covariance import (
     HEADING_SIGMA,
     QUANTISATION_SIGMA,
@@ -288,11 +288,7 @@ def _exact_kernel(rr, b, h, bad, sigma_bearing, sh, screen, screen_factor, align
             inv = 1.0 / sin_a
             s = (ex * uy[q] - ey * ux[q]) * inv
             tx[k], ty[k] = rx[p] + s * ux[p], ry[p] + s * uy[p]
-            cot = cos_a * inv
-            if cot < -cot_max:
-                cot = -cot_max
-            elif cot > cot_max:
-                cot = cot_max
+            cot = nan_clip(cos_a * inv, cot_max)
             mx[k], my[k] = 0.5 * (rx[p] + rx[q]), 0.5 * (ry[p] + ry[q])
             cx[k] = mx[k] - 0.5 * cot * ey
             cy[k] = my[k] + 0.5 * cot * ex

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from tricycle_workbench.core.jit import kernel, nan_max, nan_min
+from tricycle_workbench.core.jit import kernel, nan_clip, nan_max, nan_min
 from tricycle_workbench.validation.localizer.geometry import (
     ALIGN_TOL,
     COLLINEAR_SCREEN,
@@ -91,16 +91,6 @@ def solve(r, b, bad, screen=None):
 
 
 @kernel
-def _clip(v, lim):
-    """``np.clip(v, −lim, lim)`` of one float (NaN stays NaN)."""
-    if v < -lim:
-        return -lim
-    if v > lim:
-        return lim
-    return v
-
-
-@kernel
 def _solve_kernel(rr, b, tan12, tan23, cot_max, singular_tol, lim2, two_pi, inv_two_pi,
                   collinear_screen, screen, factor, forced_above, bad, x, y, ax0, ay0, d,
                   scale2, cross, n_aligned, singular, wrong, near, rare, cand):  # fmt: skip
@@ -132,11 +122,11 @@ def _solve_kernel(rr, b, tan12, tan23, cot_max, singular_tol, lim2, two_pi, inv_
         y1 = rr[i, 1] - r2y
         x3 = rr[i, 4] - r2x
         y3 = rr[i, 5] - r2y
-        t12 = _clip(1.0 / tan12[i], cot_max)
-        t23 = _clip(1.0 / tan23[i], cot_max)
+        t12 = nan_clip(1.0 / tan12[i], cot_max)
+        t23 = nan_clip(1.0 / tan23[i], cot_max)
         t31 = t12 * t23
         t31 = 1.0 - t31
-        t31 = _clip(t31 / (t12 + t23), cot_max)
+        t31 = nan_clip(t31 / (t12 + t23), cot_max)
         x12 = x1 + t12 * y1
         y12 = y1 - t12 * x1
         x23 = x3 - t23 * y3
