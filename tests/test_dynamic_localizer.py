@@ -20,7 +20,7 @@ from tricycle_workbench.validation.localizer.dynamic import (
     EST_REJECTED,
     DynamicLocalizer,
     LocalizerConfig,
-    _shear,
+    _shear3,
 )
 from tricycle_workbench.validation.localizer.ekf import EKFLocalizer
 
@@ -399,10 +399,12 @@ def test_covariance_algebra_against_explicit_matrices():
     q = np.zeros((n, 2, 2))
     q[:, 0, 0], q[:, 1, 1] = (cfg.speed_sigma_rel * v) ** 2, cfg.steer_sigma**2
     want = f @ loc.cov @ f.transpose(0, 2, 1) + gm @ q @ gm.transpose(0, 2, 1)
-    before = loc.cov.copy()
-    loc._propagate_cov(np.arange(n), loc.psi, v, g, dt)  # in place
+    before, pose = loc.cov.copy(), (loc.x.copy(), loc.y.copy(), loc.psi.copy(), loc.t.copy())
+    loc.v_hold, loc.g_hold = v, g  # held as given (the odometry check is not under test)
+    loc.propagate(loc.t + dt)
     np.testing.assert_allclose(loc.cov, want, rtol=1e-12, atol=1e-18)
     loc.cov = before
+    loc.x, loc.y, loc.psi, loc.t = pose
     # predicted bearings: variance = h Σ hᵀ + σ_θ² + (σ_s/d)², h the numeric gradient
     idx = np.arange(n)
     _, d, sd, (ga, gb, gp) = loc._predict_bearings(idx)
@@ -424,4 +426,7 @@ def test_covariance_algebra_against_explicit_matrices():
     j = np.tile(np.eye(3), (n, 1, 1))
     j[:, :, 2] += u
     m = rng.normal(size=(n, 3, 3))
-    np.testing.assert_allclose(_shear(m, u), j @ m @ j.transpose(0, 2, 1), rtol=1e-12, atol=1e-15)
+    out = np.empty_like(m)
+    for i in range(n):
+        _shear3(m[i], u[i], out[i])
+    np.testing.assert_allclose(out, j @ m @ j.transpose(0, 2, 1), rtol=1e-12, atol=1e-15)

@@ -34,6 +34,7 @@ __all__ = [
     "drms",
     "fallback_covariance",
     "fix_covariance",
+    "fix_covariance_row",
     "prefer_fallback",
     "prefer_fallback3",
     "prefers_fallback",
@@ -141,46 +142,57 @@ def fix_covariance(reflectors, p, sigma_bearing=QUANTISATION_SIGMA, mask=None):
 
 @kernel
 def _fix_covariance_kernel(r, p, mask, s2, out):
-    """:func:`fix_covariance` row by row: the centred gradients' Schur complement S and the
-    closed form of the module docstring; every sum over the reflectors in numpy's order
-    (:func:`_row_sum`), so the values are those of the array expressions."""
+    """:func:`fix_covariance` row by row (:func:`fix_covariance_row`)."""
     m = r.shape[1]
     a, b, ac, bc, t = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     for i in range(r.shape[0]):
-        used = 0
-        for k in range(m):
-            dx = r[i, k, 0] - p[i, 0]
-            dy = r[i, k, 1] - p[i, 1]
-            a[k], b[k] = _gradient(dx, dy) if mask[i, k] else (0.0, 0.0)
-            used += mask[i, k]
-        n = float(used)
-        am, bm = _row_sum(a) / n, _row_sum(b) / n
-        for k in range(m):
-            ac[k] = a[k] - am if mask[i, k] else 0.0
-            bc[k] = b[k] - bm if mask[i, k] else 0.0
-        for k in range(m):
-            t[k] = ac[k] * ac[k]
-        sxx = _row_sum(t)
-        for k in range(m):
-            t[k] = ac[k] * bc[k]
-        sxy = _row_sum(t)
-        for k in range(m):
-            t[k] = bc[k] * bc[k]
-        syy = _row_sum(t)
-        det = sxx * syy - sxy * sxy
-        q = s2[i] / det
-        cxx, cxy, cyy = syy * q, -sxy * q, sxx * q
-        cxp = cxx * am + cxy * bm
-        cyp = cxy * am + cyy * bm
-        cpp = s2[i] / n + am * cxp + bm * cyp
-        tr = sxx + syy
-        o = out[i]
-        if not (det > 1e-12 * (tr * tr)) or n < 3:  # singular
-            o[:, :] = np.inf
-        else:
-            o[0, 0], o[0, 1], o[0, 2] = cxx, cxy, cxp
-            o[1, 0], o[1, 1], o[1, 2] = cxy, cyy, cyp
-            o[2, 0], o[2, 1], o[2, 2] = cxp, cyp, cpp
+        fix_covariance_row(r[i], p[i, 0], p[i, 1], mask[i], s2[i], out[i], a, b, ac, bc, t)
+
+
+@kernel
+def fix_covariance_row(r, px, py, mask, s2, o, a, b, ac, bc, t):
+    """:func:`fix_covariance` of one row, for compiled kernels: reflectors ``r`` (M, 2), the
+    head at (px, py) [m], ``mask`` (M,), σ_θ² ``s2``; the 3 × 3 result into ``o``; ``a, b,
+    ac, bc, t`` are scratch arrays of length M.
+
+    The centred gradients' Schur complement S and the closed form of the module docstring;
+    every sum over the reflectors in numpy's order (:func:`_row_sum`), so the values are those
+    of the array expressions.
+    """
+    m = r.shape[0]
+    used = 0
+    for k in range(m):
+        dx = r[k, 0] - px
+        dy = r[k, 1] - py
+        a[k], b[k] = _gradient(dx, dy) if mask[k] else (0.0, 0.0)
+        used += mask[k]
+    n = float(used)
+    am, bm = _row_sum(a) / n, _row_sum(b) / n
+    for k in range(m):
+        ac[k] = a[k] - am if mask[k] else 0.0
+        bc[k] = b[k] - bm if mask[k] else 0.0
+    for k in range(m):
+        t[k] = ac[k] * ac[k]
+    sxx = _row_sum(t)
+    for k in range(m):
+        t[k] = ac[k] * bc[k]
+    sxy = _row_sum(t)
+    for k in range(m):
+        t[k] = bc[k] * bc[k]
+    syy = _row_sum(t)
+    det = sxx * syy - sxy * sxy
+    q = s2 / det
+    cxx, cxy, cyy = syy * q, -sxy * q, sxx * q
+    cxp = cxx * am + cxy * bm
+    cyp = cxy * am + cyy * bm
+    cpp = s2 / n + am * cxp + bm * cyp
+    tr = sxx + syy
+    if not (det > 1e-12 * (tr * tr)) or n < 3:  # singular
+        o[:, :] = np.inf
+    else:
+        o[0, 0], o[0, 1], o[0, 2] = cxx, cxy, cxp
+        o[1, 0], o[1, 1], o[1, 2] = cxy, cyy, cyp
+        o[2, 0], o[2, 1], o[2, 2] = cxp, cyp, cpp
 
 
 @kernel

@@ -84,13 +84,13 @@ import numpy as np
 from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.jit import kernel
-from tricycle_workbench.plant.odometry import dead_reckon
+from tricycle_workbench.plant.vehicle import arc
 from tricycle_workbench.validation.localizer import STATUS_CRITICAL, is_fix, triangulate
 from tricycle_workbench.validation.localizer.covariance import (
     bearing_gradients,
     best_triples,
     fallback_covariance,
-    fix_covariance,
+    fix_covariance_row,
     quantisation_sigma,
 )
 from tricycle_workbench.validation.localizer.guard import OdometryLimits, plausible
@@ -329,21 +329,14 @@ def _full(n, value, name):
     return a.astype(float, copy=True)
 
 
-def _shear(cov, u):
-    """F Σ Fᵀ for F = I + u e₃ᵀ (n, 3, 3), ``u`` (n, 3): Σ + u Σ₃,: + Σ:,₃ uᵀ + Σ₃₃ u uᵀ.
-
-    The Jacobians of a dead-reckoning step and of the P → O change of point only add
-    multiples of the heading column; written out (:func:`_shear3`) instead of two stacked
-    matrix products.
-    """
-    out = np.empty(cov.shape)
-    _shear_kernel(np.ascontiguousarray(cov, dtype=float), np.ascontiguousarray(u, dtype=float), out)
-    return out
-
-
 @kernel
 def _shear3(c, u, out):
-    """:func:`_shear` of one 3 × 3 matrix ``c`` into ``out`` (not ``c``), term by term."""
+    """F Σ Fᵀ for F = I + u e₃ᵀ: Σ + u Σ₃,: + Σ:,₃ uᵀ + Σ₃₃ u uᵀ of one 3 × 3 matrix ``c``
+    into ``out`` (not ``c``), term by term.
+
+    The Jacobians of a dead-reckoning step and of the P → O change of point only add
+    multiples of the heading column; written out instead of two stacked matrix products.
+    """
     for i in range(3):
         for j in range(3):
             out[i, j] = c[i, j] + u[i] * c[2, j]
@@ -356,46 +349,105 @@ def _shear3(c, u, out):
 
 
 @kernel
-def _shear_kernel(cov, u, out):
-    for r in range(cov.shape[0]):
-        _shear3(cov[r], u[r], out[r])
+def _propagate_cov_row(cov, c, u, g0, g1, psi, v, g, dt, wheelbase, speed_sigma_rel, steer_sigma):
+    """Σ' = F Σ Fᵀ + G Q Gᵀ of one run's ``cov`` (3 × 3, in place) for one held odometry
+    sample (first order); ``psi`` its heading before the sample, ``c, u, g0, g1`` scratch.
+
+    F = I + u e₃ᵀ with u = Δs (−sin ψ_m, cos ψ_m, 0) (:func:`_shear3`) and Q = diag(q₀, q₁),
+    so G Q Gᵀ = q₀ g₀ g₀ᵀ + q₁ g₁ g₁ᵀ with g₀, g₁ the columns of G, g₀ = (cos γ cos ψ_m,
+    cos γ sin ψ_m, sin γ / L) and g₁ = v (−sin γ cos ψ_m, −sin γ sin ψ_m, cos γ / L), with
+    √q₀ = |σ_v,rel v| Δt and √q₁ = σ_γ Δt.
+    """
+    cg, sg = math.cos(g), math.sin(g)
+    ground = v * cg * dt
+    mid = psi + 0.5 * v * sg / wheelbase * dt
+    cm, sm = math.cos(mid), math.sin(mid)
+    u[0], u[1], u[2] = -ground * sm, ground * cm, 0.0
+    c[:, :] = cov
+    _shear3(c, u, cov)
+    # the columns of G, each scaled by √q
+    s0, s1 = abs(speed_sigma_rel * v) * dt, steer_sigma * dt
+    g0[0], g0[1], g0[2] = cg * cm * s0, cg * sm * s0, sg / wheelbase * s0
+    g1[0], g1[1], g1[2] = -v * sg * cm * s1, -v * sg * sm * s1, v * cg / wheelbase * s1
+    for a in range(3):
+        for b in range(3):
+            cov[a, b] += g0[a] * g0[b]
+    for a in range(3):
+        for b in range(3):
+            cov[a, b] += g1[a] * g1[b]
 
 
 @kernel
-def _propagate_cov_kernel(cov, idx, psi, v, g, dt, wheelbase, speed_sigma_rel, steer_sigma):
-    """:meth:`DynamicLocalizer._propagate_cov` of the rows ``idx`` of ``cov``, in place."""
-    c, u, g0, g1 = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3)
+def _advance_kernel(
+    x, y, psi, t, dist, cov, theta, rng, idx, t_to, ramp, t0, t1, v0, g0, v1, g1, wheelbase,
+    p, speed_sigma_rel, steer_sigma, advance, compensate, predict, xy, num, den, dpsi, hx, hy,
+):  # fmt: skip
+    """Dead reckoning of the runs ``idx`` to ``t_to`` and the vectors their bearings need.
+
+    With ``advance``, :meth:`DynamicLocalizer.propagate` of each run: the held odometry
+    (the ramp's value at the interval's midpoint with ``ramp``, else ``v0, g0``; zero where
+    not finite), the exact arc of the pose, the covariance (:func:`_propagate_cov_row`), the
+    time and the distance since the fix; with ``compensate`` also the ranges carried into
+    the new chassis frame and, in ``num[0], den[0]``, the vectors whose ``arctan2`` minus
+    ``dpsi`` are the carried bearings. With ``predict``, the head (``hx, hy``) at the new
+    pose and, in ``num[-1], den[-1]``, the vectors to every reflector (the predicted
+    bearings' ``arctan2``). numpy evaluates ``arctan2`` (its vector loop) between this kernel
+    and :func:`_carry_theta` / :func:`_bearing_rows`.
+    """
+    c, u, w0, w1 = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3)
+    m = xy.shape[0]
     for r in range(idx.shape[0]):
         j = idx[r]
-        cg, sg = math.cos(g[r]), math.sin(g[r])
-        ground = v[r] * cg * dt[r]
-        mid = psi[r] + 0.5 * v[r] * sg / wheelbase * dt[r]
-        cm, sm = math.cos(mid), math.sin(mid)
-        u[0], u[1], u[2] = -ground * sm, ground * cm, 0.0
-        c[:, :] = cov[j]
-        _shear3(c, u, cov[j])
-        # the columns of G, each scaled by √q
-        s0, s1 = abs(speed_sigma_rel * v[r]) * dt[r], steer_sigma * dt[r]
-        g0[0], g0[1], g0[2] = cg * cm * s0, cg * sm * s0, sg / wheelbase * s0
-        g1[0], g1[1], g1[2] = -v[r] * sg * cm * s1, -v[r] * sg * sm * s1, v[r] * cg / wheelbase * s1
-        for a in range(3):
-            for b in range(3):
-                cov[j, a, b] += g0[a] * g0[b]
-        for a in range(3):
-            for b in range(3):
-                cov[j, a, b] += g1[a] * g1[b]
+        if advance:
+            gap = t_to[j] - t[j]
+            dt = gap if (gap >= 0.0 or gap != gap) else 0.0  # np.maximum(gap, 0.0)
+            if ramp:
+                f = (0.5 * (t[j] + (t[j] + dt)) - t0) / (t1 - t0)
+                f = 0.0 if f < 0.0 else f
+                f = 1.0 if f > 1.0 else f
+                v = v0[j] + f * (v1[j] - v0[j])
+                g = g0[j] + f * (g1[j] - g0[j])
+            else:
+                v, g = v0[j], g0[j]
+            if not (math.isfinite(v) and math.isfinite(g)):  # never into NaN: stand still
+                v, g = 0.0, 0.0
+            p0 = psi[j]
+            x1, y1, p1 = arc(x[j], y[j], p0, g, v, dt, wheelbase)
+            _propagate_cov_row(
+                cov[j], c, u, w0, w1, p0, v, g, dt, wheelbase, speed_sigma_rel, steer_sigma
+            )
+            x[j], y[j], psi[j] = x1, y1, wrap_scalar(p1)
+            tj = t[j]
+            t[j] = tj if (tj >= t_to[j] or tj != tj) else t_to[j]  # np.maximum
+            dist[j] += abs(v * math.cos(g)) * dt
+            if compensate:
+                dx, dy, dp = arc(0.0, 0.0, 0.0, g, v, dt, wheelbase)  # motion in the old frame
+                dp = wrap_scalar(dp)
+                dpx = dx + p * math.cos(dp) - p  # displacement of P in the old chassis frame
+                dpy = dy + p * math.sin(dp)
+                dpsi[r] = dp
+                for q in range(m):
+                    th, d = theta[j, q], rng[j, q]
+                    qx = d * math.cos(th) - dpx
+                    qy = d * math.sin(th) - dpy
+                    num[0, r, q], den[0, r, q] = qy, qx
+                    rng[j, q] = math.hypot(qx, qy)
+        if predict:
+            px = x[j] + p * math.cos(psi[j])
+            py = y[j] + p * math.sin(psi[j])
+            hx[r], hy[r] = px, py
+            k = num.shape[0] - 1
+            for q in range(m):
+                den[k, r, q] = xy[q, 0] - px
+                num[k, r, q] = xy[q, 1] - py
 
 
 @kernel
-def _reflector_vectors(x, y, psi, idx, xy, p, rx, ry):
-    """The vectors from the head P = O + p e(ψ) of the runs ``idx`` to every reflector."""
+def _carry_theta(theta, idx, at, dpsi):
+    """The carried bearings: ``theta[idx] = at − dpsi`` (:func:`_advance_kernel`)."""
     for r in range(idx.shape[0]):
-        j = idx[r]
-        px = x[j] + p * math.cos(psi[j])
-        py = y[j] + p * math.sin(psi[j])
-        for q in range(xy.shape[0]):
-            rx[r, q] = xy[q, 0] - px
-            ry[r, q] = xy[q, 1] - py
+        for q in range(at.shape[1]):
+            theta[idx[r], q] = at[r, q] - dpsi[r]
 
 
 @kernel
@@ -454,6 +506,133 @@ def _gate(z, theta, d, sd, t, t_det, innov, idx, lo, hi, gate_sigma, gate_min, h
         ok = ok and not (recent and sb > innov[j, kb])
         k[r] = kb if ok else -1
         best[r] = sb
+
+
+def _f64(a):
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+@kernel
+def _fix_inputs(
+    t_det, ia, t, max_age, x, y, psi, cov, p, band2, n_used, status, dead_reckoning, fresh,
+    pos, px, py, sig_psi,
+):  # fmt: skip
+    """The start of :meth:`DynamicLocalizer._fix` for the runs ``ia`` at times ``t``: every
+    run's number of fresh bearings into ``n_used`` and status dead reckoning; the runs with
+    three or more, compacted into the first rows of ``fresh, pos`` (their position in ``ia``),
+    the head ``px, py`` and σ_ψ = √max(Σ_ψψ, σ_band²) ``sig_psi``. Returns their number."""
+    nc = 0
+    for r in range(ia.shape[0]):
+        j = ia[r]
+        nf = 0
+        for q in range(t_det.shape[1]):
+            f = (t[r] - t_det[j, q]) <= max_age
+            fresh[nc, q] = f
+            nf += f
+        n_used[j] = nf
+        status[j] = dead_reckoning
+        if nf < 3:
+            continue
+        pos[nc] = r
+        px[nc] = x[j] + p * math.cos(psi[j])
+        py[nc] = y[j] + p * math.sin(psi[j])
+        c = cov[j, 2, 2]
+        sig_psi[nc] = math.sqrt(c if (c >= band2 or c != c) else band2)  # np.maximum
+        nc += 1
+    return nc
+
+
+@kernel
+def _jump_gate(cov, ic, x, y, px, py, fix_gate, gate_sigma, compensate, good, status, rejected):
+    """The consistency gate of :meth:`DynamicLocalizer._fix`: a good fix farther from the
+    dead-reckoned head (px, py) than ``fix_gate`` + ``gate_sigma`` √(Σ_xx + Σ_yy) is not good
+    and its run's status is ``rejected`` (only with ``compensate``)."""
+    if not compensate:
+        return
+    for r in range(ic.shape[0]):
+        if not good[r]:
+            continue
+        j = ic[r]
+        jump = math.hypot(x[r] - px[r], y[r] - py[r])
+        if not (jump <= fix_gate + gate_sigma * math.sqrt(cov[j, 0, 0] + cov[j, 1, 1])):
+            good[r] = False
+            status[j] = rejected
+
+
+@kernel
+def _set_fix_kernel(
+    ig, x, y, psi, tri, crit, t, own, cov_own, fb, xy, s2, p, cov, xo, yo, psio, status,
+    est_fix, est_crit, t_fix, dist, t_good, n_rej, theta, rng,
+):  # fmt: skip
+    """:meth:`DynamicLocalizer._set_fix`: the runs ``ig`` reset to the fixes (x, y, ψ) of P.
+
+    The covariance of P is the triple's :func:`fix_covariance_row` (σ_θ² = ``s2``), or
+    ``cov_own`` where ``own`` (least squares), or for a critical fix the fallback's ``fb``
+    (2 × 2) with the dead-reckoned Σ_ψψ; non-finite entries become 0; then the change of
+    point P → O (:func:`_shear3` with u = p (sin ψ, −cos ψ, 0)). The pose of O, status, fix
+    time, distance, rejection count, and the ranges of every known reflector from the fix
+    (SPEC §7.3: d_i from the last fix).
+    """
+    m = xy.shape[0]
+    r3, ones = np.empty((3, 2)), np.ones(3, dtype=np.bool_)
+    a, b, ac, bc, tt = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    cp, u = np.empty((3, 3)), np.empty(3)
+    for r in range(ig.shape[0]):
+        j = ig[r]
+        if crit[r]:
+            cp[:, :] = 0.0
+            cp[:2, :2] = fb[r]
+            cp[2, 2] = cov[j, 2, 2]
+        elif own[r]:
+            cp[:, :] = cov_own[r]
+        else:
+            for k in range(3):
+                r3[k, 0], r3[k, 1] = xy[tri[r, k], 0], xy[tri[r, k], 1]
+            fix_covariance_row(r3, x[r], y[r], ones, s2, cp, a, b, ac, bc, tt)
+        for e in range(3):
+            for f in range(3):
+                if not math.isfinite(cp[e, f]):
+                    cp[e, f] = 0.0
+        sp, cs = math.sin(psi[r]), math.cos(psi[r])
+        u[0], u[1], u[2] = p * sp, -p * cs, 0.0
+        _shear3(cp, u, cov[j])
+        xo[j] = x[r] - p * cs
+        yo[j] = y[r] - p * sp
+        psio[j] = wrap_scalar(psi[r])
+        status[j] = est_crit if crit[r] else est_fix
+        t_fix[j] = t[r]
+        dist[j] = 0.0
+        t_good[j] = t[r]
+        n_rej[j] = 0
+        for q in range(m):
+            if math.isfinite(theta[j, q]):
+                rng[j, q] = math.hypot(xy[q, 0] - x[r], xy[q, 1] - y[r])
+            else:
+                rng[j, q] = math.nan
+
+
+@kernel
+def _remember_kernel(
+    bt, bz, bpx, bpy, bpsi, buf_pos, idx, t, z, hx, hy, hpsi, status, rejected, n_rej, t_good,
+    t_attempt, after, half_rev, search, lost,
+):  # fmt: skip
+    """:meth:`DynamicLocalizer._remember`: the raw readings into the ring buffers, the
+    rejection count; with ``search``, ``lost`` = no good fix for ``after``, three rejections
+    and no search for half a revolution."""
+    nb = bt.shape[1]
+    for r in range(idx.shape[0]):
+        j = idx[r]
+        k = buf_pos[j] % nb
+        bt[j, k], bz[j, k], bpx[j, k], bpy[j, k], bpsi[j, k] = t[r], z[r], hx[r], hy[r], hpsi[r]
+        buf_pos[j] += 1
+        if status[j] == rejected:
+            n_rej[j] += 1
+        if search:
+            lost[r] = (
+                (t[r] - t_good[j] >= after)
+                and (n_rej[j] >= 3)
+                and (t[r] - t_attempt[j] >= half_rev)
+            )
 
 
 class DynamicLocalizer:
@@ -641,14 +820,6 @@ class DynamicLocalizer:
         self._ramp = (float(t0), float(t1), v0, g0, v1, g1)
         self.v_hold, self.g_hold = v1.copy(), g1.copy()
 
-    def _odometry_over(self, idx, t_end):
-        """Speed and steering angle to integrate the runs ``idx`` from their time to t_end."""
-        if self._ramp is None:
-            return self.v_hold[idx], self.g_hold[idx]
-        t0, t1, v0, g0, v1, g1 = self._ramp
-        f = np.clip((0.5 * (self.t[idx] + t_end) - t0) / (t1 - t0), 0.0, 1.0)
-        return v0[idx] + f * (v1[idx] - v0[idx]), g0[idx] + f * (g1[idx] - g0[idx])
-
     def propagate(self, t, mask=None):
         """Dead-reckon the masked runs from their own time to ``t`` with the held odometry.
 
@@ -661,49 +832,44 @@ class DynamicLocalizer:
         """
         t = _full(self.n, t, "t")
         idx = np.arange(self.n) if mask is None else np.flatnonzero(mask)
-        if idx.size == 0:
-            return
-        dt = np.maximum(t[idx] - self.t[idx], 0.0)
-        v, g = self._odometry_over(idx, self.t[idx] + dt)
-        fin = np.isfinite(v) & np.isfinite(g)
-        if not fin.all():  # never into NaN, even with the odometry check off: stand still
-            v, g = np.where(fin, v, 0.0), np.where(fin, g, 0.0)
-        lw = self.robot.wheelbase
-        x0, y0, p0 = self.x[idx], self.y[idx], self.psi[idx]
-        x1, y1, p1 = dead_reckon(x0, y0, p0, v, g, dt, lw)
-        self._propagate_cov(idx, p0, v, g, dt)
-        self.x[idx], self.y[idx], self.psi[idx] = x1, y1, p1
-        self.t[idx] = np.maximum(self.t[idx], t[idx])
-        self.dist[idx] += np.abs(v * np.cos(g)) * dt
-        if self.config.compensate:
-            self._propagate_bearings(idx, v, g, dt)
+        if idx.size:
+            self._advance(idx, t, predict=False)
 
-    def _propagate_bearings(self, idx, v, g, dt):
-        """Carry every stored bearing and range into the chassis frame at the new time."""
-        lw, p = self.robot.wheelbase, self.robot.laser_offset
-        dx, dy, dpsi = dead_reckon(0.0, 0.0, 0.0, v, g, dt, lw)  # motion in the old frame
-        dpx = dx + p * np.cos(dpsi) - p  # displacement of P in the old chassis frame
-        dpy = dy + p * np.sin(dpsi)
-        th, d = self.theta[idx], self.range[idx]
-        qx = d * np.cos(th) - dpx[:, None]
-        qy = d * np.sin(th) - dpy[:, None]
-        self.theta[idx] = np.arctan2(qy, qx) - dpsi[:, None]
-        self.range[idx] = np.hypot(qx, qy)
-
-    def _propagate_cov(self, idx, psi, v, g, dt):
-        """Σ' = F Σ Fᵀ + G Q Gᵀ for one held odometry sample (first order), in place on the
-        rows ``idx`` of ``self.cov``; ``psi`` their headings before the sample.
-
-        F = I + u e₃ᵀ with u = Δs (−sin ψ_m, cos ψ_m, 0) (:func:`_shear`) and Q = diag(q₀, q₁),
-        so G Q Gᵀ = q₀ g₀ g₀ᵀ + q₁ g₁ g₁ᵀ with g₀, g₁ the columns of G, g₀ = (cos γ cos ψ_m,
-        cos γ sin ψ_m, sin γ / L) and g₁ = v (−sin γ cos ψ_m, −sin γ sin ψ_m, cos γ / L), with
-        √q₀ = |σ_v,rel v| Δt and √q₁ = σ_γ Δt.
-        """
-        cfg = self.config
-        _propagate_cov_kernel(
-            self.cov, np.asarray(idx, dtype=np.int64), psi, v, g, dt, float(self.robot.wheelbase),
-            float(cfg.speed_sigma_rel), float(cfg.steer_sigma),
+    def _advance(self, idx, t, predict, advance=True):
+        """Propagate the runs ``idx`` (int64) to ``t`` (N,) and, with ``predict``, return
+        their predicted bearings from the new pose (:meth:`_predict_bearings`) and the head
+        positions ``hx, hy``."""
+        cfg, robot = self.config, self.robot
+        n, m = idx.size, self.xy.shape[0]
+        comp = advance and cfg.compensate
+        if self._ramp is None:
+            ramp, t0, t1 = False, 0.0, 1.0
+            v0 = v1 = self.v_hold
+            g0 = g1 = self.g_hold
+        else:
+            ramp = True
+            t0, t1, v0, g0, v1, g1 = self._ramp
+        k = int(comp) + int(predict)
+        num, den = np.empty((k, n, m)), np.empty((k, n, m))
+        dpsi, hx, hy = np.empty(n), np.empty(n), np.empty(n)
+        _advance_kernel(
+            self.x, self.y, self.psi, self.t, self.dist, self.cov, self.theta, self.range, idx,
+            t, ramp, t0, t1, v0, g0, v1, g1, float(robot.wheelbase), float(robot.laser_offset),
+            float(cfg.speed_sigma_rel), float(cfg.steer_sigma), advance, comp, predict,
+            self.xy, num, den, dpsi, hx, hy,
         )  # fmt: skip
+        at = np.arctan2(num, den)  # numpy's vector arctan2 (not the C library's)
+        if comp:
+            _carry_theta(self.theta, idx, at[0], dpsi)
+        if not predict:
+            return None
+        theta = at[-1]
+        d, sd, a, b, hp = (np.empty((n, m)) for _ in range(5))
+        _bearing_rows(
+            theta, den[-1], num[-1], self.psi, self.cov, idx, float(robot.laser_offset),
+            self.sigma_bearing**2, float(cfg.sigma_survey), d, sd, a, b, hp,
+        )  # fmt: skip
+        return theta, d, sd, (a, b, hp), hx, hy
 
     def estimate(self):
         """The current estimate and health of every run.
@@ -739,37 +905,27 @@ class DynamicLocalizer:
         gradient w.r.t. the state (x_O, y_O, ψ) as three (n, M) arrays; the variance
         H Σ Hᵀ is written out on the six entries of the symmetric Σ.
         """
-        n, m, p = idx.shape[0], self.xy.shape[0], self.robot.laser_offset
         idx = np.asarray(idx, dtype=np.int64)
-        rx, ry = np.empty((n, m)), np.empty((n, m))
-        _reflector_vectors(self.x, self.y, self.psi, idx, self.xy, p, rx, ry)
-        theta = np.arctan2(ry, rx)  # numpy's arctan2 (not the C library's): then − ψ
-        d, sd, a, b, hp = (np.empty((n, m)) for _ in range(5))
-        _bearing_rows(
-            theta, rx, ry, self.psi, self.cov, idx, p, self.sigma_bearing**2,
-            float(self.config.sigma_survey), d, sd, a, b, hp,
-        )  # fmt: skip
-        return theta, d, sd, (a, b, hp)
+        return self._advance(idx, self.t, predict=True, advance=False)[:4]
 
-    def _associate(self, idx, z, reflector):
-        """Reflector index per detection (−1 = rejected), the predicted ranges, the gradient
-        rows ``(a, b, h_ψ)`` (each (n, M)) and the predicted bearings."""
-        theta, d, sd, h = self._predict_bearings(idx)
+    def _associate(self, idx, z, reflector, theta, d, sd):
+        """Reflector index per detection (−1 = rejected) from the predicted bearings
+        ``theta``, ranges ``d`` and standard deviations ``sd`` (n, M)."""
         lo, hi = self.robot.laser_min_range, self.robot.laser_range
         if reflector is not None:
             k = np.asarray(reflector, dtype=np.int64)
             ok = (k >= 0) & (k < self.xy.shape[0])
             self._innov_now = np.zeros(idx.size)
-            return np.where(ok, k, -1), d, h, theta
+            return np.where(ok, k, -1)
         k, best = np.empty(idx.size, dtype=np.int64), np.empty(idx.size)
         cfg = self.config
         _gate(
             np.ascontiguousarray(z, dtype=float), theta, d, sd, self.t, self.t_det, self.innov,
-            np.asarray(idx, dtype=np.int64), 0.9 * lo, 1.02 * hi, float(cfg.gate_sigma),
-            float(cfg.gate_min), 0.5 / self.robot.laser_rate, k, best,
+            idx, 0.9 * lo, 1.02 * hi, float(cfg.gate_sigma), float(cfg.gate_min),
+            0.5 / self.robot.laser_rate, k, best,
         )  # fmt: skip
         self._innov_now = best
-        return k, d, h, theta
+        return k
 
     def update(self, mask, t, bearing, reflector=None):
         """Process at most one detection per run.
@@ -796,14 +952,13 @@ class DynamicLocalizer:
         if idx.size == 0:
             return self.status.copy()
         t = _full(self.n, t, "t")
-        self.propagate(t, mask)
+        theta_pred, d_pred, sd, h, hx, hy = self._advance(idx, t, predict=True)
         z = np.asarray(bearing, dtype=float)[idx]
         if self.config.quantisation_correction:
             z = z + 0.5 * self.delta
-        hx, hy = self._head(idx)
-        h_psi = self.psi[idx].copy()
+        h_psi = self.psi[idx]
         ref = None if reflector is None else np.asarray(reflector)[idx]
-        k, d_pred, h, theta_pred = self._associate(idx, z, ref)
+        k = self._associate(idx, z, ref, theta_pred, d_pred, sd)
         acc = k >= 0
         self.last_reflector[idx] = k
         self.status[idx[~acc]] = EST_REJECTED
@@ -818,20 +973,14 @@ class DynamicLocalizer:
     # -- re-acquisition ----------------------------------------------------------------------
     def _remember(self, idx, t, z, hx, hy, h_psi):
         """Keep the raw readings; count rejections since the last fix; search when lost."""
-        b, nb = self._buf, self._buf["t"].shape[1]
-        pos = self._buf_pos[idx] % nb
-        b["t"][idx, pos], b["z"][idx, pos] = t, z
-        b["px"][idx, pos], b["py"][idx, pos], b["psi"][idx, pos] = hx, hy, h_psi
-        self._buf_pos[idx] += 1
-        self.n_rej[idx] += self.status[idx] == EST_REJECTED
-        cfg = self.config
-        if not (cfg.reacquire and cfg.compensate):
-            return
-        lost = (
-            (t - self.t_good[idx] >= self.reacquire_after)
-            & (self.n_rej[idx] >= 3)
-            & (t - self.t_attempt[idx] >= 0.5 * self.rev)
-        )
+        b, cfg = self._buf, self.config
+        search = bool(cfg.reacquire and cfg.compensate)
+        lost = np.zeros(idx.size, dtype=bool)
+        _remember_kernel(
+            b["t"], b["z"], b["px"], b["py"], b["psi"], self._buf_pos, idx, _f64(t), _f64(z),
+            hx, hy, _f64(h_psi), self.status, EST_REJECTED, self.n_rej, self.t_good,
+            self.t_attempt, float(self.reacquire_after), 0.5 * self.rev, search, lost,
+        )  # fmt: skip
         for j in idx[lost]:  # a rare event: one search per lost run, each vectorised
             self._reacquire_run(int(j))
 
@@ -893,37 +1042,33 @@ class DynamicLocalizer:
 
     def _fix(self, ia, t):
         cfg = self.config
-        fresh = (t[:, None] - self.t_det[ia]) <= self.max_age
-        nf = fresh.sum(axis=1)
-        self.n_used[ia] = nf
-        self.status[ia] = EST_DEAD_RECKONING
-        can = nf >= 3
-        if not can.any():
+        n, m = ia.size, self.xy.shape[0]
+        fr, pos = np.empty((n, m), dtype=bool), np.empty(n, dtype=np.int64)
+        px, py, sig_psi = np.empty(n), np.empty(n), np.empty(n)
+        nc = _fix_inputs(
+            self.t_det, ia, t, self.max_age, self.x, self.y, self.psi, self.cov,
+            float(self.robot.laser_offset), float(cfg.band_sigma_heading) ** 2, self.n_used,
+            self.status, EST_DEAD_RECKONING, fr, pos, px, py, sig_psi,
+        )  # fmt: skip
+        if nc == 0:
             return
-        pos = np.flatnonzero(can)  # positions in ia of the runs still in play
-        ic, fr = ia[pos], fresh[pos]
-        px, py = self._head(ic)
-        p_hat = np.stack([px, py], -1)
-        sig_psi = np.sqrt(np.maximum(self.cov[ic, 2, 2], cfg.band_sigma_heading**2))
+        fr, pos, px, py, sig_psi = fr[:nc], pos[:nc], px[:nc], py[:nc], sig_psi[:nc]
         tri, pred = best_triples(
-            self.xy, p_hat, fr, self.sigma_bearing, sig_psi, sigma_survey=cfg.sigma_survey
-        )
+            self.xy, np.stack([px, py], -1), fr, self.sigma_bearing, sig_psi,
+            sigma_survey=cfg.sigma_survey,
+        )  # fmt: skip
         # no fix from a triple whose predicted error is too large (e.g. the first three
         # reflectors seen at start-up in a poor geometry): keep dead reckoning instead
-        ok = (tri[:, 0] >= 0) & (pred <= cfg.max_fix_drms)
-        ic, tri, fr, p_hat, sig_psi = ic[ok], tri[ok], fr[ok], p_hat[ok], sig_psi[ok]
-        pos = pos[ok]
-        if ic.size == 0:
+        ok = np.flatnonzero((tri[:, 0] >= 0) & (pred <= cfg.max_fix_drms))
+        if ok.size == 0:
             return
-        rows = ic[:, None]
-        refl = self.xy[tri]
-        bear = self.theta[rows, tri]
-        heading = self.psi[ic]
+        tri, fr, px, py, sig_psi, pos = tri[ok], fr[ok], px[ok], py[ok], sig_psi[ok], pos[ok]
+        ic = ia[pos]
         x, y, psi, s = triangulate(
             cfg.method,
-            refl,
-            bear,
-            heading,
+            self.xy[tri],
+            self.theta[ic[:, None], tri],
+            self.psi[ic],
             sigma_bearing=self.sigma_bearing,
             sigma_heading=sig_psi,
         )
@@ -938,15 +1083,12 @@ class DynamicLocalizer:
                     ic[more], fr[more], x[more], y[more], psi[more]
                 )
                 n_used[more] = fr[more].sum(axis=1)
-        # consistency gate against the dead-reckoned head position
-        cov_xy = self.cov[ic, 0, 0] + self.cov[ic, 1, 1]
-        jump = np.hypot(x - p_hat[:, 0], y - p_hat[:, 1])
-        gate = cfg.fix_gate + cfg.gate_sigma * np.sqrt(cov_xy)
-        bad_jump = good & ~(jump <= gate)
-        if not cfg.compensate:  # the inconsistent baseline triangulates whatever it gets
-            bad_jump[:] = False
-        self.status[ic[bad_jump]] = EST_REJECTED
-        good &= ~bad_jump
+        # consistency gate against the dead-reckoned head position (not applied to the
+        # inconsistent baseline, which triangulates whatever it gets)
+        _jump_gate(
+            self.cov, ic, x, y, px, py, float(cfg.fix_gate), float(cfg.gate_sigma),
+            bool(cfg.compensate), good, self.status, EST_REJECTED,
+        )  # fmt: skip
         if not good.any():
             return
         ig = ic[good]
@@ -959,39 +1101,26 @@ class DynamicLocalizer:
 
     def _set_fix(self, ig, x, y, psi, tri, crit, t, cov_lsq=None):
         """Reset dead reckoning to a fix of P; ``cov_lsq`` (n, 3, 3): the least-squares
-        fix's own covariance of P where finite, else the triple's."""
-        p = self.robot.laser_offset
-        refl = self.xy[tri]
-        pp = np.stack([x, y], -1)
-        cov_p = fix_covariance(refl, pp, self.sigma_bearing)
-        if cov_lsq is not None:
-            own = np.isfinite(cov_lsq[:, 0, 0])
-            cov_p[own] = cov_lsq[own]
+        fix's own covariance of P where finite, else the triple's (:func:`_set_fix_kernel`)."""
+        n = ig.size
+        tri = np.ascontiguousarray(tri, dtype=np.int64)
+        fb = np.empty((n, 2, 2))  # the fallback's covariance of the critical fixes
         if crit.any():
-            fb = fallback_covariance(
-                refl[crit], pp[crit], self.sigma_bearing, np.sqrt(self.cov[ig[crit], 2, 2])
-            )
-            cov_p[crit] = 0.0
-            cov_p[crit, :2, :2] = fb
-            cov_p[crit, 2, 2] = self.cov[ig[crit], 2, 2]
-        cov_p = np.where(np.isfinite(cov_p), cov_p, 0.0)
-        u = np.zeros((ig.size, 3))  # O = P − p e(ψ): J = I + u e₃ᵀ
-        u[:, 0] = p * np.sin(psi)
-        u[:, 1] = -p * np.cos(psi)
-        self.cov[ig] = _shear(cov_p, u)
-        self.x[ig] = x - p * np.cos(psi)
-        self.y[ig] = y - p * np.sin(psi)
-        self.psi[ig] = wrap_angle(psi)
-        self.status[ig] = np.where(crit, EST_CRITICAL, EST_FIX)
-        self.t_fix[ig] = t
-        self.dist[ig] = 0.0
-        self.t_good[ig] = t
-        self.n_rej[ig] = 0
-        # ranges of every known reflector from the fix (SPEC §7.3: d_i from the last fix)
-        rx = self.xy[None, :, 0] - x[:, None]
-        ry = self.xy[None, :, 1] - y[:, None]
-        known = np.isfinite(self.theta[ig])
-        self.range[ig] = np.where(known, np.hypot(rx, ry), np.nan)
+            fb[crit] = fallback_covariance(
+                self.xy[tri[crit]], np.stack([x[crit], y[crit]], -1), self.sigma_bearing,
+                np.sqrt(self.cov[ig[crit], 2, 2]),
+            )  # fmt: skip
+        if cov_lsq is None:
+            own, cov_lsq = np.zeros(n, dtype=bool), np.empty((n, 3, 3))
+        else:
+            own = np.isfinite(cov_lsq[:, 0, 0])
+        _set_fix_kernel(
+            np.asarray(ig, dtype=np.int64), _f64(x), _f64(y), _f64(psi), tri,
+            np.asarray(crit, dtype=bool), _f64(t), own, np.ascontiguousarray(cov_lsq), fb,
+            self.xy, self.sigma_bearing**2, float(self.robot.laser_offset), self.cov, self.x,
+            self.y, self.psi, self.status, EST_FIX, EST_CRITICAL, self.t_fix, self.dist,
+            self.t_good, self.n_rej, self.theta, self.range,
+        )  # fmt: skip
 
     def _lsq(self, ic, fresh, x, y, psi, iterations=3):
         """Weighted Gauss–Newton on all fresh bearings for (x_P, y_P, ψ), from the triple fix.
