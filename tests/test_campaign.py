@@ -2,6 +2,7 @@
 Dask (when installed)."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -257,9 +258,27 @@ def test_batches_keep_their_freed_temporaries_instead_of_page_faulting_them_back
     assert kept < default / 10
 
 
-def test_peers_are_tuned_once_side_by_side_not_in_every_worker(tmp_path, spec_of, monkeypatch):
-    import os
+_HUGE = """
+import numpy as np
+from tricycle_workbench.validation import campaign as C
+get = np._core.multiarray._get_madvise_hugepage
+before = get()
+spec = C.CampaignSpec(scenario="paper-track", runs=1)
+C.run_batch(spec, "law", 0, [0])
+print(before, get())
+"""
 
+
+def test_a_batch_turns_numpy_huge_page_advice_off():
+    environ = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    environ["NUMPY_MADVISE_HUGEPAGE"] = "1"  # on at import, whatever the kernel
+    out = subprocess.run(
+        [sys.executable, "-c", _HUGE], capture_output=True, text=True, check=True, env=environ
+    )
+    assert out.stdout.split() == ["True", "False"]
+
+
+def test_peers_are_tuned_once_side_by_side_not_in_every_worker(tmp_path, spec_of, monkeypatch):
     from tricycle_workbench.validation import peers
 
     fits, batches = tmp_path / "fits.txt", tmp_path / "batches.txt"

@@ -28,7 +28,8 @@ few hundred kB each would be returned to the system when freed and page-faulted 
 next control period (glibc's mmap and trim thresholds): :func:`run_batch` raises both once per
 process (:func:`_keep_freed_memory`), so the heap keeps them (about 12 % of a 500-run batch's
 CPU time: 1.2 million page faults and 1.3-1.9 s of system time fewer); a worker's memory then
-stays at its largest batch's.
+stays at its largest batch's. It also turns numpy's huge-page advice off for the process
+(:func:`_no_huge_pages`: another 0.8 s of system time per 500-run batch).
 """
 
 import contextlib
@@ -45,6 +46,8 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_compl
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
+
+import numpy as np
 
 from tricycle_workbench.core.errors import TricycleInputError, input_error
 from tricycle_workbench.core.fileio import atomic_write_text, dumps_json, load_json
@@ -301,6 +304,7 @@ def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
     returns, from this very simulation.
     """
     _keep_freed_memory()
+    _no_huge_pages()
     inp = load_inputs(spec) if inputs is None else inputs
     rng = run_rng(spec.seed, batch)
     res = simulate(
@@ -379,6 +383,21 @@ def _keep_freed_memory():
         return ok and libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_BYTES) == 1
     except (OSError, AttributeError):  # not glibc (musl has no mallopt)
         return False
+
+
+def _no_huge_pages():
+    """No transparent huge pages for numpy's large arrays from now on in this process.
+
+    numpy advises the kernel (``madvise``) to back every array of 4 MB or more with huge
+    pages; a 500-run batch allocates about a hundred such arrays (its (N, T) series and
+    their metrics' temporaries, ~5 MB each) and faulting them in as huge pages took 0.8 s
+    of system time per batch, 0.16 s without. This is numpy's own switch, the one its
+    ``NUMPY_MADVISE_HUGEPAGE`` environment variable sets at import; where numpy has none
+    (its name is private), nothing happens. Returns whether the advice was on before.
+    """
+    core = getattr(np, "_core", None) or np.core  # numpy 2 / numpy 1
+    switch = getattr(getattr(core, "multiarray", None), "_set_madvise_hugepage", None)
+    return bool(switch(False)) if switch is not None else False
 
 
 def _task(args):
