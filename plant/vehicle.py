@@ -23,9 +23,9 @@ h ≤ 1 ms, a 1 kHz plant). On a sub-step the vehicle moves on the exact arc of
 sub-step's midpoint. Because the path geometry for a constant γ depends only on the distance
 travelled, the motion is exact whenever γ is constant (any speed profile); where γ varies
 the scheme is the midpoint rule, of second order in h (``tests/test_vehicle.py`` measures
-the convergence against ``scipy.integrate.solve_ivp`` at tight tolerance). The sub-step
-poses are computed with cumulative sums over all sub-steps at once, so the only Python loop
-is the one over sub-steps of the lagged servo (a handful of array operations each).
+the convergence against ``scipy.integrate.solve_ivp`` at tight tolerance). The steering and
+speed profiles are array operations over all sub-steps at once; the sub-step poses are one
+compiled pass (:func:`_chain_arcs`: each arc, chained by running sums as ``np.cumsum`` adds).
 """
 
 import functools
@@ -259,6 +259,41 @@ def initial_state(x, y, psi, gamma, v=0.0, n=None, t=0.0):
     return VehicleState(xs, ys, wrap_angle(ps), gs, gs.copy(), vs, float(t))
 
 
+def _f64(a):
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+@kernel
+def _chain_arcs(gamma, v, x0, y0, psi0, h, wheelbase, x_b, y_b, psi_b):
+    """The sub-step arcs of :func:`step` chained (S sub-steps × N vehicles), per element the
+    operations of :func:`arc_step` and the running sums of ``np.cumsum`` along the sub-steps
+    (each start pose added after the sum): ``x_b, y_b, psi_b`` (S+1, N) are written.
+
+    ψ_{k+1} = ψ₀ + Σ Δψ, with Δψ = (v/L) sin γ h; the chord v cos γ h sinc(Δψ/2π) in the
+    direction ψ_k + Δψ/2; ``gamma, v`` (S, N) are the midpoint angles and mean speeds.
+    """
+    n = x0.shape[0]
+    sp, sx, sy = np.zeros(n), np.zeros(n), np.zeros(n)
+    for j in range(n):
+        x_b[0, j], y_b[0, j], psi_b[0, j] = x0[j], y0[j], psi0[j]
+    for k in range(gamma.shape[0]):
+        for j in range(n):
+            ground = v[k, j] * math.cos(gamma[k, j])
+            dpsi = v[k, j] / wheelbase * math.sin(gamma[k, j]) * h
+            sp[j] = dpsi if k == 0 else sp[j] + dpsi
+            u = math.pi * (dpsi / (2.0 * math.pi))  # _sinc
+            if u == 0.0:
+                u = _EPS
+            chord = ground * h * (math.sin(u) / u)
+            mid = psi_b[k, j] + 0.5 * dpsi
+            cx, cy = chord * math.cos(mid), chord * math.sin(mid)
+            sx[j] = cx if k == 0 else sx[j] + cx
+            sy[j] = cy if k == 0 else sy[j] + cy
+            psi_b[k + 1, j] = sp[j] + psi0[j]
+            x_b[k + 1, j] = sx[j] + x0[j]
+            y_b[k + 1, j] = sy[j] + y0[j]
+
+
 def _speed_profile(v0, v_cmd, accel_max, tk):
     """Speed at times ``tk`` (S+1, 1) and its integral, for a ramp limited to ``accel_max``."""
     if accel_max is None:
@@ -387,21 +422,13 @@ def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=F
     v_mean = (dist_b[1:] - dist_b[:-1]) / h  # (S, N): np.diff(dist_b, axis=0) / h
 
     # Pose: exact arcs chained with cumulative sums.
-    ground, omega = kinematics.speed_and_yaw_rate(gamma_mid, v_mean, robot.wheelbase)
-    dpsi = omega * h
-    psi_b = np.empty((s_count + 1, n))
-    psi_b[0] = state.psi
-    dpsi.cumsum(axis=0, out=psi_b[1:])
-    psi_b[1:] += state.psi
-    chord = ground * h * _sinc(dpsi / (2.0 * np.pi))
-    mid = psi_b[:-1] + 0.5 * dpsi
-    x_b = np.empty_like(psi_b)
-    y_b = np.empty_like(psi_b)
-    x_b[0], y_b[0] = state.x, state.y
-    (chord * np.cos(mid)).cumsum(axis=0, out=x_b[1:])
-    (chord * np.sin(mid)).cumsum(axis=0, out=y_b[1:])
-    x_b[1:] += state.x
-    y_b[1:] += state.y
+    gamma_mid = np.ascontiguousarray(gamma_mid, dtype=float)
+    v_mean = np.ascontiguousarray(v_mean, dtype=float)
+    x_b, y_b, psi_b = (np.empty((s_count + 1, n)) for _ in range(3))
+    _chain_arcs(
+        gamma_mid, v_mean, _f64(state.x), _f64(state.y), _f64(state.psi), h,
+        float(robot.wheelbase), x_b, y_b, psi_b,
+    )  # fmt: skip
 
     new = VehicleState(
         x=x_b[-1].copy(),

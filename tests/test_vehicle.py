@@ -263,3 +263,31 @@ def test_integrator_agrees_with_the_symbolic_model_at_random_states():
     np.testing.assert_allclose((xb - xa) / (2 * h), xd, atol=1e-8)
     np.testing.assert_allclose((yb - ya) / (2 * h), yd, atol=1e-8)
     np.testing.assert_allclose((pb - pa) / (2 * h), pd, atol=1e-8)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 12))
+def test_step_chains_its_sub_step_arcs(seed, substeps):
+    # every sub-step of the returned trajectory is the exact arc (arc_step) from the previous
+    # sub-step's end with its own midpoint angle and mean speed: the chained sums of the
+    # compiled step against arcs taken one after the other
+    rng = np.random.default_rng(seed)
+    n = 7
+    robot = default_robot()
+    state = initial_state(
+        rng.uniform(-20, 20, n), rng.uniform(-20, 20, n), rng.uniform(-3.1, 3.1, n),
+        rng.uniform(-1.2, 1.2, n), rng.uniform(-1.5, 1.5, n),
+    )  # fmt: skip
+    _, traj = step(
+        robot, state, rng.uniform(-1.5, 1.5, n), rng.uniform(-1, 1, n), dt=0.1,
+        substeps=substeps, return_trajectory=True,
+    )  # fmt: skip
+    h = 0.1 / substeps
+    for k in range(substeps):
+        x, y, psi = arc_step(
+            traj.x[k], traj.y[k], traj.psi[k], traj.gamma[k], traj.v[k], h, robot.wheelbase,
+            wrap=False,
+        )  # fmt: skip
+        np.testing.assert_allclose(x, traj.x[k + 1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(y, traj.y[k + 1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(psi, traj.psi[k + 1], rtol=0, atol=1e-12)
