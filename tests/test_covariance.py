@@ -160,6 +160,40 @@ def test_best_triples_is_the_argmin_of_triple_drms_over_all_triples():
         assert (tri[~fin] == -1).all()
 
 
+def test_best_triples_skipping_hopeless_triples_changes_no_bit():
+    # the kernel skips a triple whose DRMS provably cannot beat the best so far; against the
+    # full evaluation of every triple: random rows, rows on and near the critical circles of
+    # the map's triples and on reflectors (near-ties between triples), with and without the
+    # heading fallback and the survey weights
+    from tricycle_workbench.validation.localizer.covariance import _best_triples
+
+    rng = np.random.default_rng(12)
+    lab = default_lab_map().xy
+    for xy in (lab, rng.uniform(0, 12, (8, 2)), rng.uniform(0, 3, (5, 2))):
+        m, rows = len(xy), [rng.uniform(xy.min(0) - 2, xy.max(0) + 2, (3000, 2))]
+        for i, j, k in combinations(range(m), 3):  # points on each triple's circle
+            (x1, y1), (x2, y2), (x3, y3) = xy[i], xy[j], xy[k]
+            d = 2 * (x1 * (y2 - y3) + x2 * (y3 - y1) + x3 * (y1 - y2))
+            if abs(d) < 1e-9:
+                continue
+            q1, q2, q3 = x1**2 + y1**2, x2**2 + y2**2, x3**2 + y3**2
+            ux = (q1 * (y2 - y3) + q2 * (y3 - y1) + q3 * (y1 - y2)) / d
+            uy = (q1 * (x3 - x2) + q2 * (x1 - x3) + q3 * (x2 - x1)) / d
+            r = math.hypot(x1 - ux, y1 - uy) * (1 + rng.normal(0, 1e-9, 20))
+            a = rng.uniform(-np.pi, np.pi, 20)
+            rows.append(np.stack([ux + r * np.cos(a), uy + r * np.sin(a)], -1))
+        rows.append(xy + rng.normal(0, 1e-9, xy.shape))
+        rows.append(xy.copy())
+        p = np.concatenate(rows)
+        vis = rng.random((len(p), m)) > 0.2
+        for sh in (None, rng.uniform(1e-4, 2e-2, len(p))):
+            for ss in (0.0, 2e-3):
+                want = _best_triples(xy, p, vis, 3e-5, sh, ss, False)
+                got = _best_triples(xy, p, vis, 3e-5, sh, ss, True)
+                assert np.array_equal(got[0], want[0])
+                assert np.array_equal(got[1], want[1], equal_nan=True)
+
+
 def test_best_triples_degenerate_positions_never_pick_nan():
     # the head on a reflector (infinite gradient) or on the critical circle of three of them:
     # those triples are skipped (never a NaN chosen by argmin), the others still compete

@@ -538,6 +538,11 @@ def best_triples(
     drms : ndarray, shape (N,)
         Its predicted DRMS [m]; ``inf`` where none.
     """
+    return _best_triples(xy, p, visible, sigma_bearing, sigma_heading, sigma_survey, True)
+
+
+def _best_triples(xy, p, visible, sigma_bearing, sigma_heading, sigma_survey, prune):
+    """:func:`best_triples`; ``prune`` = skip the triples that provably cannot win."""
     # fresh writeable arrays of fixed types: one compiled signature for every caller
     xy = np.array(xy, dtype=np.float64, order="C")
     p = np.asarray(p, dtype=np.float64)
@@ -554,22 +559,32 @@ def best_triples(
     _best_triples_kernel(
         xy, p[:, 0].copy(), p[:, 1].copy(), vis, usable, combos, pairs, pcols,
         float(sigma_bearing) ** 2, float(sigma_survey) ** 2, bool(sigma_survey > 0.0), heading,
-        sh2, tri, best,
+        sh2, bool(prune), tri, best,
     )  # fmt: skip
     return tri, best
 
 
+#: Margin of :func:`_best_triples_kernel`'s skip test: above the rounding of one product
+#: and one quotient (a few ulp), so that a skipped triple's DRMS would not have been smaller.
+_PRUNE = 1.0 + 1e-12
+
+
 @kernel
 def _best_triples_kernel(
-    xy, px, py, vis, usable, combos, pairs, pcols, sb2, ss2, survey, heading, sh2, tri, best
-):
+    xy, px, py, vis, usable, combos, pairs, pcols, sb2, ss2, survey, heading, sh2, prune, tri,
+    best,
+):  # fmt: skip
     """:func:`best_triples` row by row, compiled: the per-reflector and per-pair terms of a
     row's visible reflectors, then its visible triples in order (the first smallest wins).
-    ``sb2, ss2`` = σ_θ², σ_s²; ``sh2`` (N,) = σ_ψ²; ``tri, best`` are written."""
+    ``sb2, ss2`` = σ_θ², σ_s²; ``sh2`` (N,) = σ_ψ²; ``tri, best`` are written. With
+    ``prune``, a triple whose DRMS is provably not below the best so far is skipped before
+    its divisions (the same result, in about half the time)."""
     m, npair = xy.shape[0], pairs.shape[1]
     a, b, s2, g2, w = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    gw = np.empty(m)
     da, db, nn = np.empty(npair), np.empty(npair), np.empty(npair)
     wcc, wda, wdb = np.empty(npair), np.empty(npair), np.empty(npair)
+    det, tr = 0.0, 0.0
     for r in range(px.shape[0]):
         for i in range(m):
             if vis[r, i]:
@@ -579,6 +594,7 @@ def _best_triples_kernel(
                 g2[i] = a[i] * a[i] + b[i] * b[i]  # 1/d_i²
                 s2[i] = g2[i] * ss2 + sb2 if survey else sb2
                 w[i] = 1.0 / s2[i]
+                gw[i] = g2[i] * w[i]
         for q in range(npair):
             i, j = pairs[0, q], pairs[1, q]
             if vis[r, i] and vis[r, j]:
@@ -601,12 +617,20 @@ def _best_triples_kernel(
             d = d * d
             e2 = s2[i] * nn[p2] + s2[j] * nn[p1] + s2[k] * nn[p0]
             flat = not (d > 1e-12 * nn[p0] * nn[p1])  # degenerate: no exact fix
+            if heading:
+                det = wcc[p0] + wcc[p1] + wcc[p2]
+                tr = gw[i] + gw[j] + gw[k]
+            # a triple that provably cannot beat the best so far is skipped before its
+            # divisions: e2/d > e_best when e2 > e_best·d·(1 + 1e-12) (two roundings of the
+            # product, one of the quotient), and the fallback is at least tr/det
+            if prune and e_best < math.inf and (flat or e2 > e_best * d * _PRUNE):
+                if not heading or not (det > 0) or tr > e_best * det * _PRUNE:
+                    continue
             e2 = math.inf if flat else e2 / d
             if heading:  # the fallback with the odometric heading
-                det = wcc[p0] + wcc[p1] + wcc[p2]
                 vx = wda[p0] + wda[p1] + wda[p2]
                 vy = wdb[p0] + wdb[p1] + wdb[p2]
-                f2 = (g2[i] * w[i] + g2[j] * w[j] + g2[k] * w[k]) / det
+                f2 = tr / det
                 f2 = f2 + (vx * vx + vy * vy) / det / det * sh2[r]
                 if not (det > 0):
                     f2 = math.inf
