@@ -19,6 +19,8 @@ measured v = 0 uses the forward side. When a direction has no entries at all, th
 zero (of the other direction) is held. A NaN speed gives NaN gains.
 """
 
+import functools
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +33,7 @@ from tricycle_workbench.core.fileio import (
     require_number,
     require_range,
 )
+from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
 from tricycle_workbench.design.placement import (
     DOMAINS,
@@ -105,30 +108,56 @@ def schedule_arrays(speeds, values, query):
     ndarray
         Scheduled gain, shape of ``query``.
     """
-    xs = np.asarray(speeds, dtype=float)
-    ys = np.asarray(values, dtype=float)
+    return _schedule(speeds, np.asarray(values, dtype=float)[None], query)[0]
+
+
+def _schedule(speeds, rows, query):
+    """:func:`schedule_arrays` of several gain arrays ``rows`` (G, n) at once: (G, *shape)."""
+    xs = np.ascontiguousarray(speeds, dtype=float)
     q = np.asarray(query, dtype=float)
-    out = np.full(q.shape, np.nan)
     n = xs.size
     first_fwd = int(np.searchsorted(xs, 0.0, side="left"))  # first index with speed >= 0
     last_rev = int(np.searchsorted(xs, 0.0, side="right")) - 1  # last index with speed <= 0
-    sides = (
-        (q >= 0, (first_fwd, n - 1) if first_fwd < n else (0, n - 1)),
-        (q < 0, (0, last_rev) if last_rev >= 0 else (0, n - 1)),
-    )
-    for mask, (lo, hi) in sides:
-        if not np.any(mask):
+    fwd = (first_fwd, n - 1) if first_fwd < n else (0, n - 1)
+    rev = (0, last_rev) if last_rev >= 0 else (0, n - 1)
+    out = np.empty((rows.shape[0], q.size))
+    _schedule_kernel(
+        xs, np.ascontiguousarray(rows, dtype=float), np.ascontiguousarray(q).reshape(-1),
+        *fwd, *rev, out,
+    )  # fmt: skip
+    return out.reshape((rows.shape[0], *q.shape))
+
+
+@kernel
+def _schedule_kernel(xs, ys, q, lo_f, hi_f, lo_r, hi_r, out):
+    """The schedule rule per query: the table's entries of the query's direction (speeds ≥ 0
+    forward, ≤ 0 reverse: ``lo_f..hi_f``, ``lo_r..hi_r``), held beyond their ends and
+    interpolated linearly inside, ``y_j + t (y_{j+1} − y_j)`` with t = (q − x_j)/(x_{j+1} −
+    x_j); NaN for a NaN query. ``ys`` (G, n) gain rows, ``out`` (G, N)."""
+    for r in range(q.shape[0]):
+        v = q[r]
+        if v >= 0.0:
+            lo, hi = lo_f, hi_f
+        elif v < 0.0:
+            lo, hi = lo_r, hi_r
+        else:
+            out[:, r] = math.nan
             continue
-        x, y, qq = xs[lo : hi + 1], ys[lo : hi + 1], q[mask]
-        if x.size == 1:
-            out[mask] = y[0]
+        if hi == lo:
+            out[:, r] = ys[:, lo]
             continue
-        j = np.clip(np.searchsorted(x, qq, side="right") - 1, 0, x.size - 2)
-        t = (qq - x[j]) / (x[j + 1] - x[j])
-        val = y[j] + t * (y[j + 1] - y[j])
-        val = np.where(qq <= x[0], y[0], np.where(qq >= x[-1], y[-1], val))
-        out[mask] = val
-    return out
+        if v <= xs[lo]:
+            out[:, r] = ys[:, lo]
+            continue
+        if v >= xs[hi]:
+            out[:, r] = ys[:, hi]
+            continue
+        j = lo  # the last entry with speed <= v (searchsorted right, minus one)
+        while j + 1 < hi and xs[j + 1] <= v:
+            j += 1
+        t = (v - xs[j]) / (xs[j + 1] - xs[j])
+        for g in range(ys.shape[0]):
+            out[g, r] = ys[g, j] + t * (ys[g, j + 1] - ys[g, j])
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,10 +226,15 @@ class GainTable:
         c : ndarray or None
             ``None`` for the simple law.
         """
-        a = schedule_arrays(self.speeds, self.a, speed)
-        b = schedule_arrays(self.speeds, self.b, speed)
-        c = None if self.c is None else schedule_arrays(self.speeds, self.c, speed)
-        return a, b, c
+        rows = self._gain_rows
+        out = _schedule(self.speeds, rows, speed)
+        return out[0], out[1], (out[2] if rows.shape[0] == 3 else None)
+
+    @functools.cached_property
+    def _gain_rows(self):
+        """``a, b`` (and ``c``) stacked (G, n) for :func:`_schedule`."""
+        gains = (self.a, self.b) if self.c is None else (self.a, self.b, self.c)
+        return np.ascontiguousarray(np.stack([np.asarray(g, dtype=float) for g in gains]))
 
     def to_ss(self, speed, *, servo_lag=True, wheelbase_plant=None, name=None):
         """The linearised closed loop at ``speed`` as a named ``control.StateSpace``.
