@@ -965,7 +965,9 @@ class DynamicLocalizer:
         ia, ka = idx[acc], k[acc]
         if ia.size:
             self.innov[ia, ka] = self._innov_now[acc]
-            h_row = np.stack([h[0][acc, ka], h[1][acc, ka], h[2][acc, ka]], -1)
+            h_row = None  # the gradient rows of the accepted bearings, for the EKF only
+            if self._uses_gradient:
+                h_row = np.stack([h[0][acc, ka], h[1][acc, ka], h[2][acc, ka]], -1)
             self._accept(ia, ka, t[ia], z[acc], d_pred[acc, ka], h_row, theta_pred[acc, ka])
         self._remember(idx, t[idx], z, hx, hy, h_psi)
         return self.status.copy()
@@ -1033,8 +1035,12 @@ class DynamicLocalizer:
         self.n_used[j] = res.inliers
         self.n_reacquired[j] += 1
 
+    #: Whether :meth:`_accept` needs the gradient rows ``h_row`` (the EKF's update).
+    _uses_gradient = False
+
     def _accept(self, ia, ka, t, z, d_pred, h_row, theta_pred):
-        """Store the fresh bearings and triangulate (overridden by the EKF)."""
+        """Store the fresh bearings and triangulate (overridden by the EKF; ``h_row`` is
+        None unless ``_uses_gradient``)."""
         self.theta[ia, ka] = z
         self.range[ia, ka] = d_pred
         self.t_det[ia, ka] = t

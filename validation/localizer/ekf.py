@@ -33,6 +33,8 @@ class EKFLocalizer(DynamicLocalizer):
         and ``compensate`` are not used).
     """
 
+    _uses_gradient = True
+
     def _accept(self, ia, ka, t, z, d_pred, h_row, theta_pred):
         self.theta[ia, ka] = z
         self.range[ia, ka] = d_pred
