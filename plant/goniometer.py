@@ -386,17 +386,6 @@ class Goniometer:
             dets = Detections.concat([dets, self._spurious(traj.t[0], traj.t[-1])])
         return dets
 
-    def _phase(self, traj, t, tc, gc, thc, run, refl, h, ref_xy, need_range):
-        """Unwrapped phase at times ``t`` inside the coarse interval starting at ``tc``.
-
-        ``ref_xy`` are the true coordinates of the reflectors ``(run, refl)``; the range (third
-        value) is computed only with ``need_range``.
-        """
-        k = _substep(traj, t, h)
-        x, y, psi = traj.pose_at(k, run, t - traj.t[k])
-        th, d = self._target(x, y, psi, run, refl, ref_xy, need_range)
-        return gc + self._omega_h * (t - tc) - wrap_angle(th - thc), th, d
-
     def _advance_tilt(self, traj):
         """Advance the roll and pitch processes by each vehicle's distance over the step.
 
@@ -487,7 +476,11 @@ class Goniometer:
             ):  # fmt: skip
                 break
         t_star = tb
-        d = self._phase(traj, t_star, tcoarse, gc, thc, run, refl, h, ref_xy, True)[2]
+        d = np.empty(t_star.shape)
+        _ranges_at(
+            float(traj.t[0]), h, traj.t, *arcs, traj.wheelbase, self.robot.laser_offset, run_c,
+            ref_xy[0], ref_xy[1], t_star, d,
+        )  # fmt: skip
         rob, err = self.robot, self.errors
         keep = (d >= rob.laser_min_range) & (d <= rob.laser_range)
         if err.miss_probability > 0.0:
@@ -546,18 +539,39 @@ def _illinois_point(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_
     """First half of an Illinois iteration of :meth:`Goniometer._polish`, per crossing: the
     false-position time ``tm`` in [ta, tb], the pose there on its sub-step's arc
     (:func:`~tricycle_workbench.plant.vehicle.arc`) and the head-to-reflector vector."""
-    s_last = gammas.shape[0] - 1
     for c in range(ta.shape[0]):
         t = tb[c] - fb[c] * (tb[c] - ta[c]) / (fb[c] - fa[c])
         t = nan_min(tb[c], nan_max(ta[c], t))
         tm[c] = t
-        q = math.floor((t - t0) / h)  # the sub-step (_substep: NaN and overflow give 0)
-        k = 0 if not (0.0 <= q < 9223372036854775808.0) else min(int(q), s_last)
-        j = run[c]
-        x, y, ps = arc(xs[k, j], ys[k, j], psis[k, j], gammas[k, j], vs[k, j], t - tk[k], wheelbase)
-        rx[c] = ref_x[c] - (x + p * math.cos(ps))
-        ry[c] = ref_y[c] - (y + p * math.sin(ps))
-        psi[c] = ps
+        _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, c,
+                     rx, ry, psi)  # fmt: skip
+
+
+@kernel
+def _ranges_at(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, d):
+    """The head-to-reflector range ``d`` of each crossing at its time ``t`` (the pose on its
+    sub-step's arc, as :func:`_illinois_point`)."""
+    rx, ry, psi = np.empty(1), np.empty(1), np.empty(1)
+    for c in range(t.shape[0]):
+        _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t[c],
+                     c, rx, ry, psi, 0)  # fmt: skip
+        d[c] = math.hypot(rx[0], ry[0])
+
+
+@kernel
+def _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, c,
+                 rx, ry, psi, out=-1):  # fmt: skip
+    """The pose of crossing ``c``'s vehicle at time ``t`` on its sub-step's arc
+    (:func:`~tricycle_workbench.plant.vehicle.arc`) and the head-to-reflector vector, into
+    ``rx, ry, psi`` at index ``out`` (default ``c``)."""
+    q = math.floor((t - t0) / h)  # the sub-step (_substep: NaN and overflow give 0)
+    k = 0 if not (0.0 <= q < 9223372036854775808.0) else min(int(q), gammas.shape[0] - 1)
+    j = run[c]
+    x, y, ps = arc(xs[k, j], ys[k, j], psis[k, j], gammas[k, j], vs[k, j], t - tk[k], wheelbase)
+    o = c if out < 0 else out
+    rx[o] = ref_x[c] - (x + p * math.cos(ps))
+    ry[o] = ref_y[c] - (y + p * math.sin(ps))
+    psi[o] = ps
 
 
 @kernel
