@@ -147,6 +147,35 @@ def _newton_flat(s, px, py, iterations, s0, k0, dk, x0, y0, th0, length, two_pi,
         out[i] = si
 
 
+@kernel
+def _central_candidates(hint, px, py, offs, length, kmax, window, s0, k0, x0, y0, th0, two_pi,
+                        eps, s, redo):  # fmt: skip
+    """The first part of :meth:`Path._windowed_candidate` on lines and arcs, point by point:
+    the 7 central candidates ``clip(hint + offs, 0, length)``, their squared distances
+    ``(x − px)² + (y − py)²`` (points by :func:`_arc_point`, the segment counted as in
+    :func:`_newton_flat`), the nearest (``argmin``'s first smallest, a NaN first) into ``s``,
+    and ``redo`` where the whole window must be searched (the minimum on an edge of the 7, or
+    the distance not provably convex: not κ_max (|P(s_c) − X| + window) < 0.9)."""
+    last = k0.shape[0] - 1
+    d2 = np.empty(offs.shape[0])
+    for i in range(hint.shape[0]):
+        m, best = 0, math.inf
+        for q in range(offs.shape[0]):
+            c = nan_min(length, nan_max(0.0, hint[i] + offs[q]))
+            idx = last
+            for j in range(1, last + 1):
+                if c < s0[j]:
+                    idx -= 1
+            x, y = _arc_point(c - s0[idx], k0[idx], x0[idx], y0[idx], th0[idx], two_pi, eps)
+            dx, dy = x - px[i], y - py[i]
+            d2[q] = dx * dx + dy * dy
+            if q == 0 or d2[q] < best or (d2[q] != d2[q] and best == best):
+                m, best = q, d2[q]
+        s[i] = nan_min(length, nan_max(0.0, hint[i] + offs[m]))
+        edge = m == 0 or m == offs.shape[0] - 1
+        redo[i] = edge or not (kmax * (math.sqrt(d2[offs.shape[0] // 2]) + window) < 0.9)
+
+
 def _clip(x, lo, hi):
     """``np.clip(x, lo, hi)`` for float scalar bounds: the same values (NaN, signed zeros)."""
     return np.minimum(hi, np.maximum(lo, x))
@@ -447,17 +476,14 @@ class Path:
         s = None
         c = offs.size // 2
         if self._flat and c >= 4:
-            cand = hint[:, None] + offs[None, c - 3 : c + 4]
-            np.minimum(self.length, np.maximum(0.0, cand, out=cand), out=cand)  # np.clip
-            cx, cy = self.point(cand)
-            np.square(np.subtract(cx, px[:, None], out=cx), out=cx)
-            np.square(np.subtract(cy, py[:, None], out=cy), out=cy)
-            d2 = np.add(cx, cy, out=cx)
-            m = d2.argmin(axis=1)
-            s = cand.reshape(-1).take(m + 7 * np.arange(px.shape[0]))
-            with np.errstate(invalid="ignore"):
-                far = ~(self._kmax * (np.sqrt(d2[:, 3]) + window) < 0.9)
-            redo = np.flatnonzero(far | (m == 0) | (m == 6))
+            s, far = np.empty(px.shape), np.empty(px.shape, dtype=bool)
+            _central_candidates(
+                *(np.ascontiguousarray(v, dtype=float) for v in (hint, px, py)),
+                np.ascontiguousarray(offs[c - 3 : c + 4]), float(self.length), self._kmax,
+                float(window), self._s0, self._k0, self._x0, self._y0, self._th0, 2.0 * np.pi,
+                _EPS, s, far,
+            )  # fmt: skip
+            redo = np.flatnonzero(far)
             if not redo.size:
                 return s
             hint, px, py = hint[redo], px[redo], py[redo]
