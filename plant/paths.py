@@ -148,6 +148,23 @@ def _newton_flat(s, px, py, iterations, s0, k0, dk, x0, y0, th0, length, two_pi,
 
 
 @kernel
+def _frame_flat(s, s0, k0, dk, x0, y0, th0, two_pi, eps, x, y, th, k):
+    """:meth:`Path._frame` on a path of lines and arcs, point by point: the segment counted
+    as in :func:`_newton_flat`, the point (:func:`_arc_point`), the direction wrapped and the
+    curvature."""
+    last = k0.shape[0] - 1
+    for i in range(s.shape[0]):
+        idx = last
+        for j in range(1, last + 1):
+            if s[i] < s0[j]:
+                idx -= 1
+        u = s[i] - s0[idx]
+        x[i], y[i] = _arc_point(u, k0[idx], x0[idx], y0[idx], th0[idx], two_pi, eps)
+        th[i] = wrap_scalar(th0[idx] + k0[idx] * u)
+        k[i] = k0[idx] + dk[idx] * u
+
+
+@kernel
 def _central_candidates(hint, px, py, offs, length, kmax, window, s0, k0, x0, y0, th0, two_pi,
                         eps, s, redo):  # fmt: skip
     """The first part of :meth:`Path._windowed_candidate` on lines and arcs, point by point:
@@ -382,11 +399,17 @@ class Path:
         The same values as :meth:`point`, :meth:`heading` and :meth:`curvature` for finite
         ``s`` (on lines and arcs the heading's ``0.5 dk u²`` term, a zero, is not added).
         """
+        if self._flat:
+            s = np.ascontiguousarray(s, dtype=float)
+            x, y, th, k = (np.empty(s.shape) for _ in range(4))
+            _frame_flat(
+                s.reshape(-1), self._s0, self._k0, self._dk, self._x0, self._y0, self._th0,
+                2.0 * np.pi, _EPS, x.reshape(-1), y.reshape(-1), th.reshape(-1), k.reshape(-1),
+            )  # fmt: skip
+            return x, y, th, k
         _, idx, u = self._locate(s)
         k0, dk, th0 = self._k0.take(idx), self._dk.take(idx), self._th0.take(idx)
         x, y = self._xy(u, k0, dk, self._x0.take(idx), self._y0.take(idx), th0)
-        if self._flat:
-            return x, y, wrap_angle(th0 + k0 * u), k0 + dk * u
         return x, y, wrap_angle(th0 + k0 * u + 0.5 * dk * u * u), k0 + dk * u
 
     def point(self, s):
