@@ -31,10 +31,13 @@ name                      value  meaning
 A row whose status is not a fix (``status > STATUS_CRITICAL``) has ``x = y = psi = NaN``.
 """
 
+import math
+
 import numpy as np
 
-from tricycle_workbench.core.angles import wrap_angle
+from tricycle_workbench.core.angles import wrap_scalar
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.jit import kernel
 from tricycle_workbench.validation.localizer.covariance import QUANTISATION_SIGMA, fix_covariance
 
 __all__ = [
@@ -300,17 +303,30 @@ def finalize(x, y, psi, status):
         ``(x, y, psi, status)``, with NaN pose where the status is not a fix and
         non-finite results of a "fix" downgraded to ``STATUS_DEGENERATE``.
     """
-    status = np.asarray(status, dtype=np.int8)
-    with np.errstate(invalid="ignore", over="ignore"):
-        finite = np.isfinite(x + y + psi)
-        psi = np.asarray(wrap_angle(psi))
-    ok = status <= STATUS_CRITICAL
-    if (ok & finite).all():
-        return x, y, psi, status
-    status = np.where(ok & ~finite, STATUS_DEGENERATE, status).astype(np.int8)
-    ok = status <= STATUS_CRITICAL
-    nan = np.nan
-    return np.where(ok, x, nan), np.where(ok, y, nan), np.where(ok, psi, nan), status
+    x, y, psi = (np.ascontiguousarray(v, dtype=float) for v in (x, y, psi))
+    status = np.ascontiguousarray(status, dtype=np.int8)
+    out = (np.empty(x.shape), np.empty(x.shape), np.empty(x.shape))
+    st = np.empty(x.shape, dtype=np.int8)
+    _finalize_kernel(
+        x.reshape(-1), y.reshape(-1), psi.reshape(-1), status.reshape(-1), STATUS_CRITICAL,
+        STATUS_DEGENERATE, *(v.reshape(-1) for v in out), st.reshape(-1),
+    )  # fmt: skip
+    return (*out, st)
+
+
+@kernel
+def _finalize_kernel(x, y, psi, status, critical, degenerate, xo, yo, po, so):
+    """:func:`finalize` row by row: ψ wrapped (:func:`wrap_scalar`), a "fix" whose x + y + ψ
+    is not finite downgraded to ``degenerate``, NaN pose where the status is not a fix."""
+    for i in range(x.shape[0]):
+        st = status[i]
+        if st <= critical and not math.isfinite(x[i] + y[i] + psi[i]):
+            st = degenerate
+        so[i] = st
+        if st <= critical:
+            xo[i], yo[i], po[i] = x[i], y[i], wrap_scalar(psi[i])
+        else:
+            xo[i], yo[i], po[i] = math.nan, math.nan, math.nan
 
 
 def count_aligned(any_aligned, a12, a23, a31, lim2):
