@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tricycle_workbench.plant.error_model import default_error_model
 from tricycle_workbench.plant.maps import default_lab_map
@@ -29,6 +31,7 @@ from tricycle_workbench.validation.localizer.dynamic import (
     DynamicLocalizer,
     LocalizerConfig,
 )
+from tricycle_workbench.validation.localizer.guard import OdometryLimits, plausible
 from tricycle_workbench.validation.localizer.logs import read_poses
 from tricycle_workbench.validation.localizer.sequence import localize_sequence
 
@@ -186,3 +189,31 @@ def test_cli_localize_survives_1e308(log, tmp_path, capsys):
     assert "1 odometry sample rejected" in capsys.readouterr().out
     poses = read_poses(out)
     assert np.isfinite(poses.x).all() and np.isfinite(poses.y).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_plausible_is_the_documented_rule(seed, accel):
+    # the compiled check against the rule written out: |v|, |γ| bounded; where dt is finite,
+    # |Δv| <= margin·a_max·max(dt, 0) + slack (with an acceleration limit) and |Δγ| likewise
+    rng = np.random.default_rng(seed)
+    n = 300
+    lim = OdometryLimits(
+        max_speed=2.0, steer_max=1.4, accel_max=0.5 if accel else None, steer_rate_max=0.8,
+        margin=1.5, speed_slack=0.05, steer_slack=0.02,
+    )  # fmt: skip
+    pick = rng.integers(0, 6, (5, n))
+    special = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e308])
+    v, g, vp, gp = (np.where(pick[k] == 0, special[rng.integers(0, 6, n)],
+                             rng.normal(0, 1.5, n)) for k in range(4))  # fmt: skip
+    dt = np.where(pick[4] == 0, special[rng.integers(0, 6, n)], rng.uniform(-0.1, 0.5, n))
+    want = np.empty(n, dtype=bool)
+    for i in range(n):
+        ok = abs(v[i]) <= lim.max_speed and abs(g[i]) <= lim.steer_max + lim.steer_slack
+        if math.isfinite(dt[i]):
+            d = max(dt[i], 0.0)
+            if accel:
+                ok = ok and abs(v[i] - vp[i]) <= lim.margin * lim.accel_max * d + lim.speed_slack
+            ok = ok and abs(g[i] - gp[i]) <= lim.margin * lim.steer_rate_max * d + lim.steer_slack
+        want[i] = ok
+    assert np.array_equal(plausible(lim, v, g, vp, gp, dt), want)

@@ -17,9 +17,12 @@ to a whole logged series (the path of ``tricycle localize``), sample by sample, 
 sample is compared with the last accepted one.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from tricycle_workbench.core.jit import kernel
 
 __all__ = ["OdometryLimits", "plausible", "screen_odometry"]
 
@@ -83,18 +86,34 @@ def plausible(limits, v, gamma, v_prev, gamma_prev, dt):
     -------
     ndarray of bool, shape (N,)
     """
-    v = np.asarray(v, dtype=float)
-    gamma = np.asarray(gamma, dtype=float)
-    ok = (np.abs(v) <= limits.max_speed) & (np.abs(gamma) <= limits.steer_max + limits.steer_slack)
-    dt = np.asarray(dt, dtype=float)
-    rate = np.isfinite(dt)
-    dtr = np.where(rate, np.maximum(dt, 0.0), 0.0)
-    if limits.accel_max is not None:
-        dv = limits.margin * limits.accel_max * dtr + limits.speed_slack
-        ok &= ~rate | (np.abs(v - v_prev) <= dv)
-    dg = limits.margin * limits.steer_rate_max * dtr + limits.steer_slack
-    ok &= ~rate | (np.abs(gamma - gamma_prev) <= dg)
+    v, gamma, v_prev, gamma_prev, dt = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (v, gamma, v_prev, gamma_prev, dt))
+    )
+    ok = np.empty(v.shape, dtype=bool)
+    accel = limits.accel_max is not None
+    _plausible_kernel(
+        *(np.ascontiguousarray(a).reshape(-1) for a in (v, gamma, v_prev, gamma_prev, dt)),
+        float(limits.max_speed), float(limits.steer_max + limits.steer_slack), accel,
+        float(limits.margin * limits.accel_max) if accel else 0.0, float(limits.speed_slack),
+        float(limits.margin * limits.steer_rate_max), float(limits.steer_slack), ok.reshape(-1),
+    )  # fmt: skip
     return ok
+
+
+@kernel
+def _plausible_kernel(v, g, vp, gp, dt, v_max, g_max, accel, dv_rate, dv_slack, dg_rate,
+                      dg_slack, ok):  # fmt: skip
+    """:func:`plausible` sample by sample: |v| and |γ| within their bounds and, where ``dt``
+    is finite, the changes within ``rate · max(dt, 0) + slack`` (the speed's only with
+    ``accel``); a NaN anywhere fails."""
+    for i in range(v.shape[0]):
+        good = abs(v[i]) <= v_max and abs(g[i]) <= g_max
+        if math.isfinite(dt[i]):
+            d = dt[i] if dt[i] >= 0.0 else 0.0  # np.maximum(dt, 0.0) of a finite dt
+            if accel:
+                good = good and abs(v[i] - vp[i]) <= dv_rate * d + dv_slack
+            good = good and abs(g[i] - gp[i]) <= dg_rate * d + dg_slack
+        ok[i] = good
 
 
 def screen_odometry(limits, t, v, gamma):
