@@ -543,6 +543,27 @@ def _fix_inputs(
 
 
 @kernel
+def _triple_rows(tri, pred, max_drms, ia, pos, xy, theta, psi, keep, refl, bear, head):
+    """The rows of :meth:`DynamicLocalizer._fix` with a triple whose predicted DRMS is at
+    most ``max_drms``: their positions into ``keep`` and, compacted, the triple's reflector
+    positions, stored bearings and the run's heading (the triangulation's inputs). Returns
+    their number."""
+    nk = 0
+    for r in range(tri.shape[0]):
+        if not (tri[r, 0] >= 0 and pred[r] <= max_drms):
+            continue
+        j = ia[pos[r]]
+        keep[nk] = r
+        for c in range(3):
+            q = tri[r, c]
+            refl[nk, c, 0], refl[nk, c, 1] = xy[q, 0], xy[q, 1]
+            bear[nk, c] = theta[j, q]
+        head[nk] = psi[j]
+        nk += 1
+    return nk
+
+
+@kernel
 def _jump_gate(cov, ic, x, y, px, py, fix_gate, gate_sigma, compensate, good, status, rejected):
     """The consistency gate of :meth:`DynamicLocalizer._fix`: a good fix farther from the
     dead-reckoned head (px, py) than ``fix_gate`` + ``gate_sigma`` √(Σ_xx + Σ_yy) is not good
@@ -1065,19 +1086,21 @@ class DynamicLocalizer:
         )  # fmt: skip
         # no fix from a triple whose predicted error is too large (e.g. the first three
         # reflectors seen at start-up in a poor geometry): keep dead reckoning instead
-        ok = np.flatnonzero((tri[:, 0] >= 0) & (pred <= cfg.max_fix_drms))
-        if ok.size == 0:
+        keep = np.empty(nc, dtype=np.int64)
+        refl, bear, head = np.empty((nc, 3, 2)), np.empty((nc, 3)), np.empty(nc)
+        nk = _triple_rows(
+            tri, pred, float(cfg.max_fix_drms), ia, pos, self.xy, self.theta, self.psi, keep,
+            refl, bear, head,
+        )  # fmt: skip
+        if nk == 0:
             return
+        ok = keep[:nk]
         tri, fr, px, py, sig_psi, pos = tri[ok], fr[ok], px[ok], py[ok], sig_psi[ok], pos[ok]
         ic = ia[pos]
         x, y, psi, s = triangulate(
-            cfg.method,
-            self.xy[tri],
-            self.theta[ic[:, None], tri],
-            self.psi[ic],
-            sigma_bearing=self.sigma_bearing,
+            cfg.method, refl[:nk], bear[:nk], head[:nk], sigma_bearing=self.sigma_bearing,
             sigma_heading=sig_psi,
-        )
+        )  # fmt: skip
         good = is_fix(s)
         n_used = np.full(ic.size, 3)
         cov_lsq = None

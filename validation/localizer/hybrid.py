@@ -68,8 +68,10 @@ def hybrid(
     r, b, h, bad = check_inputs(reflectors, bearings, heading, need_heading=True, finite=False)
     x, y, psi, status, ic, screened = select(r, b, bad, sigma_bearing, sigma_heading)
     ia = decide(r, h, ic, screened, sigma_bearing, sigma_heading)
-    sh = np.asarray(sigma_heading, dtype=float)
-    resolve(r[ia], b[ia], h[ia], sh[ia] if sh.ndim else sh, ia, x, y, psi, status, sigma_bearing)
+    if ia.size:
+        sh = np.asarray(sigma_heading, dtype=float)
+        resolve(r[ia], b[ia], h[ia], sh[ia] if sh.ndim else sh, ia, x, y, psi, status,
+                sigma_bearing)  # fmt: skip
     return x, y, psi, status
 
 

@@ -69,10 +69,10 @@ def solve(r, b, bad, screen=None):
     bb = np.ascontiguousarray(b, dtype=float)
     tan12 = np.tan(bb[:, 1] - bb[:, 0])
     tan23 = np.tan(bb[:, 2] - bb[:, 1])
-    out = {k: np.empty(n) for k in ("x", "y", "ax", "ay", "d", "scale2", "cross")}
+    floats, flags = np.empty((7, n)), np.empty((5, n), dtype=bool)  # two allocations
+    out = dict(zip(("x", "y", "ax", "ay", "d", "scale2", "cross"), floats, strict=True))
+    out.update(zip(("singular", "wrong", "near", "rare", "cand"), flags, strict=True))
     out["n_aligned"] = np.empty(n, dtype=np.int8)
-    for k in ("singular", "wrong", "near", "rare", "cand"):
-        out[k] = np.empty(n, dtype=bool)
     factor, forced_above = (np.ones(1), 0.0) if screen is None else screen
     factor = np.ascontiguousarray(np.asarray(factor, dtype=float).reshape(-1))
     two_pi = 2.0 * np.pi
