@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
+from tricycle_workbench.core.angles import mod_two_pi, wrap_angle, wrap_scalar
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.fileio import require_number
 from tricycle_workbench.core.jit import kernel, nan_max, nan_min
@@ -368,15 +368,18 @@ class Goniometer:
             traj.x[nodes][:, :, None], traj.y[nodes][:, :, None], traj.psi[nodes][:, :, None],
             None, None, ref_xy=(ref[..., 0], ref[..., 1]), need_range=False,
         )  # fmt: skip
-        # unwrapped phase g = β − θ at the nodes (C, N, M)
-        beta0 = self.beam_angle(tn[0])[None, :, None]
-        dtheta = wrap_angle(th[1:] - th[:-1]).cumsum(axis=0)  # np.diff, np.cumsum
-        g0 = np.mod(beta0[0] - th[0], _TWO_PI)
-        g = np.concatenate(
-            [g0[None], g0[None] + self._omega_h * (tn[1:] - tn[0])[:, None, None] - dtheta]
-        )
-        k_hi = np.floor(g / _TWO_PI)
-        c_idx, run, refl = (k_hi[1:] > k_hi[:-1]).nonzero()
+        # unwrapped phase g = β − θ at the nodes (C, N, M), its revolution count and the
+        # crossings between nodes (compiled: _node_phases)
+        th = np.ascontiguousarray(th, dtype=float)
+        g, k_hi = np.empty(th.shape), np.empty(th.shape)
+        cap = (th.shape[0] - 1) * th.shape[1] * th.shape[2]
+        c_idx, run, refl = (np.empty(cap, dtype=np.intp) for _ in range(3))
+        count = _node_phases(
+            th, np.ascontiguousarray(self.beam_angle(tn[0]), dtype=float),
+            np.ascontiguousarray(tn, dtype=float), self._omega_h, _TWO_PI, g, k_hi, c_idx, run,
+            refl,
+        )  # fmt: skip
+        c_idx, run, refl = c_idx[:count], run[:count], refl[:count]
         tilt = self._advance_tilt(traj) if self._tilt is not None else None
         if c_idx.size:
             dets = self._polish(traj, nodes, tn, g, k_hi, th, c_idx, run, refl, h, tilt)
@@ -531,6 +534,38 @@ class Goniometer:
             self.robot.encoder_counts
         )
         return Detections(run, t, count, count * res, np.full(run.shape, -1, dtype=np.int64))
+
+
+@kernel
+def _node_phases(th, beta0, tn, omega_h, two_pi, g, k_hi, c_idx, run, refl):
+    """The coarse pass of :meth:`Goniometer.detect` per node, run and reflector: the
+    unwrapped phase g = mod(β₀ − θ₀, 2π) + ω_h (t_c − t₀) − Σ wrap(θ_k − θ_{k−1}) (the sum
+    running along the nodes as ``np.cumsum``), its revolution count floor(g / 2π), and the
+    crossings where the count goes up from node c to c + 1, listed in (c, run, reflector)
+    order as ``np.nonzero`` lists them. Returns their number."""
+    nn, m = th.shape[1], th.shape[2]
+    acc = np.zeros((nn, m))
+    count = 0
+    for c in range(th.shape[0]):
+        step = omega_h * (tn[c] - tn[0])
+        for j in range(nn):
+            for q in range(m):
+                if c == 0:
+                    gc = mod_two_pi(beta0[j] - th[0, j, q])
+                else:
+                    d = wrap_scalar(th[c, j, q] - th[c - 1, j, q])
+                    acc[j, q] = d if c == 1 else acc[j, q] + d
+                    gc = (g[0, j, q] + step) - acc[j, q]
+                g[c, j, q] = gc
+                k_hi[c, j, q] = np.floor(gc / two_pi)
+        if c == 0:
+            continue
+        for j in range(nn):
+            for q in range(m):
+                if k_hi[c, j, q] > k_hi[c - 1, j, q]:
+                    c_idx[count], run[count], refl[count] = c - 1, j, q
+                    count += 1
+    return count
 
 
 @kernel

@@ -1,12 +1,13 @@
 import math
 
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tricycle_workbench.core.angles import wrap_angle, wrap_scalar
+from tricycle_workbench.core.angles import mod_two_pi, wrap_angle, wrap_scalar
 
 
+@settings(deadline=None)  # the first call loads the compiled kernel (numba) in this process
 @given(st.floats(-1e6, 1e6, allow_nan=False))
 def test_wrap_angle_range_and_equivalence(a):
     w = wrap_angle(a)
@@ -73,5 +74,10 @@ def test_wrap_angle_of_small_arrays_and_wrap_scalar_are_bit_for_bit_the_definiti
         one = np.array([wrap_scalar(float(v)) for v in x])
         assert np.array_equal(one, want, equal_nan=True)
         assert np.array_equal(np.signbit(one), np.signbit(want))
+        rem = np.array([mod_two_pi(float(v)) for v in x])  # the remainder alone
+        with np.errstate(invalid="ignore"):  # the remainder of ±inf is NaN
+            ref = np.mod(x, 2.0 * np.pi)
+        assert np.array_equal(rem, ref, equal_nan=True)
+        assert np.array_equal(np.signbit(rem), np.signbit(ref))
     assert isinstance(wrap_angle(values[0]), float)
     assert wrap_angle(np.array(values).reshape(1, -1)).shape == (1, len(values))

@@ -2,7 +2,8 @@
 
 Angles are in radians, counter-clockwise positive, and wrapped to the half-open interval
 [−π, π) (SPEC §2). :func:`wrap_scalar` is the same wrap for one float inside the compiled
-(numba) kernels, and :func:`wrap_angle` uses it for small arrays: one formula.
+(numba) kernels, and :func:`wrap_angle` uses it for small arrays: one formula;
+:func:`mod_two_pi` is its remainder, ``np.mod(a, 2π)`` for kernels.
 """
 
 import math
@@ -11,7 +12,7 @@ import numpy as np
 
 from tricycle_workbench.core.jit import kernel
 
-__all__ = ["wrap_angle", "wrap_scalar"]
+__all__ = ["mod_two_pi", "wrap_angle", "wrap_scalar"]
 
 _TWO_PI = 2.0 * np.pi
 
@@ -48,10 +49,25 @@ def wrap_scalar(angle):
 
     ``np.mod(angle + π, 2π) − π`` (the floored remainder, as numpy and Python compute it:
     ``fmod``, plus 2π for a negative remainder, +0.0 for a zero one), then 2π less where
-    that rounds up to π: the interval stays half-open.
+    that rounds up to π: the interval stays half-open. The remainder is :func:`mod_two_pi`'s,
+    without ``fmod`` for every angle in [−3π, 3π) (every difference of two wrapped angles).
     """
-    r = (angle + math.pi) % _TWO_PI - math.pi
+    r = mod_two_pi(angle + math.pi) - math.pi
     return r - _TWO_PI if r >= math.pi else r
+
+
+@kernel
+def mod_two_pi(a):
+    """``np.mod(a, 2π)`` of one float, for compiled kernels [rad]: for a in [−2π, 4π) it is
+    a, a + 2π or a − 2π without ``fmod`` (:func:`_wrap_large`'s argument: the same single
+    rounding, or an exact difference), elsewhere, and for NaN, the remainder itself."""
+    if a >= 0.0 and a < _TWO_PI:
+        return a + 0.0  # −0.0 becomes +0.0, as a zero remainder
+    if a >= -_TWO_PI and a < 0.0:
+        return a + _TWO_PI
+    if a >= _TWO_PI and a < 2.0 * _TWO_PI:
+        return a - _TWO_PI
+    return a % _TWO_PI
 
 
 @kernel
