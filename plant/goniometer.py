@@ -578,35 +578,32 @@ def _illinois_point(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_
         t = tb[c] - fb[c] * (tb[c] - ta[c]) / (fb[c] - fa[c])
         t = nan_min(tb[c], nan_max(ta[c], t))
         tm[c] = t
-        _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, c,
-                     rx, ry, psi)  # fmt: skip
+        rx[c], ry[c], psi[c] = _head_vector(
+            t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, c
+        )
 
 
 @kernel
 def _ranges_at(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, d):
     """The head-to-reflector range ``d`` of each crossing at its time ``t`` (the pose on its
     sub-step's arc, as :func:`_illinois_point`)."""
-    rx, ry, psi = np.empty(1), np.empty(1), np.empty(1)
     for c in range(t.shape[0]):
-        _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t[c],
-                     c, rx, ry, psi, 0)  # fmt: skip
-        d[c] = math.hypot(rx[0], ry[0])
+        rx, ry, _ = _head_vector(
+            t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t[c], c
+        )
+        d[c] = math.hypot(rx, ry)
 
 
 @kernel
-def _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, c,
-                 rx, ry, psi, out=-1):  # fmt: skip
-    """The pose of crossing ``c``'s vehicle at time ``t`` on its sub-step's arc
-    (:func:`~tricycle_workbench.plant.vehicle.arc`) and the head-to-reflector vector, into
-    ``rx, ry, psi`` at index ``out`` (default ``c``)."""
+def _head_vector(t0, h, tk, xs, ys, psis, gammas, vs, wheelbase, p, run, ref_x, ref_y, t, c):
+    """The head-to-reflector vector of crossing ``c`` at time ``t`` and its vehicle's heading
+    there ``(rx [m], ry [m], psi [rad])``: the pose on its sub-step's arc
+    (:func:`~tricycle_workbench.plant.vehicle.arc`)."""
     q = math.floor((t - t0) / h)  # the sub-step (_substep: NaN and overflow give 0)
     k = 0 if not (0.0 <= q < 9223372036854775808.0) else min(int(q), gammas.shape[0] - 1)
     j = run[c]
     x, y, ps = arc(xs[k, j], ys[k, j], psis[k, j], gammas[k, j], vs[k, j], t - tk[k], wheelbase)
-    o = c if out < 0 else out
-    rx[o] = ref_x[c] - (x + p * math.cos(ps))
-    ry[o] = ref_y[c] - (y + p * math.sin(ps))
-    psi[o] = ps
+    return ref_x[c] - (x + p * math.cos(ps)), ref_y[c] - (y + p * math.sin(ps)), ps
 
 
 @kernel

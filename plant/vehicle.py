@@ -259,10 +259,6 @@ def initial_state(x, y, psi, gamma, v=0.0, n=None, t=0.0):
     return VehicleState(xs, ys, wrap_angle(ps), gs, gs.copy(), vs, float(t))
 
 
-def _f64(a):
-    return np.ascontiguousarray(a, dtype=np.float64)
-
-
 @kernel
 def _chain_arcs(gamma, v, x0, y0, psi0, h, wheelbase, x_b, y_b, psi_b):
     """The sub-step arcs of :func:`step` chained (S sub-steps × N vehicles), per element the
@@ -426,8 +422,8 @@ def step(robot, state, v_cmd, u_cmd, dt=None, substeps=None, return_trajectory=F
     v_mean = np.ascontiguousarray(v_mean, dtype=float)
     x_b, y_b, psi_b = (np.empty((s_count + 1, n)) for _ in range(3))
     _chain_arcs(
-        gamma_mid, v_mean, _f64(state.x), _f64(state.y), _f64(state.psi), h,
-        float(robot.wheelbase), x_b, y_b, psi_b,
+        gamma_mid, v_mean, *(np.ascontiguousarray(a, dtype=float) for a in (state.x, state.y,
+        state.psi)), h, float(robot.wheelbase), x_b, y_b, psi_b,
     )  # fmt: skip
 
     new = VehicleState(

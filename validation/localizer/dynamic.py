@@ -879,6 +879,8 @@ class DynamicLocalizer:
             float(cfg.speed_sigma_rel), float(cfg.steer_sigma), advance, comp, predict,
             self.xy, num, den, dpsi, hx, hy,
         )  # fmt: skip
+        if k == 0:  # no bearing to carry or predict (the inconsistent baseline's propagation)
+            return None
         at = np.arctan2(num, den)  # numpy's vector arctan2 (not the C library's)
         if comp:
             _carry_theta(self.theta, idx, at[0], dpsi)
