@@ -34,16 +34,20 @@ Findings of the derivation (tests re-derive them independently):
   multiply b (and a for C).
 """
 
+from __future__ import annotations
+
 import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import sympy as sp
-from scipy.optimize import brentq
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.lazy import lazy_module
 from tricycle_workbench.plant import kinematics
+
+sp = lazy_module("sympy")
+optimize = lazy_module("scipy.optimize")
 
 __all__ = [
     "ArcModel",
@@ -620,7 +624,7 @@ def simple_law_arc_equilibrium(kappa, a, v, wheelbase):
         return 0.0, 0.0
     g0 = float(np.arcsin(np.clip(kappa * wheelbase, -1, 1)))
     lo, hi = sorted((0.0, float(np.sign(kappa)) * (np.pi / 2 - 1e-9)))
-    g = brentq(resid, lo, hi) if resid(lo) * resid(hi) < 0 else g0
+    g = optimize.brentq(resid, lo, hi) if resid(lo) * resid(hi) < 0 else g0
     return float(eps_of(g)), float(g)
 
 

@@ -29,14 +29,18 @@ form (both variants of a pair are the same law with another default ℓ):
 law has no such term, so its exact variant is the law itself.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 from functools import cache
 
 import numpy as np
-import sympy as sp
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.lazy import lazy_module
 from tricycle_workbench.plant import kinematics as kin
+
+sp = lazy_module("sympy")
 
 __all__ = [
     "LAWS",

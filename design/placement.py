@@ -24,10 +24,12 @@ import math
 from functools import cache
 
 import numpy as np
-import sympy as sp
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.lazy import lazy_module
 from tricycle_workbench.design.derivation import derive, law_of
+
+sp = lazy_module("sympy")
 
 __all__ = [
     "DOMAINS",
@@ -48,7 +50,6 @@ DOMAINS = ("time", "distance")
 MAX_SPEED = 10.0
 #: Largest gain magnitude :func:`place` returns (beyond it the poles are absurd for the speed).
 MAX_GAIN = 1e12
-_E = sp.symbols("e1 e2 e3", real=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -226,7 +227,7 @@ def _solution(variant, domain):
     model = derive(variant)
     S = model.symbols
     a, b, c, v, L, s = S["a"], S["b"], S["c"], S["v"], S["L"], S["s"]
-    e1, e2, e3 = _E
+    e1, e2, e3 = sp.symbols("e1 e2 e3", real=True)
     if law_of(variant) == "general":
         target = sp.Poly(s**3 - e1 * s**2 + e2 * s - e3, s)
         unknowns = (a, b, c)

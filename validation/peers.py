@@ -58,10 +58,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from tricycle_workbench.core.errors import input_error
+from tricycle_workbench.core.lazy import lazy_module
 from tricycle_workbench.validation.controllers import ControlOutput, guide_errors, saturate_rate
+
+optimize = lazy_module("scipy.optimize")
 
 __all__ = [
     "PEER_KINDS",
@@ -229,7 +231,7 @@ def _fit(law, target, v, wheelbase, softening):
         for s2 in (0.5, 1.0, 2.0):
             p1_0 = s1 * abs(v) if law.startswith("pp") else s1
             z0 = np.log([max(p1_0, 1e-3), max(s2 * c2, 1e-3)])
-            r = minimize(cost, z0, method="Nelder-Mead",
+            r = optimize.minimize(cost, z0, method="Nelder-Mead",
                          options={"xatol": 1e-9, "fatol": 1e-14, "maxiter": 4000})  # fmt: skip
             if best is None or r.fun < best.fun:
                 best = r
