@@ -16,9 +16,10 @@ Three measurements, side by side in this process:
    python-control time / ours (``ratio_including_build`` adds our CasADi build time);
 3. a ``paper-track`` Monte Carlo campaign on 2 local worker processes (1,000 runs; 60 in
    quick mode), the library call ``run_campaign`` with a batch of runs / 2: runs per second;
-4. the user's path: ``tricycle validate --scenario paper-track --runs N --workers 2
-   --no-figures --no-progress --format json`` in a subprocess with the CLI's other defaults
-   (its default batch size; interpreter start-up and imports included), our law alone
+4. the user's path: ``tricycle validate --scenario paper-track --runs N --no-figures
+   --no-progress --format json`` in a subprocess with the CLI's other defaults (workers =
+   the CPUs available, 2 here, and its default batch size; interpreter start-up and imports
+   included), our law alone
    (``--peers none``, 1,000 runs; 20 in quick mode), and with the two peers (200 runs; 20)
    next to our law alone on the same 200 runs: wall time, runs per second, and CPU seconds
    per controller-run (the subprocess and its workers, from ``getrusage``) — the peers'
@@ -181,10 +182,12 @@ def _cli(runs, peers):
     """``tricycle validate`` with its defaults in a subprocess (see the module docstring)."""
     import json
 
+    from tricycle_workbench.validation import campaign as C
+
     cmd = [
         sys.executable, "-m", "tricycle_workbench.validation.cli", "validate",
-        "--scenario", "paper-track", "--runs", str(runs), "--workers", "2", "--no-figures",
-        "--no-progress", "--format", "json",
+        "--scenario", "paper-track", "--runs", str(runs), "--no-figures", "--no-progress",
+        "--format", "json",
     ]  # fmt: skip
     if peers is not None:
         cmd += ["--peers", peers]
@@ -201,6 +204,7 @@ def _cli(runs, peers):
     return {
         "command": "tricycle " + " ".join(cmd[3:]),
         "runs": runs,
+        "workers": C.default_workers(),  # the CLI's default
         "controllers": kinds,
         "wall_s": wall,
         "runs_per_s": runs / wall,

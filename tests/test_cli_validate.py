@@ -10,6 +10,7 @@ import pytest
 from tricycle_workbench.design.export import write_gain_table
 from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.robot import default_robot
+from tricycle_workbench.validation import campaign
 from tricycle_workbench.validation import report as R
 from tricycle_workbench.validation.cli import main
 
@@ -164,6 +165,30 @@ def test_multi_run_metrics_are_distributions(capsys, short):
     d = rep["metrics"]["max_lateral_error_after_transient_m"]
     assert set(d) == {"median", "p95", "max"} and d["median"] <= d["p95"] <= d["max"]
     assert rep["metrics"]["stable"] is True
+
+
+@pytest.mark.parametrize("cpus", [1, 3])
+def test_workers_default_to_the_cpus_available(capsys, monkeypatch, tmp_path, short, cpus):
+    # the CLI's default --workers is the number of CPUs this process may use: 3 CPUs and 6
+    # runs give three batches of 2 run by 3 workers; 1 CPU, one batch in the process itself
+    seen = {}
+    real = campaign.run_campaign
+
+    def spy(*args, **kwargs):
+        seen["workers"] = kwargs["workers"]
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(campaign.os, "sched_getaffinity", lambda pid: set(range(cpus)))
+    monkeypatch.setattr(campaign, "run_campaign", spy)
+    out = tmp_path / "c"
+    code, rep = _json(
+        capsys,
+        ["validate", "--scenario", short, "--format", "json", "--pose-feedback", "exact",
+         "--runs", "6", "--peers", "none", "--no-progress", "--no-figures", "--out", str(out)],
+    )  # fmt: skip
+    assert code == 0 and rep["runs"] == 6
+    assert seen["workers"] == cpus
+    assert json.loads((out / "campaign.json").read_text())["batch_size"] == (6 if cpus == 1 else 2)
 
 
 def test_unstable_table_exits_1_with_a_finite_table(capsys, tmp_path, short):

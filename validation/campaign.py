@@ -682,7 +682,7 @@ def _worker_pool(workers, ctx):
 def _run_processes(workers, tasks, collect):
     ctx = mp.get_context("spawn" if sys.platform == "darwin" else "fork")
     keep = {}
-    with _worker_pool(workers, ctx) as pool:
+    with _worker_pool(min(workers, len(tasks)), ctx) as pool:  # no idle forks
         futs = []
         for spec, controller, b, runs, ts, k in tasks:
             f = pool.submit(_task, (spec, controller, b, runs, ts))

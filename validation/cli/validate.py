@@ -90,7 +90,12 @@ def register(subparsers):
         "fastest for --runs, --workers and the controllers, recorded in campaign.json and "
         "reused by --resume; pass it to reproduce a campaign with other --workers)",
     )
-    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: the CPUs this process may use)",
+    )
     p.add_argument(
         "--scheduler", default=None, help="Dask scheduler address (optional extra 'cluster')"
     )
@@ -216,7 +221,8 @@ def _handler(args):
             print(f"{name:18s} {desc}")
         return 0
     _at_least_one("--runs", args.runs)
-    _at_least_one("--workers", args.workers)
+    if args.workers is not None:
+        _at_least_one("--workers", args.workers)
     if args.batch_size is not None:
         _at_least_one("--batch-size", args.batch_size)
     _at_least_one("--budget-runs", args.budget_runs)
@@ -229,6 +235,7 @@ def _handler(args):
     from tricycle_workbench.validation import campaign
     from tricycle_workbench.validation import report as R
 
+    workers = args.workers or min(campaign.default_workers(), _MAX["--workers"])
     peers = _parse_peers(args.peers, R.PEERS)
     kinds = ("law", *peers)
     spec = campaign.CampaignSpec(
@@ -252,7 +259,7 @@ def _handler(args):
             size = _SCHEDULER_BATCH  # the cluster's size is not known here
         elif size is None:
             steps = campaign.run_steps(inputs)
-            size = campaign.default_batch_size(args.runs, args.workers, len(kinds), steps)
+            size = campaign.default_batch_size(args.runs, workers, len(kinds), steps)
             size = min(size, _MAX["--batch-size"])
         spec = replace(spec, batch_size=min(size, args.runs))
     single = wall_time = sil_report = None
@@ -270,7 +277,7 @@ def _handler(args):
         res = campaign.run_campaign(
             spec,
             args.out,
-            workers=args.workers,
+            workers=workers,
             scheduler=args.scheduler,
             resume=args.resume,
             progress=not args.no_progress,
