@@ -44,6 +44,7 @@ import numpy as np
 
 from tricycle_workbench.core.errors import input_error
 from tricycle_workbench.core.lazy import lazy_module
+from tricycle_workbench.design.derivation import LAWS, guide_point_of, law_of
 from tricycle_workbench.plant import kinematics
 
 sp = lazy_module("sympy")
@@ -72,9 +73,8 @@ __all__ = [
     "table_pole_shift",
 ]
 
-_GENERAL = ("11", "12", "13")
-_SIMPLE = ("20", "21", "22")
-_GUIDE = {"11": "O", "12": "C", "13": "C", "20": "C", "21": "C", "22": "O"}
+_GENERAL = tuple(v for v in LAWS if law_of(v) == "general")
+_SIMPLE = tuple(v for v in LAWS if law_of(v) == "simple")
 
 
 @functools.lru_cache(maxsize=1)
@@ -259,7 +259,7 @@ def arc_law(variant, *, exact=False):
     sy = symbols()
     eps, xi, gamma, v, L, a, b, c = (sy[k] for k in ("eps", "xi", "gamma", "v", "L", "a", "b", "c"))
     if variant in _GENERAL:
-        g_ref, x_ref = arc_reference_symbolic(_GUIDE[variant])
+        g_ref, x_ref = arc_reference_symbolic(guide_point_of(variant))
         dx, dg = xi - x_ref, gamma - g_ref
         if variant == "11":
             return -a * eps - b * dx - c * dg
@@ -354,7 +354,7 @@ def arc_closed_loop(variant, *, exact=False):
             "an arc: see simple_law_arc_equilibrium)",
         )
     sy = symbols()
-    guide = _GUIDE[variant] if variant in _GUIDE else None
+    guide = guide_point_of(variant) if variant in LAWS else None
     u = arc_law(variant, exact=exact)
     eps_dot, xi_dot, _ = frenet_rates(guide)
     states = (sy["eps"], sy["xi"], sy["gamma"])
