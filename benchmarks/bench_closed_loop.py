@@ -220,7 +220,7 @@ def _batches(runs):
     kinds = ("law", "pure-pursuit", "stanley")
     spec = C.CampaignSpec(scenario="paper-track", controllers=kinds, runs=runs, batch_size=runs)
     inputs = C.load_inputs(spec)
-    C._tune_controllers(spec, inputs)  # the peers' fit, once, outside the timing
+    C.tune_controllers(spec, inputs)  # the peers' fit, once, outside the timing
     out = {"runs": runs}
     for kind in kinds:
         t0 = time.process_time()

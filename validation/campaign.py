@@ -75,6 +75,7 @@ __all__ = [
     "run_batch",
     "run_campaign",
     "run_steps",
+    "tune_controllers",
 ]
 
 _MANIFEST = "campaign.json"
@@ -330,7 +331,7 @@ def run_batch(spec, controller, batch, runs, inputs=None, timeseries=None):
     return out
 
 
-def _tune_controllers(spec, inputs, workers=1):
+def tune_controllers(spec, inputs, workers=1):
     """Build every controller of the campaign once, in this process, before the workers fork.
 
     A peer's fair tuning (:func:`~tricycle_workbench.validation.peers.fair_params`, a few
@@ -510,7 +511,7 @@ def run_campaign(
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         _check_manifest(out_dir, spec, resume)
     if scheduler is None:
-        _tune_controllers(spec, inputs, workers)
+        tune_controllers(spec, inputs, workers)
     tasks = []
     for controller in spec.controllers:
         for b, runs in spec.batches():

@@ -271,6 +271,7 @@ def _handler(args):
         single, sil_report = run_sil(spec, inputs, args.law_c)
         summary = R.summarise_single(single)
     elif args.runs == 1 and args.scheduler is None and not args.resume:
+        campaign.tune_controllers(spec, inputs, workers)  # the peers' fits side by side
         single = R.single_runs(spec, inputs)
         summary = R.summarise_single(single)
     else:
