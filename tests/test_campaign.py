@@ -5,6 +5,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from tricycle_workbench.design.gains import tune
 from tricycle_workbench.plant.robot import default_robot
 from tricycle_workbench.validation import campaign as C
 from tricycle_workbench.validation import progress as P
+from tricycle_workbench.validation import report
 
 SPEEDS = np.round(np.arange(0.1, 1.51, 0.1), 10)
 
@@ -316,3 +318,24 @@ def test_peers_are_tuned_once_side_by_side_not_in_every_worker(tmp_path, spec_of
     assert len(fit_pids) == 2 and str(os.getpid()) not in fit_pids  # side by side
     assert not fit_pids & set(batches.read_text().split())  # no worker fitted again
     assert peers._FITS == serial  # handed back to this process: the same tunings
+
+
+def test_single_runs_side_by_side_equal_the_sequential_ones(short_file, gains_file):
+    # campaign.single_runs on 2 processes against report.single_runs in this process: every
+    # array of every controller's traced run bit-identical (each draws its own generator)
+    spec = replace(
+        _spec(gains_file, short_file, 1, 1, ("law", "pure-pursuit", "stanley")),
+        pose_feedback="localizer",
+    )
+    inputs = C.load_inputs(spec)
+    C.tune_controllers(spec, inputs)
+    seq = report.single_runs(spec, inputs)
+    par = C.single_runs(spec, inputs, workers=2)
+    assert list(par) == list(seq) == ["law", "pure-pursuit", "stanley"]
+    for kind, a in seq.items():
+        b = par[kind]
+        arrays = [k for k, v in vars(a).items() if isinstance(v, np.ndarray)]
+        assert len(arrays) > 10
+        for k in arrays:
+            assert np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True), (kind, k)
+        assert a.metrics() == b.metrics()

@@ -43,7 +43,7 @@ import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -55,7 +55,7 @@ from tricycle_workbench.design.gains import load_gain_table, require_matching_wh
 from tricycle_workbench.plant.error_model import load_error_model
 from tricycle_workbench.plant.maps import default_lab_map, load_map
 from tricycle_workbench.plant.robot import load_robot
-from tricycle_workbench.validation import peers
+from tricycle_workbench.validation import peers, report
 from tricycle_workbench.validation.closed_loop import SimulationOptions, run_rng, simulate
 from tricycle_workbench.validation.controller_factory import make_controller
 from tricycle_workbench.validation.progress import Progress
@@ -75,6 +75,7 @@ __all__ = [
     "run_batch",
     "run_campaign",
     "run_steps",
+    "single_runs",
     "tune_controllers",
 ]
 
@@ -94,9 +95,9 @@ _FIXED_COST_RUNS = 150
 _EXACT_SEARCH_RUNS = 2000
 #: Threads writing the per-run files of a finished batch (the time of a file is its fsync).
 _WRITER_THREADS = 16
-#: Whether the peers' fair tunings are fitted in forked processes side by side (not on macOS,
-#: whose campaign workers are spawned, nor where there is no ``fork``).
-_FORK_FITS = sys.platform != "darwin" and "fork" in mp.get_all_start_methods()
+#: Whether the peers' fair tunings and the single traced runs go to forked processes side by
+#: side (not on macOS, whose campaign workers are spawned, nor where there is no ``fork``).
+_CAN_FORK = sys.platform != "darwin" and "fork" in mp.get_all_start_methods()
 #: Whether signals can be held while a batch's files are written (POSIX).
 _CAN_MASK = hasattr(signal, "pthread_sigmask")
 #: glibc ``mallopt`` parameters and the values :func:`_keep_freed_memory` sets [bytes]
@@ -341,7 +342,7 @@ def tune_controllers(spec, inputs, workers=1):
     back (the same computation, hence the same parameters).
     """
     kinds = [k for k in spec.controllers if k != "law"]
-    if workers > 1 and len(kinds) > 1 and _FORK_FITS:
+    if workers > 1 and len(kinds) > 1 and _CAN_FORK:
         with _worker_pool(min(int(workers), len(kinds)), mp.get_context("fork")) as pool:
             for entries in pool.map(_fit_peer, [(spec, kind) for kind in kinds]):
                 peers.add_fitted_tunings(entries)
@@ -399,6 +400,41 @@ def _no_huge_pages():
     core = getattr(np, "_core", None) or np.core  # numpy 2 / numpy 1
     switch = getattr(getattr(core, "multiarray", None), "_set_madvise_hugepage", None)
     return bool(switch(False)) if switch is not None else False
+
+
+def single_runs(spec, inputs, workers=1):
+    """One traced run per controller of ``spec``, side by side on up to ``workers`` processes.
+
+    :func:`tricycle_workbench.validation.report.single_runs` (the same results: each
+    controller's run draws its own generator), with the controllers in forked processes that
+    hand their results back when ``workers`` > 1 and there are several controllers.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        Scenario, controllers, seed and options.
+    inputs : dict
+        :func:`load_inputs` of ``spec``.
+    workers : int
+        Processes to use at most (1 = in this process).
+
+    Returns
+    -------
+    dict of str to tricycle_workbench.validation.closed_loop.ClosedLoopResult
+        Keyed by controller kind.
+    """
+    kinds = tuple(spec.controllers)
+    if int(workers) <= 1 or len(kinds) <= 1 or not _CAN_FORK:
+        return report.single_runs(spec, inputs)
+    with _worker_pool(min(int(workers), len(kinds)), mp.get_context("fork")) as pool:
+        parts = pool.map(_single_task, [replace(spec, controllers=(k,)) for k in kinds])
+        return {k: v for part in parts for k, v in part.items()}
+
+
+def _single_task(spec):
+    """In a pool process: :func:`validation.report.single_runs` of a one-controller spec."""
+    with _interruptible():
+        return report.single_runs(spec, load_inputs(spec))
 
 
 def _task(args):

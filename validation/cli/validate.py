@@ -272,7 +272,7 @@ def _handler(args):
         summary = R.summarise_single(single)
     elif args.runs == 1 and args.scheduler is None and not args.resume:
         campaign.tune_controllers(spec, inputs, workers)  # the peers' fits side by side
-        single = R.single_runs(spec, inputs)
+        single = campaign.single_runs(spec, inputs, workers)
         summary = R.summarise_single(single)
     else:
         res = campaign.run_campaign(
@@ -308,7 +308,7 @@ def _handler(args):
 
         if single is None:
             nominal = campaign.CampaignSpec(**{**spec.__dict__, "runs": 1, "randomise": False})
-            single = R.single_runs(nominal, inputs)
+            single = campaign.single_runs(nominal, inputs, workers)
         figures = write_figures(single, args.out)
     report["figures"] = figures
     if args.budget:
