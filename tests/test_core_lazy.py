@@ -74,8 +74,8 @@ def test_missing_module_fails_at_once():
         lazy_module("no_such_module_xyz")
 
 
-def test_simulation_path_does_not_execute_sympy_or_scipy_optimize():
-    # the modules `tricycle validate` imports: sympy's and scipy.optimize's code must not run
+def test_simulation_path_imports_neither_sympy_nor_scipy_optimize():
+    # the modules `tricycle validate` imports must not import sympy or scipy.optimize
     # (about 0.5 s of start-up; a module-level use of `sp.` would bring it back)
     code = (
         "import sys\n"

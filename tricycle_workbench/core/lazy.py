@@ -1,7 +1,7 @@
 """Deferred import of the heavy libraries a command may never use (sympy, parts of scipy).
 
-Owns :func:`lazy_module`. sympy and ``scipy.optimize`` cost about 0.5 s to import, a tenth of
-a 1,000-run campaign's wall time; the simulation path (``tricycle validate``, ``simulate``,
+Owns :func:`lazy_module`. sympy and ``scipy.optimize`` cost about 0.5 s to import, 7 % of a
+1,000-run campaign's wall time; the simulation path (``tricycle validate``, ``simulate``,
 ``localize``) calls neither on its defaults, while the modules it imports (the gain table's
 checks, the curvature references, the peers' tuning) also hold symbolic or optimising code.
 Those modules bind the library with ``sp = lazy_module("sympy")`` instead of
